@@ -260,7 +260,8 @@ def build(cls: type[T], data: Mapping[str, Any] | None, *, source: str = "<dict>
         if key not in fields:
             close = difflib.get_close_matches(str(key), list(fields), n=1)
             hint = f"did you mean {close[0]!r}? " if close else ""
-            raise ConfigError(f""unknown key" + (f"; {hint.strip()}" if hint else ""), source=source, key=_join(prefix, key),
+            raise ConfigError("unknown key" + (f"; {hint.strip()}" if hint else ""), source=source,
+                              key=_join(prefix, key),
                               value=data[key], expected="one of " + ", ".join(sorted(fields)))
     kwargs = {}
     for name, field in fields.items():
