@@ -1,0 +1,203 @@
+"""DSTP: dynamic single track with simplified Pacejka tyres, 3 DOF (vehicle-models.md section 1).
+
+State vector (one row per vehicle, index :class:`S`):
+
+====  ========  ======  ===============================================================
+ i    symbol    unit    meaning
+====  ========  ======  ===============================================================
+ 0    X         m       CG position, global frame
+ 1    Y         m       CG position, global frame
+ 2    ψ         rad     yaw angle, counter-clockwise
+ 3    V         m/s     longitudinal velocity of the CG in the vehicle frame (≥ 0)
+ 4    v         m/s     lateral velocity of the CG in the vehicle frame (y left)
+ 5    r         rad/s   yaw rate ψ̇
+ 6    δ         rad     road-wheel steering angle of the front axle (actuator state)
+====  ========  ======  ===============================================================
+
+Inputs of the derivative: the actuator rate δ̇ [rad/s] and ``pedal`` ∈ [-1, 1].
+
+Equations (seed Eq. 2.11, 2.12, 2.13), with β = atan(v / V):
+
+    m V̇ = F_x,   m (v̇ + r V) = F_yf cos δ + F_yr,   J_z ṙ = a F_yf cos δ − b F_yr
+    α_f = β + a r / V − δ,   α_r = β − b r / V,   F_yi = simplified_pacejka(α_i, λ_μ μ_i F_zi, ...)
+    F_zf = m (g b − a_x h_g) / L − F_aero h_a / L,   F_zr = m (g a + a_x h_g) / L + F_aero h_a / L
+    Ẋ = V cos ψ − v sin ψ,   Ẏ = V sin ψ + v cos ψ   (= |V| cos(ψ + β), |V| sin(ψ + β))
+
+Longitudinal force: F_x = F_drive − (F_brake + F_roll) tanh(V / V_s) − F_aero, with
+F_aero = ½ ρ C_x A_f V², F_roll = m g (f0 + f2 V²) and V_s = ``standstill_speed``: brakes and rolling
+resistance oppose motion and fade in over V_s, so a braked car comes to rest instead of reversing
+(the car has no reverse gear; V ≥ 0). Choices not in the seed, as a vehicle dynamicist would make
+them: the traction force of the front-wheel drive is limited to the grip of the front axle,
+F_drive ≤ λ_μ μ_f m g b / (L + λ_μ μ_f h_g) (the front load with its own load transfer), and the
+brake force to the grip of both axles at rest, λ_μ (μ_f F_zf,st + μ_r F_zr,st).
+
+Low speed: below V_blend (``low_speed_blend``) the derivatives of v and r blend smoothly
+(w = 3 x² − 2 x³, x = V / V_blend) into those of the kinematic bicycle, v = V b tan δ / L,
+r = V tan δ / L (i.e. β = atan(b tan δ / L)), plus a pull onto these values with time constant
+``TAU_KINEMATIC``; at V = 0 the car stands still whatever the controls, without division by V.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+
+import numpy as np
+from numba import njit
+
+from overtake_env.vehicle.params import GRAVITY, P
+from overtake_env.vehicle.powertrain import brake_torque_total, drive_force_dstp, steer_rate
+from overtake_env.vehicle.tyres import simplified_pacejka
+
+__all__ = ["N_STATES", "TAU_KINEMATIC", "S", "dstp_derivatives", "dstp_step"]
+
+#: Time constant of the pull onto the kinematic bicycle at low speed [s].
+TAU_KINEMATIC = 0.1
+#: Speed below which the dynamic slip angles use this value instead of V (w < 1e-4 there) [m/s].
+V_MIN_DYNAMIC = 0.01
+
+
+class S(enum.IntEnum):
+    """Index of each DSTP state."""
+
+    X = 0
+    Y = 1
+    YAW = 2
+    VX = 3
+    VY = 4
+    YAW_RATE = 5
+    STEER = 6
+
+
+N_STATES = 7
+
+
+@njit(cache=True)
+def _rhs(x, rate, pedal, p, dx):
+    """State derivative of one vehicle into ``dx``; returns the longitudinal acceleration a_x."""
+    m = p[P.MASS]
+    Jz = p[P.YAW_INERTIA]
+    a = p[P.CG_TO_FRONT]
+    b = p[P.CG_TO_REAR]
+    L = a + b
+    hg = p[P.CG_HEIGHT]
+    lam = p[P.ROAD_FRICTION]
+    mu_f = p[P.DSTP_MU_FRONT]
+    mu_r = p[P.DSTP_MU_REAR]
+    psi = x[S.YAW]
+    V = max(x[S.VX], 0.0)
+    v = x[S.VY]
+    r = x[S.YAW_RATE]
+    delta = x[S.STEER]
+
+    # Longitudinal: powertrain, brakes, aero, rolling resistance.
+    F_aero = 0.5 * p[P.AIR_DENSITY] * p[P.DRAG_AREA] * V * V
+    F_roll = m * GRAVITY * (p[P.ROLLING_F0] + p[P.ROLLING_F2] * V * V)
+    F_drive = min(drive_force_dstp(pedal, V, p), lam * mu_f * m * GRAVITY * b / (L + lam * mu_f * hg))
+    F_zf_st = m * GRAVITY * b / L
+    F_zr_st = m * GRAVITY * a / L
+    F_brake = min(brake_torque_total(pedal, p) / p[P.WHEEL_RADIUS],
+                  lam * (mu_f * F_zf_st + mu_r * F_zr_st))
+    fade = math.tanh(V / p[P.STANDSTILL_SPEED])
+    F_x = F_drive - (F_brake + F_roll) * fade - F_aero
+    a_x = F_x / m
+
+    # Axle loads with longitudinal and aerodynamic load transfer.
+    dF_aero = F_aero * p[P.AERO_CENTRE_HEIGHT] / L
+    F_zf = max(m * (GRAVITY * b - a_x * hg) / L - dF_aero, 0.0)
+    F_zr = max(m * (GRAVITY * a + a_x * hg) / L + dF_aero, 0.0)
+
+    cos_d = math.cos(delta)
+    tan_d = math.tan(delta)
+    xb = min(V / p[P.LOW_SPEED_BLEND], 1.0)
+    w = xb * xb * (3.0 - 2.0 * xb)
+
+    vdot = 0.0
+    rdot = 0.0
+    if w > 0.0:
+        Vs = max(V, V_MIN_DYNAMIC)  # w < 1e-4 below it: the guard only keeps 1 / V finite
+        beta = math.atan(v / Vs)
+        alpha_f = beta + a * r / Vs - delta
+        alpha_r = beta - b * r / Vs
+        F_yf = simplified_pacejka(alpha_f, lam * mu_f * F_zf, p[P.DSTP_P2], p[P.DSTP_P3_FRONT],
+                                  p[P.DSTP_P4])
+        F_yr = simplified_pacejka(alpha_r, lam * mu_r * F_zr, p[P.DSTP_P2], p[P.DSTP_P3_REAR],
+                                  p[P.DSTP_P4])
+        vdot = w * ((F_yf * cos_d + F_yr) / m - r * V)
+        rdot = w * ((a * F_yf * cos_d - b * F_yr) / Jz)
+    if w < 1.0:
+        # Kinematic bicycle: d/dt (V tan δ / L) and the pull onto it.
+        dcurv = (a_x * tan_d + V * rate / (cos_d * cos_d)) / L
+        vdot += (1.0 - w) * (b * dcurv + (V * b * tan_d / L - v) / TAU_KINEMATIC)
+        rdot += (1.0 - w) * (dcurv + (V * tan_d / L - r) / TAU_KINEMATIC)
+
+    s, c = math.sin(psi), math.cos(psi)
+    dx[S.X] = V * c - v * s
+    dx[S.Y] = V * s + v * c
+    dx[S.YAW] = r
+    dx[S.VX] = a_x
+    dx[S.VY] = vdot
+    dx[S.YAW_RATE] = rdot
+    dx[S.STEER] = rate
+    return a_x
+
+
+@njit(cache=True)
+def dstp_derivatives(states, inputs, p):
+    """Batched state derivative ẋ = f(x, u, p).
+
+    :param states: (N, 7) DSTP states (see :class:`S`).
+    :param inputs: (N, 2) of ``[δ̇ rad/s, pedal]``.
+    :param p: parameter vector of :meth:`VehicleParams.to_array`.
+    :return: (N, 7) derivatives.
+    """
+    out = np.empty_like(states)
+    for i in range(states.shape[0]):
+        _rhs(states[i], inputs[i, 0], min(max(inputs[i, 1], -1.0), 1.0), p, out[i])
+    return out
+
+
+@njit(cache=True)
+def dstp_step(states, commands, p, dt, substeps, deriv):
+    """Advance every vehicle by one control interval ``dt`` in place (classic RK4).
+
+    The steering command is turned into an actuator rate once per interval
+    (:func:`~overtake_env.vehicle.powertrain.steer_rate`) and the pedal is clipped to [-1, 1]; both are
+    held over the ``substeps`` RK4 steps of size ``dt / substeps``. RK4 was chosen by measured
+    convergence (``benchmarks/vehicle.py``): at h = 10 ms its error on a double lane change is far
+    below 1 mm, and the stiffest DSTP mode (low speed, λ h ≈ 1.4) stays inside its stability region.
+
+    :param states: (N, 7) states, modified in place.
+    :param commands: (N, 2) of ``[steer_cmd rad, pedal]``.
+    :param p: parameter vector.
+    :param dt: control interval [s].
+    :param substeps: RK4 steps per interval (≥ 1).
+    :param deriv: (N, 7) output: the derivative at the start of the interval with the applied inputs
+        (from it, a_x = V̇ and a_y = v̇ + r V at the sample).
+    """
+    h = dt / substeps
+    k1 = np.empty(N_STATES)
+    k2 = np.empty(N_STATES)
+    k3 = np.empty(N_STATES)
+    k4 = np.empty(N_STATES)
+    tmp = np.empty(N_STATES)
+    for i in range(states.shape[0]):
+        x = states[i]
+        rate = steer_rate(x[S.STEER], commands[i, 0], dt, p)
+        pedal = min(max(commands[i, 1], -1.0), 1.0)
+        for sub in range(substeps):
+            _rhs(x, rate, pedal, p, k1)
+            if sub == 0:
+                deriv[i, :] = k1
+            for j in range(N_STATES):
+                tmp[j] = x[j] + 0.5 * h * k1[j]
+            _rhs(tmp, rate, pedal, p, k2)
+            for j in range(N_STATES):
+                tmp[j] = x[j] + 0.5 * h * k2[j]
+            _rhs(tmp, rate, pedal, p, k3)
+            for j in range(N_STATES):
+                tmp[j] = x[j] + h * k3[j]
+            _rhs(tmp, rate, pedal, p, k4)
+            for j in range(N_STATES):
+                x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            x[S.VX] = max(x[S.VX], 0.0)

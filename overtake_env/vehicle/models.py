@@ -1,0 +1,115 @@
+"""The registry of ego vehicle models, so that one can replace the other with no other change.
+
+A model is a small object with the same interface for the DSTP and the full model: its state
+names, an initial state, an in-place batched ``step`` over a control interval, and the signals
+(speed, sideslip, accelerations, ...) read off a batch of states. The physics lives in the pure
+compiled functions of each model's module; this class only names them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from overtake_env.vehicle import dstp
+from overtake_env.vehicle.params import VehicleParams
+
+__all__ = ["MODELS", "VehicleModel", "get_model", "register_model"]
+
+
+@dataclass(frozen=True)
+class VehicleModel:
+    """One ego vehicle model.
+
+    :param name: registry name (``"dstp"``, ``"full"``).
+    :param state_names: name of each state column.
+    :param max_step: largest integration step the model is accurate and stable with [s];
+        a control interval ``dt`` is split into ``ceil(dt / max_step)`` substeps.
+    :param initial_state: ``(params, speed (N,), yaw (N,)) -> (N, n_states)`` straight-line state.
+    :param step_fn: compiled ``(states, commands, p, dt, substeps, deriv) -> None`` (in place).
+    :param signals_fn: ``(states, deriv, params) -> dict`` of per-vehicle signals: ``x, y, yaw,
+        speed, vx, vy, yaw_rate, sideslip, lateral_accel, longitudinal_accel, steer`` plus extras.
+    """
+
+    name: str
+    state_names: tuple[str, ...]
+    max_step: float
+    initial_state: Callable[[VehicleParams, np.ndarray, np.ndarray], np.ndarray]
+    step_fn: Callable[..., None]
+    signals_fn: Callable[[np.ndarray, np.ndarray, VehicleParams], dict[str, np.ndarray]]
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_names)
+
+    def substeps(self, dt: float) -> int:
+        """Number of integration steps per control interval ``dt``."""
+        return max(1, int(np.ceil(dt / self.max_step - 1e-9)))
+
+    def step(self, states: np.ndarray, commands: np.ndarray, p: np.ndarray, dt: float,
+             substeps: int | None = None, deriv: np.ndarray | None = None) -> np.ndarray:
+        """Advance ``states`` (N, n_states) in place by ``dt`` under ``commands`` (N, 2); returns deriv."""
+        if deriv is None:
+            deriv = np.empty_like(states)
+        self.step_fn(states, commands, p, float(dt), int(substeps or self.substeps(dt)), deriv)
+        return deriv
+
+
+def _dstp_initial(params: VehicleParams, speed: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    x = np.zeros((len(speed), dstp.N_STATES))
+    x[:, dstp.S.VX] = speed
+    x[:, dstp.S.YAW] = yaw
+    return x
+
+
+def _dstp_signals(states: np.ndarray, deriv: np.ndarray, params: VehicleParams) -> dict[str, np.ndarray]:
+    S = dstp.S
+    V = states[..., S.VX]
+    v = states[..., S.VY]
+    r = states[..., S.YAW_RATE]
+    return {
+        "x": states[..., S.X],
+        "y": states[..., S.Y],
+        "yaw": states[..., S.YAW],
+        "vx": V,
+        "vy": v,
+        "speed": np.hypot(V, v),
+        "yaw_rate": r,
+        "sideslip": np.arctan2(v, np.maximum(V, 1e-9)),
+        "lateral_accel": deriv[..., S.VY] + r * V,
+        "longitudinal_accel": deriv[..., S.VX],
+        "steer": states[..., S.STEER],
+    }
+
+
+MODELS: dict[str, VehicleModel] = {
+    "dstp": VehicleModel(
+        name="dstp",
+        state_names=tuple(m.name.lower() for m in dstp.S),
+        max_step=0.01,
+        initial_state=_dstp_initial,
+        step_fn=dstp.dstp_step,
+        signals_fn=_dstp_signals,
+    ),
+}
+
+
+def register_model(model: VehicleModel) -> None:
+    """Add a model to the registry (the full model registers itself on import)."""
+    MODELS[model.name] = model
+
+
+def get_model(name: str) -> VehicleModel:
+    """The model called ``name``; raises ``ValueError`` listing the known names."""
+    if name not in MODELS and name == "full":
+        try:
+            import overtake_env.vehicle.full  # noqa: F401  (registers "full")
+        except ImportError:
+            pass
+    try:
+        return MODELS[name]
+    except KeyError:
+        raise ValueError(f"vehicle model {name!r} is not known; expected one of "
+                         f"{', '.join(sorted(MODELS))}") from None

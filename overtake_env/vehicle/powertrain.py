@@ -1,0 +1,62 @@
+"""Powertrain, brakes and steering actuator shared by both models (vehicle-models.md sections 1, 3).
+
+Front-wheel drive, one electric motor, fixed reduction i_g, efficiency η, open differential:
+
+    T_em = pedal⁺ · min(T_max, P_max / max(ω_em, ω_base)) · cut-off(ω_em)
+    C_m (each front wheel) = ½ η i_g T_em,   C_b (total) = pedal⁻ · C_b,max
+
+The motor is cut off above ``motor_max_speed``: its torque tapers linearly to 0 over the last 5 %
+of that speed (a hard cut would chatter). All functions are scalar numba kernels that read the
+parameter vector of :meth:`VehicleParams.to_array`.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from overtake_env.vehicle.params import P
+
+__all__ = ["brake_torque_total", "drive_force_dstp", "motor_torque", "steer_rate"]
+
+CUTOFF_BAND = 0.05  # share of motor_max_speed over which the torque tapers to 0
+
+
+@njit(cache=True)
+def motor_torque(pedal, omega_em, p):
+    """Motor torque T_em [N m] for ``pedal`` in [-1, 1] at motor speed ω_em [rad/s]."""
+    pedal_pos = max(pedal, 0.0)
+    omega_base = p[P.MOTOR_MAX_POWER] / p[P.MOTOR_MAX_TORQUE]
+    torque = min(p[P.MOTOR_MAX_TORQUE], p[P.MOTOR_MAX_POWER] / max(omega_em, omega_base))
+    omega_max = p[P.MOTOR_MAX_SPEED]
+    cut = min(max((omega_max - omega_em) / (CUTOFF_BAND * omega_max), 0.0), 1.0)
+    return pedal_pos * torque * cut
+
+
+@njit(cache=True)
+def brake_torque_total(pedal, p):
+    """Total brake torque C_b [N m] of the four wheels: pedal⁻ C_b,max."""
+    return max(-pedal, 0.0) * p[P.BRAKE_MAX_TORQUE]
+
+
+@njit(cache=True)
+def drive_force_dstp(pedal, V, p):
+    """DSTP traction force at the contact patch F_drive = η i_g T_em / R_0 [N], ω_em = i_g V / R_0."""
+    R0 = p[P.WHEEL_RADIUS]
+    ig = p[P.GEAR_RATIO]
+    omega_em = ig * max(V, 0.0) / R0
+    return p[P.DRIVELINE_EFFICIENCY] * ig * motor_torque(pedal, omega_em, p) / R0
+
+
+@njit(cache=True)
+def steer_rate(delta, steer_cmd, interval, p):
+    """Road-wheel steering rate δ̇ [rad/s] of the rate-limited, saturated actuator.
+
+    The command is saturated to ±δ_max; the actuator then moves at the rate that reaches it at the
+    end of ``interval`` [s], limited to ±``max_steer_rate``. The rate is held for the whole control
+    interval, so δ(t) is piecewise linear and the same whatever integration step is used inside it.
+    """
+    dmax = p[P.MAX_STEER]
+    target = min(max(steer_cmd, -dmax), dmax)
+    rate_max = p[P.MAX_STEER_RATE]
+    return min(max((target - delta) / interval, -rate_max), rate_max)
+
