@@ -43,13 +43,13 @@ import enum
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from overtake_env.vehicle.params import GRAVITY, P
 from overtake_env.vehicle.powertrain import brake_torque_total, drive_force_dstp, steer_rate
 from overtake_env.vehicle.tyres import simplified_pacejka
 
-__all__ = ["N_STATES", "TAU_KINEMATIC", "S", "dstp_derivatives", "dstp_step"]
+__all__ = ["N_STATES", "TAU_KINEMATIC", "S", "dstp_derivatives", "dstp_step", "dstp_step_parallel"]
 
 #: Time constant of the pull onto the kinematic bicycle at low speed [s].
 TAU_KINEMATIC = 0.1
@@ -98,7 +98,8 @@ def _rhs(x, rate, pedal, p, dx):
     F_zr_st = m * GRAVITY * a / L
     F_brake = min(brake_torque_total(pedal, p) / p[P.WHEEL_RADIUS],
                   lam * (mu_f * F_zf_st + mu_r * F_zr_st))
-    fade = math.tanh(V / p[P.STANDSTILL_SPEED])
+    vs = V / p[P.STANDSTILL_SPEED]
+    fade = 1.0 if vs > 20.0 else math.tanh(vs)  # tanh(20) = 1 to double precision
     F_x = F_drive - (F_brake + F_roll) * fade - F_aero
     a_x = F_x / m
 
@@ -108,7 +109,6 @@ def _rhs(x, rate, pedal, p, dx):
     F_zr = max(m * (GRAVITY * a + a_x * hg) / L + dF_aero, 0.0)
 
     cos_d = math.cos(delta)
-    tan_d = math.tan(delta)
     xb = min(V / p[P.LOW_SPEED_BLEND], 1.0)
     w = xb * xb * (3.0 - 2.0 * xb)
 
@@ -127,6 +127,7 @@ def _rhs(x, rate, pedal, p, dx):
         rdot = w * ((a * F_yf * cos_d - b * F_yr) / Jz)
     if w < 1.0:
         # Kinematic bicycle: d/dt (V tan δ / L) and the pull onto it.
+        tan_d = math.tan(delta)
         dcurv = (a_x * tan_d + V * rate / (cos_d * cos_d)) / L
         vdot += (1.0 - w) * (b * dcurv + (V * b * tan_d / L - v) / TAU_KINEMATIC)
         rdot += (1.0 - w) * (dcurv + (V * tan_d / L - r) / TAU_KINEMATIC)
@@ -158,14 +159,40 @@ def dstp_derivatives(states, inputs, p):
 
 
 @njit(cache=True)
+def _integrate(x, steer_cmd, pedal_cmd, p, dt, substeps, deriv, k):
+    """RK4 over one control interval for one vehicle; ``k`` is a (5, 7) scratch array."""
+    h = dt / substeps
+    rate = steer_rate(x[S.STEER], steer_cmd, dt, p)
+    pedal = min(max(pedal_cmd, -1.0), 1.0)
+    k1, k2, k3, k4, tmp = k[0], k[1], k[2], k[3], k[4]
+    for sub in range(substeps):
+        _rhs(x, rate, pedal, p, k1)
+        if sub == 0:
+            deriv[:] = k1
+        for j in range(N_STATES):
+            tmp[j] = x[j] + 0.5 * h * k1[j]
+        _rhs(tmp, rate, pedal, p, k2)
+        for j in range(N_STATES):
+            tmp[j] = x[j] + 0.5 * h * k2[j]
+        _rhs(tmp, rate, pedal, p, k3)
+        for j in range(N_STATES):
+            tmp[j] = x[j] + h * k3[j]
+        _rhs(tmp, rate, pedal, p, k4)
+        for j in range(N_STATES):
+            x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        x[S.VX] = max(x[S.VX], 0.0)
+
+
+@njit(cache=True)
 def dstp_step(states, commands, p, dt, substeps, deriv):
     """Advance every vehicle by one control interval ``dt`` in place (classic RK4).
 
     The steering command is turned into an actuator rate once per interval
     (:func:`~overtake_env.vehicle.powertrain.steer_rate`) and the pedal is clipped to [-1, 1]; both are
     held over the ``substeps`` RK4 steps of size ``dt / substeps``. RK4 was chosen by measured
-    convergence (``benchmarks/vehicle.py``): at h = 10 ms its error on a double lane change is far
-    below 1 mm, and the stiffest DSTP mode (low speed, λ h ≈ 1.4) stays inside its stability region.
+    convergence (``benchmarks/vehicle.py``): at h = 10 ms its error on a 10 s double lane change is
+    about 1e-8 m (observed order 4), and the stiffest DSTP mode (low speed, λ h ≈ 1.4) stays inside
+    its stability region (λ h < 2.78).
 
     :param states: (N, 7) states, modified in place.
     :param commands: (N, 2) of ``[steer_cmd rad, pedal]``.
@@ -175,29 +202,15 @@ def dstp_step(states, commands, p, dt, substeps, deriv):
     :param deriv: (N, 7) output: the derivative at the start of the interval with the applied inputs
         (from it, a_x = V̇ and a_y = v̇ + r V at the sample).
     """
-    h = dt / substeps
-    k1 = np.empty(N_STATES)
-    k2 = np.empty(N_STATES)
-    k3 = np.empty(N_STATES)
-    k4 = np.empty(N_STATES)
-    tmp = np.empty(N_STATES)
+    k = np.empty((5, N_STATES))
     for i in range(states.shape[0]):
-        x = states[i]
-        rate = steer_rate(x[S.STEER], commands[i, 0], dt, p)
-        pedal = min(max(commands[i, 1], -1.0), 1.0)
-        for sub in range(substeps):
-            _rhs(x, rate, pedal, p, k1)
-            if sub == 0:
-                deriv[i, :] = k1
-            for j in range(N_STATES):
-                tmp[j] = x[j] + 0.5 * h * k1[j]
-            _rhs(tmp, rate, pedal, p, k2)
-            for j in range(N_STATES):
-                tmp[j] = x[j] + 0.5 * h * k2[j]
-            _rhs(tmp, rate, pedal, p, k3)
-            for j in range(N_STATES):
-                tmp[j] = x[j] + h * k3[j]
-            _rhs(tmp, rate, pedal, p, k4)
-            for j in range(N_STATES):
-                x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-            x[S.VX] = max(x[S.VX], 0.0)
+        _integrate(states[i], commands[i, 0], commands[i, 1], p, dt, substeps, deriv[i], k)
+
+
+@njit(cache=True, parallel=True)
+def dstp_step_parallel(states, commands, p, dt, substeps, deriv):
+    """:func:`dstp_step` with the vehicles shared among numba's threads (same results, bit for bit)."""
+    n = states.shape[0]
+    k = np.empty((n, 5, N_STATES))
+    for i in prange(n):
+        _integrate(states[i], commands[i, 0], commands[i, 1], p, dt, substeps, deriv[i], k[i])

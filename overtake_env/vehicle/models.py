@@ -8,6 +8,7 @@ compiled functions of each model's module; this class only names them.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -16,7 +17,10 @@ import numpy as np
 from overtake_env.vehicle import dstp
 from overtake_env.vehicle.params import VehicleParams
 
-__all__ = ["MODELS", "VehicleModel", "get_model", "register_model"]
+__all__ = ["MODELS", "PARALLEL_MIN_BATCH", "VehicleModel", "get_model", "register_model"]
+
+#: Batches at least this large are stepped by the threaded kernel when the model has one.
+PARALLEL_MIN_BATCH = 256
 
 
 @dataclass(frozen=True)
@@ -29,6 +33,8 @@ class VehicleModel:
         a control interval ``dt`` is split into ``ceil(dt / max_step)`` substeps.
     :param initial_state: ``(params, speed (N,), yaw (N,)) -> (N, n_states)`` straight-line state.
     :param step_fn: compiled ``(states, commands, p, dt, substeps, deriv) -> None`` (in place).
+    :param parallel_step_fn: the same step with the batch shared among numba's threads, used for
+        batches of at least ``PARALLEL_MIN_BATCH`` vehicles (results are identical).
     :param signals_fn: ``(states, deriv, params) -> dict`` of per-vehicle signals: ``x, y, yaw,
         speed, vx, vy, yaw_rate, sideslip, lateral_accel, longitudinal_accel, steer`` plus extras.
     """
@@ -39,6 +45,7 @@ class VehicleModel:
     initial_state: Callable[[VehicleParams, np.ndarray, np.ndarray], np.ndarray]
     step_fn: Callable[..., None]
     signals_fn: Callable[[np.ndarray, np.ndarray, VehicleParams], dict[str, np.ndarray]]
+    parallel_step_fn: Callable[..., None] | None = None
 
     @property
     def n_states(self) -> int:
@@ -53,7 +60,10 @@ class VehicleModel:
         """Advance ``states`` (N, n_states) in place by ``dt`` under ``commands`` (N, 2); returns deriv."""
         if deriv is None:
             deriv = np.empty_like(states)
-        self.step_fn(states, commands, p, float(dt), int(substeps or self.substeps(dt)), deriv)
+        fn = self.step_fn
+        if self.parallel_step_fn is not None and states.shape[0] >= PARALLEL_MIN_BATCH:
+            fn = self.parallel_step_fn
+        fn(states, commands, p, float(dt), int(substeps or self.substeps(dt)), deriv)
         return deriv
 
 
@@ -92,6 +102,7 @@ MODELS: dict[str, VehicleModel] = {
         initial_state=_dstp_initial,
         step_fn=dstp.dstp_step,
         signals_fn=_dstp_signals,
+        parallel_step_fn=dstp.dstp_step_parallel,
     ),
 }
 
@@ -104,10 +115,8 @@ def register_model(model: VehicleModel) -> None:
 def get_model(name: str) -> VehicleModel:
     """The model called ``name``; raises ``ValueError`` listing the known names."""
     if name not in MODELS and name == "full":
-        try:
+        with contextlib.suppress(ImportError):
             import overtake_env.vehicle.full  # noqa: F401  (registers "full")
-        except ImportError:
-            pass
     try:
         return MODELS[name]
     except KeyError:
