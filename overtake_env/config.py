@@ -65,6 +65,7 @@ class ConfigError(ValueError):
         value: Any = None,
         expected: str | None = None,
     ) -> None:
+        self.message = message
         self.source = source
         self.key = key
         self.value = value
@@ -279,7 +280,8 @@ def build(cls: type[T], data: Mapping[str, Any] | None, *, source: str = "<dict>
             check()
         except ConfigError as err:
             if err.source is None:
-                raise ConfigError(str(err), source=source) from None
+                raise ConfigError(err.message, source=source, key=_join(prefix, err.key) if err.key else
+                                  None, value=err.value, expected=err.expected) from None
             raise
         except ValueError as err:
             raise ConfigError(str(err), source=source) from None
@@ -365,7 +367,9 @@ def _set_dotted(target: dict[str, Any], parts: list[str], value: Any) -> None:
     target[parts[-1]] = value
 
 
-def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None) -> dict[str, Any]:
+def apply_overrides(
+    data: Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None
+) -> dict[str, Any]:
     """Return ``data`` deep-merged with ``overrides``.
 
     :param data: the base mapping (not modified).

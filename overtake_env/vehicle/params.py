@@ -305,4 +305,5 @@ def as_params(params: VehicleParams | str | Mapping[str, Any]) -> VehicleParams:
         return load_vehicle(params)
     if isinstance(params, Mapping):
         return _finish(build(VehicleParams, params, source="<dict>"), source="<dict>")
-    raise TypeError(f"params: expected VehicleParams, a vehicle name or a mapping, got {type(params).__name__}")
+    raise TypeError("params: expected VehicleParams, a vehicle name or a mapping, "
+                    f"got {type(params).__name__}")

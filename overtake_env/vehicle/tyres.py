@@ -13,8 +13,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["DEG_PER_RAD", "EPS_D", "friction_ellipse_scale", "pacejka89_longitudinal",
-           "pacejka89_lateral", "simplified_pacejka"]
+__all__ = [
+    "DEG_PER_RAD",
+    "EPS_D",
+    "friction_ellipse_scale",
+    "pacejka89_lateral",
+    "pacejka89_longitudinal",
+    "simplified_pacejka",
+]
 
 DEG_PER_RAD = 180.0 / np.pi
 #: ε of seed Eq. 2.21 ("in case of nil adherence"): keeps B = BCD / (C D + ε) finite when D → 0 [N].
