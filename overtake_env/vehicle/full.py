@@ -2,7 +2,74 @@
 
 State vector (one row per vehicle, index :class:`S`):
 
-=======  ===========  =======  ========================  ===========  ============  ===========  ==================
+=======  ===========  =======  ==========================================================
+ i       symbol       unit     meaning
+=======  ===========  =======  ==========================================================
+ 0       X            m        CG position, global frame
+ 1       Y            m        CG position, global frame
+ 2       ψ            rad      yaw angle, counter-clockwise
+ 3       u            m/s      longitudinal velocity of the CG, vehicle frame
+ 4       v            m/s      lateral velocity of the CG, vehicle frame (y left)
+ 5       r            rad/s    yaw rate ψ̇
+ 6       φ            rad      roll angle about +x (positive lowers the right side)
+ 7       φ̇            rad/s    roll rate
+ 8–11    ω_w          rad/s    wheel spin, order FL, FR, RL, RR
+ 12–15   F_x,w        N        lagged longitudinal tyre force (wheel frame), FL..RR
+ 16–19   F_y,w        N        lagged lateral tyre force (wheel frame), FL..RR
+ 20      δ            rad      road-wheel steering angle of the front wheels (actuator state)
+=======  ===========  =======  ==========================================================
+
+Inputs of the derivative: the actuator rate δ̇ [rad/s] and ``pedal`` ∈ [-1, 1], as for the DSTP.
+
+Equations, per wheel w at (x_w, y_w) = FL (a, T_f/2), FR (a, −T_f/2), RL (−b, T_r/2), RR (−b, −T_r/2):
+
+* Kinematics (2.1, with the typo of seed Eq. 2.29 fixed): u_w = u − r y_w, v_w = v + r x_w;
+  in the wheel frame V_x,w = u_w cos δ_w + v_w sin δ_w, V_y,w = −u_w sin δ_w + v_w cos δ_w, and
+  α_w = atan(V_y,w / max(|V_x,w|, V_g)), which equals β_w − δ_w = atan(v_w / u_w) − δ_w whenever
+  V_x,w > V_g (``slip_guard_speed``) and goes to 0 at standstill instead of to −δ_w.
+* Slip (2.2): σ = (R_e ω − V_x,w) / max(|R_e ω|, |V_x,w|, V_g), clipped to [−1, 1]: for
+  R_e ω ≥ V_x,w > 0 this is 1 − V_x,w / (R_e ω) (traction), for R_e ω < V_x,w it is
+  R_e ω / V_x,w − 1 (braking); the guard makes σ = 0 at standstill and σ → +1 for a wheel spinning
+  on a car that stands still. R_e = R_0 − F_z / k_z (kept ≥ R_0 / 2).
+* Pure-slip forces F_x0(σ, F_z), F_y0(α, F_z): Pacejka '89 of :mod:`overtake_env.vehicle.tyres`
+  (2.3). Combined slip (2.4), rule: when (F_x0/D_x)² + (F_y0/D_y)² > 1 both are scaled by the same
+  factor onto the ellipse (direction kept); a wheel without grip (D = 0) gets exactly 0.
+* Relaxation (2.5): Ḟ_x,w = (F_x,Pac − F_x,w) V_cr,w / L_rel,L, Ḟ_y,w = (F_y,Pac − F_y,w) V_cr,w / L_rel,T,
+  V_cr,w = max(sqrt(u_w² + v_w²), ``relaxation_min_speed``). With different relaxation lengths the
+  lagged pair may leave the ellipse (e.g. a jump from pure cornering to pure braking: F_x follows
+  2.5 times faster than F_y decays), and it also may when F_z falls faster than the force relaxes.
+  The force **transmitted** to the wheel and the body is therefore the lagged pair projected onto the
+  ellipse of the current load (the same rule as above): it never exceeds the ellipse and a lifted
+  wheel transmits nothing at once, while the lag state keeps its memory.
+* Vertical loads (2.6): F_z,w = F_z,st + ΔF_z,acc + ΔF_z,aero + ΔF_z,lat, clamped at 0. The seed
+  takes a_x from the previous step to break an algebraic loop; here the loop does not arise: the
+  lagged forces are states, so a_x = (Σ F_x,b − F_aero) / m and the axle lateral forces of ΔF_z,lat
+  (body-frame F_y,b of the lagged forces, at the roll centres) are functions of the current state.
+* Roll (2.7): (J_x + m h_φ²) φ̈ = m a_y h_φ cos φ + m g h_φ sin φ − (K_f + K_r) φ − (C_f + C_r) φ̇,
+  h_φ = h_g − (b h_rc,f + a h_rc,r) / L, a_y = Σ F_y,b / m (transmitted forces).
+* Body (2.8): m (u̇ − r v) = Σ F_x,b − F_aero, m (v̇ + r u) = Σ F_y,b,
+  J_z ṙ = Σ (x_w F_y,b − y_w F_x,b), F_aero = ½ ρ C_x A_f u |u|.
+* Wheels (2.9): I_w ω̇ = C_m − C_b − C_rr − F_x R_e with
+  C_rr = F_z R_e (f0 + f2 (R_e ω)²) tanh(R_e ω / V_s) (smoothed sign, V_s = ``standstill_speed``)
+  and the brake torque C_b opposing ω. The brake is a Coulomb friction torque: its sign jumps at
+  ω = 0, which a smooth sign would turn into a very stiff term and a hard one into chatter. It is
+  treated as a stick condition over the integration step h: the brake delivers the torque that
+  would bring ω to 0 within h, limited to ±C_b, i.e. C_b,eff = clip(T_o + I_w ω / h, −C_b, C_b) with
+  T_o the other torques. Far from 0 this is ±C_b; once the wheel is held, ω̇ = −ω / h, so a
+  braked wheel locks at ω = 0 without reversing (RK4 amplification 0.375 per step, no sign change).
+* Powertrain (3): front-wheel drive, open differential, ω_em = i_g (ω_FL + ω_FR) / 2,
+  C_m = ½ η i_g T_em(pedal, ω_em) on each front wheel; brakes split by ``brake_balance_front``.
+
+Integrator (chosen by measurement). The stiffest modes are the wheel-spin / longitudinal-force
+pairs: I_w ω̇ = −R_e F_x with the force lag gives s² + (V / L_rel,L) s + C_σ R_e² / (I_w L_rel,L) = 0,
+ω_n ≈ 235 rad/s at any speed (slip stiffness C_σ ≈ 1.15e5 N per unit slip), up to ≈ 740 rad/s at
+standstill where the slip guard V_g raises the slip gain; the relaxation lags alone have
+1/τ = V / L_rel ≤ 300 1/s. Measured (scratch study, this shared 2-core machine) against a reference
+with h = 0.1 ms, maximum error over (1) an 80 km/h sine lane change (δ̂ = 0.03 rad, 3 s),
+(2) a full stop from 100 km/h on λ_μ = 0.3 with locked wheels and standstill after it, (3) a launch
+from standstill with full pedal and full steer; cost of one car stepped at 100 Hz:
+
+=======  ========================  ===========  ============  ===========  ==================
  h [ms]   scheme                    (1) |ΔY| m   (2) |Δu| m/s  (3) |ΔX| m   cost [ms per sim s]
 =======  ========================  ===========  ============  ===========  ==================
  0.5      RK4                       3e-12        1e-06         —            4.3
@@ -14,14 +81,14 @@ State vector (one row per vehicle, index :class:`S`):
  5.0      linearly implicit Euler   3e-02        5e-02         —            0.45
 =======  ========================  ===========  ============  ===========  ==================
 
-("—": not run). The linearly implicit (Rosenbrock–
-Euler) scheme treats each wheel's (ω, F_x) pair with a 2×2 implicit solve and F_y with its exact
-decay, the body explicitly; it is first order, so at equal cost it is 10⁷ times less accurate than
-RK4 on the lane change: the stiff modes (λ h ≤ 1.5 at h = 2 ms, inside RK4's stability region of
-2.8 on the imaginary axis) are not stiff enough to pay for implicitness. The errors at standstill
-(2, 3) are first order whatever the scheme: the slip guard and the brake stick condition are not
-smooth. Chosen: **RK4, h = 2 ms** (5 substeps per 10 ms control interval), about 700 times faster
-than real time for one car; 5 ms still runs but is 25 times less accurate when braking.
+("—": not run). The linearly implicit (Rosenbrock–Euler) scheme treats each wheel's (ω, F_x) pair
+with a 2×2 implicit solve and F_y with its exact decay, the body explicitly; it is first order, so
+at equal cost it is 10⁷ times less accurate than RK4 on the lane change: the stiff modes (λ h ≤ 1.5
+at h = 2 ms, inside RK4's stability region of 2.8 on the imaginary axis) are not stiff enough to
+pay for implicitness. The errors at standstill (2, 3) are first order whatever the scheme: the slip
+guard and the brake stick condition are not smooth. Chosen: **RK4, h = 2 ms** (5 substeps per
+10 ms control interval), about 700 times faster than real time for one car; 5 ms still runs but
+is 25 times less accurate when braking.
 
 Known limitation of the force-lag relaxation at standstill: when a car with locked wheels stops, the
 lagged braking force decays over L_rel,L / V_min = 0.2 s instead of vanishing, so the car rocks back
@@ -45,8 +112,8 @@ from overtake_env.vehicle.tyres import pacejka89_lateral, pacejka89_longitudinal
 __all__ = [
     "MAX_STEP",
     "N_STATES",
-    "S",
     "WHEELS",
+    "S",
     "full_derivatives",
     "full_initial_state",
     "full_signals",
@@ -394,7 +461,7 @@ def _slip_for_force(target, Fz, coef_b, lam):
     """σ with F_x0(σ, F_z) = ``target`` near σ = 0 (Newton on the rising branch)."""
     sigma = 0.0
     for _ in range(40):
-        f, D = pacejka89_longitudinal(sigma, Fz, coef_b, lam)
+        f, _D0 = pacejka89_longitudinal(sigma, Fz, coef_b, lam)
         f2, _D = pacejka89_longitudinal(sigma + 1e-7, Fz, coef_b, lam)
         slope = (f2 - f) / 1e-7
         if slope <= 0.0:
