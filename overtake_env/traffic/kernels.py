@@ -1,0 +1,565 @@
+"""Compiled traffic step (numba, ``cache=True``, no fastmath, no parallel: bit-reproducible).
+
+One call steps E environments of N vehicles each; loops over environments and vehicles live inside
+the kernel. Neighbours are found per lane by sorting the lane's occupants by s (``argsort``, stable)
+and bisecting (``searchsorted``): O(N log N) per environment and step, never all pairs.
+
+The kernel reads the behaviour constants from the flat vector of
+:meth:`overtake_env.traffic.params.TrafficConfig.to_array`, indexed by the ``K_*`` constants below.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+K_MAX_ACCELERATION = 0
+K_COMFORTABLE_DECELERATION = 1
+K_MIN_GAP = 2
+K_ACCELERATION_LIMIT = 3
+K_POLITENESS = 4
+K_LANE_CHANGE_THRESHOLD = 5
+K_MAX_IMPOSED_BRAKING = 6
+K_KEEP_RIGHT_BIAS = 7
+K_LANE_CHANGE_DURATION = 8
+K_LANE_CHANGE_COOLDOWN = 9
+K_LANE_CHANGE_MIN_GAP = 10
+K_OVERTAKING_IN_ONCOMING_LANE = 11
+K_OVERTAKE_SIGHT_DISTANCE = 12
+K_RANGE_BEHIND = 13
+K_RANGE_AHEAD = 14
+K_SPAWN_MARGIN = 15
+K_SPAWN_JITTER = 16
+K_SPAWN_MAX_BRAKING = 17
+K_EGO_LANE_OVERLAP = 18
+K_CAR_LENGTH = 19
+K_CAR_WIDTH = 20
+K_TRUCK_LENGTH = 21
+K_TRUCK_WIDTH = 22
+K_CAR_V0_LO = 23
+K_CAR_V0_HI = 24
+K_TRUCK_V0_LO = 25
+K_TRUCK_V0_HI = 26
+K_ONCOMING_CAR_V0_LO = 27
+K_ONCOMING_CAR_V0_HI = 28
+K_TRUCK_FRACTION = 29
+K_ONCOMING_TRUCK_FRACTION = 30
+K_DELTA_LO = 31
+K_DELTA_HI = 32
+K_T_LO = 33
+K_T_HI = 34
+
+#: uniforms drawn per recycling attempt (lane, class, v0, δ, T, position, and where to start looking)
+N_SPAWN_UNIFORMS = 7
+EGO_DELTA = 4.0  #: δ of the IDM stand-in used to judge how hard the ego would have to brake
+
+
+@numba.njit(cache=True)
+def idm_acceleration(v: float, v0: float, delta: float, T: float, gap: float, v_lead: float,
+                     has_lead: bool, cfg: np.ndarray) -> float:
+    """IDM: a = a_max [1 − (v / v0)^δ − (s* / s)²], s* = s0 + max(0, v T + v Δv / (2 sqrt(a_max b))).
+
+    :param v: own speed [m/s] (≥ 0); ``v0`` desired speed [m/s]; ``delta`` δ; ``T`` headway [s].
+    :param gap: bumper-to-bumper gap s to the leader [m] (≤ 0 means overlap: full braking).
+    :param v_lead: leader speed along the own direction of travel [m/s] (negative if it comes
+        toward us); Δv = v − v_lead.
+    :return: acceleration [m/s²], clipped to ±``acceleration_limit``.
+    """
+    a_max = cfg[K_MAX_ACCELERATION]
+    a = a_max * (1.0 - (max(v, 0.0) / v0) ** delta)
+    if has_lead:
+        b = cfg[K_COMFORTABLE_DECELERATION]
+        s_star = cfg[K_MIN_GAP] + max(0.0, v * T + v * (v - v_lead) / (2.0 * math.sqrt(a_max * b)))
+        a -= a_max * (s_star / max(gap, 1e-3)) ** 2
+    lim = cfg[K_ACCELERATION_LIMIT]
+    return min(max(a, -lim), lim)
+
+
+@numba.njit(cache=True)
+def _pair_acc(j: int, lead: int, ps: np.ndarray, pv: np.ndarray, pdir: np.ndarray,
+              plen: np.ndarray, pv0: np.ndarray, pdelta: np.ndarray, pT: np.ndarray,
+              cfg: np.ndarray) -> float:
+    """IDM acceleration of participant j behind participant ``lead`` (−1: free road)."""
+    if lead < 0:
+        return idm_acceleration(pv[j], pv0[j], pdelta[j], pT[j], 1e9, 0.0, False, cfg)
+    gap = abs(ps[lead] - ps[j]) - 0.5 * (plen[j] + plen[lead])
+    v_lead = pdir[j] * pdir[lead] * pv[lead]
+    return idm_acceleration(pv[j], pv0[j], pdelta[j], pT[j], gap, v_lead, True, cfg)
+
+
+@numba.njit(cache=True)
+def _quintic(tau: float) -> float:
+    """Minimum-jerk profile 10τ³ − 15τ⁴ + 6τ⁵ from 0 to 1."""
+    return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
+
+
+@numba.njit(cache=True)
+def _quintic_rate(tau: float) -> float:
+    """d/dτ of :func:`_quintic`: 30τ² − 60τ³ + 30τ⁴."""
+    return 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau)
+
+
+@numba.njit(cache=True)
+def _ego_lanes_overlap(ego_d: float, ego_psi: float, ego_L: float, ego_W: float, k: int,
+                       lane_c: np.ndarray, lane_w: float, cfg: np.ndarray) -> bool:
+    """Does the ego reach into lane k by more than ``ego_lane_overlap``?"""
+    half_lat = 0.5 * ego_L * abs(math.sin(ego_psi)) + 0.5 * ego_W * abs(math.cos(ego_psi))
+    return abs(ego_d - lane_c[k]) < 0.5 * lane_w + half_lat - cfg[K_EGO_LANE_OVERLAP]
+
+
+@numba.njit(cache=True)
+def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
+                vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
+                active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
+                lane_c, lane_dir, lane_w, cfg, uniforms, dt):  # pragma: no cover - compiled
+    """Advance E environments by dt [s], in place. Arrays are (E, N); ego arrays (E,).
+
+    Order within a step: lane occupancy and sorting, IDM accelerations (the minimum over the lanes
+    a vehicle occupies; a lane-changing vehicle occupies its source and target lanes), MOBIL
+    decisions, integration (v ← max(v + a dt, 0), s ← s + dir (v + v') dt / 2, quintic lateral
+    profile), then recycling of vehicles out of range and up to ``uniforms.shape[1]`` spawns.
+    """
+    E, N = s.shape
+    n_lanes = lane_c.shape[0]
+    NP = N + 1
+    ego = N
+    members = np.empty((n_lanes, NP), dtype=np.int64)
+    keys = np.empty((n_lanes, NP), dtype=np.float64)
+    tmp = np.empty(NP, dtype=np.float64)
+    pos = np.empty((n_lanes, NP), dtype=np.int64)
+    cnt = np.zeros(n_lanes, dtype=np.int64)
+    ps = np.empty(NP)
+    pv = np.empty(NP)
+    pdir = np.empty(NP, dtype=np.int64)
+    plen = np.empty(NP)
+    pv0 = np.empty(NP)
+    pdelta = np.empty(NP)
+    pT = np.empty(NP)
+    acc = np.empty(N)
+    commit_lane = np.empty(N, dtype=np.int64)
+    commit_idx = np.empty(N, dtype=np.int64)
+    p_pol = cfg[K_POLITENESS]
+    th = cfg[K_LANE_CHANGE_THRESHOLD]
+    b_safe = cfg[K_MAX_IMPOSED_BRAKING]
+    bias = cfg[K_KEEP_RIGHT_BIAS]
+    min_gap_lc = cfg[K_LANE_CHANGE_MIN_GAP]
+    T_lc = cfg[K_LANE_CHANGE_DURATION]
+    allow_opposite = cfg[K_OVERTAKING_IN_ONCOMING_LANE] > 0.5
+    sight = cfg[K_OVERTAKE_SIGHT_DISTANCE]
+    s0 = cfg[K_MIN_GAP]
+    for e in range(E):
+        # ---------------------------------------------------------------- participants
+        for i in range(N):
+            ps[i] = s[e, i]
+            pv[i] = v[e, i]
+            pdir[i] = direction[e, i]
+            plen[i] = length[e, i]
+            pv0[i] = desired_speed[e, i]
+            pdelta[i] = delta[e, i]
+            pT[i] = time_headway[e, i]
+        ps[ego] = ego_s[e]
+        pv[ego] = max(ego_v[e] * math.cos(ego_psi[e]), 0.0)
+        pdir[ego] = 1
+        plen[ego] = ego_L[e]
+        pv0[ego] = max(pv[ego], 1.0)
+        pdelta[ego] = EGO_DELTA
+        pT[ego] = cfg[K_T_LO]
+        # ---------------------------------------------------------------- occupancy, sorted by s
+        for k in range(n_lanes):
+            cnt[k] = 0
+        for i in range(N):
+            if not active[e, i]:
+                continue
+            k = lane[e, i]
+            members[k, cnt[k]] = i
+            cnt[k] += 1
+            k2 = target_lane[e, i]
+            if k2 != k:
+                members[k2, cnt[k2]] = i
+                cnt[k2] += 1
+        for k in range(n_lanes):
+            if _ego_lanes_overlap(ego_d[e], ego_psi[e], ego_L[e], ego_W[e], k, lane_c, lane_w, cfg):
+                members[k, cnt[k]] = ego
+                cnt[k] += 1
+        for k in range(n_lanes):
+            c = cnt[k]
+            for m in range(c):
+                tmp[m] = ps[members[k, m]]
+            order = np.argsort(tmp[:c], kind="mergesort")
+            for m in range(c):
+                j = members[k, order[m]]
+                keys[k, m] = ps[j]
+                pos[k, m] = j
+            for m in range(c):
+                members[k, m] = pos[k, m]
+        # pos[k, j]: position of participant j in lane k's sorted list (−1 if absent)
+        for k in range(n_lanes):
+            for j in range(NP):
+                pos[k, j] = -1
+            for m in range(cnt[k]):
+                pos[k, members[k, m]] = m
+        # ---------------------------------------------------------------- IDM
+        for i in range(N):
+            if not active[e, i]:
+                acc[i] = 0.0
+                continue
+            a_i = 1e9
+            for rep in range(2):
+                k = lane[e, i] if rep == 0 else target_lane[e, i]
+                if rep == 1 and k == lane[e, i]:
+                    break
+                q = pos[k, i] + pdir[i]
+                lead = members[k, q] if 0 <= q < cnt[k] else -1
+                a_i = min(a_i, _pair_acc(i, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg))
+            acc[i] = a_i
+        # ---------------------------------------------------------------- MOBIL
+        n_commit = 0
+        for i in range(N):
+            if (not active[e, i]) or lc_time[e, i] >= 0.0 or cooldown[e, i] > 0.0:
+                continue
+            k0 = lane[e, i]
+            di = pdir[i]
+            q = pos[k0, i] + di
+            old_lead = members[k0, q] if 0 <= q < cnt[k0] else -1
+            q = pos[k0, i] - di
+            old_foll = members[k0, q] if 0 <= q < cnt[k0] else -1
+            gain_old = 0.0
+            if old_foll >= 0 and old_foll != ego and pdir[old_foll] == di:
+                gain_old = (_pair_acc(old_foll, old_lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                            - _pair_acc(old_foll, i, ps, pv, pdir, plen, pv0, pdelta, pT, cfg))
+            a_c = acc[i]
+            best_k = -1
+            best_margin = 0.0
+            for step in (-1, 1):
+                k = k0 + step
+                if k < 0 or k >= n_lanes:
+                    continue
+                if lane_dir[k] != di and lane_dir[k0] == di and not allow_opposite:
+                    continue
+                c = cnt[k]
+                ins = np.searchsorted(keys[k, :c], ps[i])
+                if di > 0:
+                    lead = members[k, ins] if ins < c else -1
+                    foll = members[k, ins - 1] if ins > 0 else -1
+                else:
+                    lead = members[k, ins - 1] if ins > 0 else -1
+                    foll = members[k, ins] if ins < c else -1
+                if lead >= 0 and abs(ps[lead] - ps[i]) - 0.5 * (plen[lead] + plen[i]) < min_gap_lc:
+                    continue
+                if foll >= 0 and abs(ps[foll] - ps[i]) - 0.5 * (plen[foll] + plen[i]) < min_gap_lc:
+                    continue
+                if lane_dir[k] != di:
+                    # Passing through an oncoming lane: it must be free over the sight distance.
+                    blocked = False
+                    q = ins if di > 0 else ins - 1
+                    while 0 <= q < c:
+                        j = members[k, q]
+                        if abs(ps[j] - ps[i]) > sight:
+                            break
+                        if pdir[j] != di:
+                            blocked = True
+                            break
+                        q += di
+                    if blocked:
+                        continue
+                a_new = _pair_acc(i, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                if a_new < -b_safe:
+                    continue
+                gain_new = 0.0
+                if foll >= 0 and pdir[foll] == di:
+                    a_n_new = _pair_acc(foll, i, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                    if a_n_new < -b_safe:
+                        continue
+                    if foll != ego:
+                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pv0,
+                                                       pdelta, pT, cfg)
+                incentive = a_new - a_c + p_pol * (gain_new + gain_old)
+                to_right = step == -di
+                threshold = th - bias if to_right else th + bias
+                margin = incentive - threshold
+                if margin <= best_margin:
+                    continue
+                # Two vehicles may not start into the same stretch of a lane in the same step.
+                conflict = False
+                for m in range(n_commit):
+                    j = commit_idx[m]
+                    if commit_lane[m] == k:
+                        need = (0.5 * (plen[i] + plen[j]) + s0
+                                + max(pv[i], pv[j]) * max(pT[i], pT[j]))
+                        if abs(ps[j] - ps[i]) < need:
+                            conflict = True
+                            break
+                if conflict:
+                    continue
+                best_k = k
+                best_margin = margin
+            if best_k >= 0:
+                target_lane[e, i] = best_k
+                lc_time[e, i] = 0.0
+                lc_from[e, i] = d[e, i]
+                commit_lane[n_commit] = best_k
+                commit_idx[n_commit] = i
+                n_commit += 1
+        # ---------------------------------------------------------------- integration
+        for i in range(N):
+            if not active[e, i]:
+                continue
+            a_i = acc[i]
+            v_old = v[e, i]
+            v_new = max(v_old + a_i * dt, 0.0)
+            s[e, i] += direction[e, i] * 0.5 * (v_old + v_new) * dt
+            v[e, i] = v_new
+            acceleration[e, i] = a_i
+            if lc_time[e, i] >= 0.0:
+                t = lc_time[e, i] + dt
+                tau = min(t / T_lc, 1.0)
+                d_to = lane_c[target_lane[e, i]]
+                d[e, i] = lc_from[e, i] + (d_to - lc_from[e, i]) * _quintic(tau)
+                d_dot[e, i] = (d_to - lc_from[e, i]) * _quintic_rate(tau) / T_lc
+                if tau >= 1.0:
+                    lane[e, i] = target_lane[e, i]
+                    lc_time[e, i] = -1.0
+                    d[e, i] = d_to
+                    d_dot[e, i] = 0.0
+                    cooldown[e, i] = cfg[K_LANE_CHANGE_COOLDOWN]
+                else:
+                    lc_time[e, i] = t
+            else:
+                cooldown[e, i] = max(cooldown[e, i] - dt, 0.0)
+        # ---------------------------------------------------------------- recycling
+        for i in range(N):
+            if not active[e, i]:
+                continue
+            rel = s[e, i] - ego_s[e]
+            if rel < -cfg[K_RANGE_BEHIND]:
+                active[e, i] = False
+                spawn_end[e, i] = 1
+            elif rel > cfg[K_RANGE_AHEAD]:
+                active[e, i] = False
+                spawn_end[e, i] = -1
+        n_try = 0
+        first = min(int(uniforms[e, 0, N_SPAWN_UNIFORMS - 1] * N), N - 1)
+        for m in range(N):
+            if n_try >= uniforms.shape[1]:
+                break
+            i = (first + m) % N  # random start: no pending vehicle waits for ever
+            if active[e, i] or spawn_end[e, i] == 0:
+                continue
+            try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot,
+                      cooldown, vehicle_class, length, width, desired_speed, delta, time_headway,
+                      acceleration, active, spawn_end, ego_s[e], ego_d[e], pv[ego], ego_psi[e],
+                      ego_L[e], ego_W[e], lane_c, lane_dir, lane_w, cfg, uniforms[e, n_try])
+            n_try += 1
+
+
+@numba.njit(cache=True)
+def _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L, ego_here,
+                    occ_s, occ_j):  # pragma: no cover - compiled
+    """Fill occ_s / occ_j with the occupants of lane k (ego as −2), sorted by s; return count."""
+    N = s.shape[1]
+    n = 0
+    for j in range(N):
+        if j == i or not active[e, j]:
+            continue
+        if lane[e, j] != k and target_lane[e, j] != k:
+            continue
+        occ_s[n] = s[e, j]
+        occ_j[n] = j
+        n += 1
+    if ego_here:
+        occ_s[n] = ego_s
+        occ_j[n] = -2
+        n += 1
+    order = np.argsort(occ_s[:n], kind="mergesort")
+    tmp_s = occ_s[:n].copy()
+    tmp_j = occ_j[:n].copy()
+    for m in range(n):
+        occ_s[m] = tmp_s[order[m]]
+        occ_j[m] = tmp_j[order[m]]
+    return n
+
+
+@numba.njit(cache=True)
+def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, length,
+                 desired_speed, delta, time_headway, ego_s, ego_v, ego_L, cfg
+                 ):  # pragma: no cover - compiled
+    """Speed [m/s] at which a vehicle may appear at s_c among the sorted occupants, or −1.
+
+    Admissible: bumper gaps ≥ s0 to both neighbours; its own IDM braking behind its leader and
+    that of its new follower (same direction) at most ``spawn_max_braking``. The speed starts at v0
+    (or the follower's speed, up to 1.1 v0) and is lowered in 5 % steps until its own braking is
+    admissible.
+    """
+    s0 = cfg[K_MIN_GAP]
+    max_brake = cfg[K_SPAWN_MAX_BRAKING]
+    ins = np.searchsorted(occ_s[:n], s_c)
+    up = occ_j[ins] if ins < n else -1
+    dn = occ_j[ins - 1] if ins > 0 else -1
+    lead = up if di > 0 else dn
+    foll = dn if di > 0 else up
+    for j in (lead, foll):
+        if j == -1:
+            continue
+        sj = ego_s if j == -2 else s[e, j]
+        Lj = ego_L if j == -2 else length[e, j]
+        if abs(sj - s_c) - 0.5 * (L + Lj) < s0:
+            return -1.0
+    # Start at v0, or up to 1.1 v0 to keep pace with a faster follower (IDM then eases off
+    # gently: a = a_max (1 − 1.1^δ) ≈ −1.5 m/s² at most).
+    v_start = v0
+    same_foll = False
+    if foll != -1:
+        dir_f = 1 if foll == -2 else direction[e, foll]
+        same_foll = dir_f == di
+        if same_foll:
+            vf = ego_v if foll == -2 else v[e, foll]
+            v_start = max(v0, min(vf, 1.1 * v0))
+    v_c = v_start
+    has_lead = lead != -1
+    gap = 1e9
+    v_lead = 0.0
+    if has_lead:
+        sj = ego_s if lead == -2 else s[e, lead]
+        Lj = ego_L if lead == -2 else length[e, lead]
+        dir_j = 1 if lead == -2 else direction[e, lead]
+        vj = ego_v if lead == -2 else v[e, lead]
+        gap = abs(sj - s_c) - 0.5 * (L + Lj)
+        v_lead = di * dir_j * vj
+    ok = False
+    for m in range(21):
+        v_c = v_start * (1.0 - 0.05 * m)
+        if idm_acceleration(v_c, v0, dlt, T, gap, v_lead, has_lead, cfg) >= -max_brake:
+            ok = True
+            break
+    if not ok:
+        return -1.0
+    if foll != -1 and same_foll:
+        sf = ego_s if foll == -2 else s[e, foll]
+        Lf = ego_L if foll == -2 else length[e, foll]
+        vf = ego_v if foll == -2 else v[e, foll]
+        v0f = max(ego_v, 1.0) if foll == -2 else desired_speed[e, foll]
+        dlf = EGO_DELTA if foll == -2 else delta[e, foll]
+        Tf = cfg[K_T_LO] if foll == -2 else time_headway[e, foll]
+        gap = abs(sf - s_c) - 0.5 * (L + Lf)
+        if idm_acceleration(vf, v0f, dlf, Tf, gap, v_c, True, cfg) < -max_brake:
+            return -1.0
+    return v_c
+
+
+@numba.njit(cache=True)
+def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
+              vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
+              active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, lane_c, lane_dir,
+              lane_w, cfg, u):  # pragma: no cover - compiled
+    """Place the inactive vehicle (e, i) near the end ``spawn_end`` of the range, if admissible.
+
+    Draws its class, v0, δ, T, a first lane (among the lanes of its direction) and a position in the
+    spawn zone [r_end − margin − jitter, r_end − margin] from the uniforms ``u``. In each lane of
+    its direction, starting with the drawn one, it tries the drawn position, then the middle of the
+    widest free stretch of the zone; the first admissible one (see :func:`_spawn_speed`) is taken.
+    Otherwise the vehicle stays inactive and is retried at a later step.
+
+    :return: whether the vehicle was placed.
+    """
+    N = s.shape[1]
+    n_lanes = lane_c.shape[0]
+    di = direction[e, i]
+    n_same = 0
+    for k in range(n_lanes):
+        if lane_dir[k] == di:
+            n_same += 1
+    if n_same == 0:
+        return False
+    oncoming = di < 0
+    truck = u[1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming else cfg[K_TRUCK_FRACTION])
+    if truck:
+        L = cfg[K_TRUCK_LENGTH]
+        W = cfg[K_TRUCK_WIDTH]
+        lo, hi = cfg[K_TRUCK_V0_LO], cfg[K_TRUCK_V0_HI]
+    else:
+        L = cfg[K_CAR_LENGTH]
+        W = cfg[K_CAR_WIDTH]
+        if oncoming:
+            lo, hi = cfg[K_ONCOMING_CAR_V0_LO], cfg[K_ONCOMING_CAR_V0_HI]
+        else:
+            lo, hi = cfg[K_CAR_V0_LO], cfg[K_CAR_V0_HI]
+    v0 = lo + (hi - lo) * u[2]
+    dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * u[3]
+    T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * u[4]
+    end = spawn_end[e, i]
+    r_end = cfg[K_RANGE_AHEAD] if end > 0 else cfg[K_RANGE_BEHIND]
+    z_far = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN])
+    z_near = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER])
+    z_lo = min(z_far, z_near)
+    z_hi = max(z_far, z_near)
+    s_jit = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * u[5])
+    occ_s = np.empty(N + 1)
+    occ_j = np.empty(N + 1, dtype=np.int64)
+    first = min(int(u[0] * n_same), n_same - 1)
+    for attempt in range(n_same):
+        pick = (first + attempt) % n_same
+        k = -1
+        for kk in range(n_lanes):
+            if lane_dir[kk] == di:
+                if pick == 0:
+                    k = kk
+                    break
+                pick -= 1
+        ego_here = _ego_lanes_overlap(ego_d, ego_psi, ego_L, ego_W, k, lane_c, lane_w, cfg)
+        n = _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L,
+                            ego_here, occ_s, occ_j)
+        # Middle of the widest free stretch of the zone (bumper to bumper).
+        best_x = s_jit
+        best_gap = -1e18
+        for m in range(n + 1):
+            a = -1e18
+            if m > 0:
+                jm = occ_j[m - 1]
+                a = occ_s[m - 1] + 0.5 * (ego_L if jm == -2 else length[e, jm])
+            b = 1e18
+            if m < n:
+                jm = occ_j[m]
+                b = occ_s[m] - 0.5 * (ego_L if jm == -2 else length[e, jm])
+            lo_x = max(a, z_lo)
+            hi_x = min(b, z_hi)
+            if hi_x < lo_x:
+                continue
+            if b >= 1e17:
+                x = hi_x  # open toward +s: as far from the occupant below as the zone allows
+            elif a <= -1e17:
+                x = lo_x
+            else:
+                x = min(max(0.5 * (a + b), lo_x), hi_x)
+            g = min(x - a, b - x)
+            if g > best_gap:
+                best_gap = g
+                best_x = x
+        for cand in range(2):
+            s_c = s_jit if cand == 0 else best_x
+            v_c = _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction,
+                               length, desired_speed, delta, time_headway, ego_s, ego_v, ego_L,
+                               cfg)
+            if v_c < 0.0:
+                continue
+            s[e, i] = s_c
+            d[e, i] = lane_c[k]
+            v[e, i] = v_c
+            lane[e, i] = k
+            target_lane[e, i] = k
+            lc_time[e, i] = -1.0
+            lc_from[e, i] = lane_c[k]
+            d_dot[e, i] = 0.0
+            cooldown[e, i] = 0.0
+            vehicle_class[e, i] = 1 if truck else 0
+            length[e, i] = L
+            width[e, i] = W
+            desired_speed[e, i] = v0
+            delta[e, i] = dlt
+            time_headway[e, i] = T
+            acceleration[e, i] = 0.0
+            active[e, i] = True
+            spawn_end[e, i] = 0
+            return True
+    return False

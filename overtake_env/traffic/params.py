@@ -1,0 +1,161 @@
+"""Traffic behaviour: every constant of IDM, MOBIL, the vehicle classes, density and spawning.
+
+The ``traffic:`` section of ``configs/env/<scenario>.yaml`` is read into :class:`TrafficConfig`. The
+defaults are highway-env's (``overtaking-task.md``, Traffic) with the gap s measured bumper to bumper.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from overtake_env.config import ConfigError, build, find_config, load_yaml, spec
+from overtake_env.traffic.road import RoadConfig, load_road_config
+
+__all__ = ["CAR", "TRUCK", "TrafficConfig", "load_scenario", "load_traffic_config"]
+
+CAR = 0  #: vehicle class index of a car
+TRUCK = 1  #: vehicle class index of a truck
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrafficConfig:
+    """Traffic of one scenario (SI units); IDM and MOBIL symbols of ``overtaking-task.md``."""
+
+    # --- IDM, a = a_max [1 − (v / v0)^δ − (s* / s)²], s* = s0 + max(0, v T + v Δv / (2 sqrt(a_max b)))
+    max_acceleration: float = spec(3.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s²", doc="a_max")
+    comfortable_deceleration: float = spec(5.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s²", doc="b")
+    time_headway: tuple[float, ...] = spec([1.5, 1.5], length=2, lo=0.1, hi=5.0, unit="s",
+                                           doc="T, drawn uniformly in [lo, hi] per vehicle")
+    min_gap: float = spec(5.0, lo=0.0, hi=50.0, unit="m", doc="s0, bumper-to-bumper jam gap")
+    delta: tuple[float, ...] = spec([3.5, 4.5], length=2, lo=1.0, hi=10.0,
+                                    doc="δ, acceleration exponent drawn uniformly in [lo, hi]")
+    acceleration_limit: float = spec(6.0, lo=0.0, lo_open=True, hi=20.0, unit="m/s²",
+                                     doc="|a| clip of the IDM output")
+    # --- MOBIL, (ã_c − a_c) + p [(ã_n − a_n) + (ã_o − a_o)] > Δa_th (± Δa_bias to the right / left)
+    politeness: float = spec(0.0, lo=0.0, hi=2.0, doc="p")
+    lane_change_threshold: float = spec(0.2, lo=0.0, hi=5.0, unit="m/s²", doc="Δa_th")
+    max_imposed_braking: float = spec(2.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s²",
+                                      doc="b_safe, braking MOBIL may impose on the new follower")
+    keep_right_bias: float = spec(0.0, lo=0.0, hi=5.0, unit="m/s²",
+                                  doc="Δa_bias of the European (keep-right) MOBIL variant")
+    lane_change_duration: float = spec(3.0, lo=0.5, hi=10.0, unit="s",
+                                       doc="T_lc of the quintic (minimum-jerk) lateral profile")
+    lane_change_cooldown: float = spec(2.0, lo=0.0, hi=60.0, unit="s",
+                                       doc="minimum time from the end of a lane change to the next")
+    lane_change_min_gap: float = spec(1.0, lo=0.0, hi=50.0, unit="m",
+                                      doc="bumper gap to the new leader and follower required")
+    overtaking_in_oncoming_lane: bool = spec(False, doc="may traffic overtake through an "
+                                                        "oncoming lane (rural road)")
+    overtake_sight_distance: float = spec(400.0, lo=0.0, hi=2000.0, unit="m",
+                                          doc="free oncoming lane needed ahead to start such a pass")
+    # --- vehicle classes
+    car_size: tuple[float, ...] = spec([4.5, 1.8], length=2, lo=0.5, hi=30.0, unit="m",
+                                       doc="length, width of a car")
+    truck_size: tuple[float, ...] = spec([12.0, 2.5], length=2, lo=0.5, hi=30.0, unit="m",
+                                         doc="length, width of a truck")
+    car_desired_speed: tuple[float, ...] = spec([20.0, 25.0], length=2, lo=0.5, hi=70.0,
+                                                unit="m/s", doc="v0 range of cars, same direction")
+    truck_desired_speed: tuple[float, ...] = spec([18.0, 22.0], length=2, lo=0.5, hi=70.0,
+                                                  unit="m/s", doc="v0 range of trucks")
+    oncoming_car_desired_speed: tuple[float, ...] = spec([22.0, 26.0], length=2, lo=0.5, hi=70.0,
+                                                         unit="m/s", doc="v0 range of oncoming cars")
+    truck_fraction: float = spec(0.2, lo=0.0, hi=1.0, doc="share of trucks, same direction")
+    oncoming_truck_fraction: float = spec(0.2, lo=0.0, hi=1.0, doc="share of trucks, oncoming")
+    # --- density and recycling around the ego
+    density: float = spec(15.0, lo=0.0, hi=150.0, unit="veh/km/lane",
+                          doc="vehicles per km in each lane of the ego's direction")
+    oncoming_density: float = spec(10.0, lo=0.0, hi=150.0, unit="veh/km/lane",
+                                   doc="vehicles per km in each oncoming lane")
+    range_behind: float = spec(250.0, lo=20.0, hi=5000.0, unit="m",
+                               doc="a vehicle more than this behind the ego is recycled ahead")
+    range_ahead: float = spec(400.0, lo=20.0, hi=5000.0, unit="m",
+                              doc="a vehicle more than this ahead of the ego is recycled behind")
+    spawn_margin: float = spec(10.0, lo=0.0, unit="m",
+                               doc="recycled vehicles appear this far inside the range end")
+    spawn_jitter: float = spec(60.0, lo=0.0, unit="m",
+                               doc="plus a uniform random extra distance toward the ego")
+    spawn_max_braking: float = spec(2.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s²",
+                                    doc="a spawn may make no one (itself included) brake harder")
+    max_spawns_per_step: int = spec(2, lo=1, hi=16, doc="recycling attempts per env per step")
+    ego_lane_overlap: float = spec(0.25, lo=0.0, hi=2.0, unit="m",
+                                   doc="the ego counts in a lane it enters by more than this")
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def range_length(self) -> float:
+        """Length of the window kept populated around the ego [m]."""
+        return self.range_behind + self.range_ahead
+
+    def vehicles_per_lane(self, oncoming: bool) -> int:
+        """Number of vehicles in one lane: density × range length."""
+        rho = self.oncoming_density if oncoming else self.density
+        return round(rho * self.range_length / 1000.0)
+
+    def to_array(self) -> np.ndarray:
+        """Flat float64 vector read by the compiled kernels, indexed by :class:`_K`."""
+        return np.array([
+            self.max_acceleration, self.comfortable_deceleration, self.min_gap,
+            self.acceleration_limit, self.politeness, self.lane_change_threshold,
+            self.max_imposed_braking, self.keep_right_bias, self.lane_change_duration,
+            self.lane_change_cooldown, self.lane_change_min_gap,
+            1.0 if self.overtaking_in_oncoming_lane else 0.0, self.overtake_sight_distance,
+            self.range_behind, self.range_ahead, self.spawn_margin, self.spawn_jitter,
+            self.spawn_max_braking, self.ego_lane_overlap,
+            self.car_size[0], self.car_size[1], self.truck_size[0], self.truck_size[1],
+            self.car_desired_speed[0], self.car_desired_speed[1],
+            self.truck_desired_speed[0], self.truck_desired_speed[1],
+            self.oncoming_car_desired_speed[0], self.oncoming_car_desired_speed[1],
+            self.truck_fraction, self.oncoming_truck_fraction,
+            self.delta[0], self.delta[1], self.time_headway[0], self.time_headway[1],
+        ], dtype=np.float64)
+
+    def _check(self) -> None:
+        for key in ("time_headway", "delta", "car_desired_speed", "truck_desired_speed",
+                    "oncoming_car_desired_speed"):
+            lo, hi = getattr(self, key)
+            if lo > hi:
+                raise ConfigError("the range is reversed", key=key, value=[lo, hi],
+                                  expected="[lo, hi] with lo <= hi")
+        for key in ("range_behind", "range_ahead"):
+            if self.spawn_margin + self.spawn_jitter >= getattr(self, key):
+                raise ConfigError("spawn_margin + spawn_jitter must lie inside the range",
+                                  key=key, value=getattr(self, key),
+                                  expected=f"> {self.spawn_margin + self.spawn_jitter} m")
+        for key in ("density", "oncoming_density"):
+            rho = getattr(self, key)
+            if rho <= 0.0:
+                continue
+            spacing = 1000.0 / rho
+            jam = max(self.car_size[0], self.truck_size[0]) * max(self.truck_fraction, 0.0)
+            jam += self.car_size[0] * (1.0 - self.truck_fraction) + self.min_gap
+            if spacing < jam:
+                raise ConfigError("denser than a standing queue", key=key, value=rho,
+                                  expected=f"<= {1000.0 / jam:.1f} veh/km/lane")
+
+
+def load_traffic_config(data: Mapping[str, Any] | None, source: str = "<dict>") -> TrafficConfig:
+    """Build and validate the ``traffic:`` section of a scenario file.
+
+    :param data: the mapping under ``traffic:`` (``None`` gives the defaults).
+    :param source: the file it came from, named in errors.
+    :raises ConfigError: naming the key, on unknown keys, wrong types, values out of range.
+    """
+    return build(TrafficConfig, data, source=source, prefix="traffic")
+
+
+def load_scenario(name: str | Path = "rural") -> tuple[RoadConfig, TrafficConfig]:
+    """Read the ``road:`` and ``traffic:`` sections of ``configs/env/<name>.yaml``.
+
+    Other top-level sections (``reward:``, ``episode:``, ...) are left to their own loaders.
+
+    :param name: ``"rural"``, ``"highway"`` or a path to a YAML file.
+    """
+    path = find_config("env", name)
+    data = load_yaml(path)
+    return (load_road_config(data.get("road"), source=str(path)),
+            load_traffic_config(data.get("traffic"), source=str(path)))

@@ -1,0 +1,264 @@
+"""The road: a reference line of straight segments and constant-curvature arcs, with lanes.
+
+Frenet coordinates (``overtaking-task.md``, Roads): ``s`` [m] is the arc length along the reference
+line, ``d`` [m] the signed lateral offset, positive to the LEFT of it. The reference line is the middle
+of the lanes: on the rural road (one lane each way) it is the centre line between the two lanes, on
+the highway (lanes in one direction only) it is the middle of the carriageway.
+
+Lanes are numbered from the right as seen by the ego (who drives toward +s): ``0 .. lanes_forward - 1``
+are the lanes of the ego's direction (0 the rightmost, the home lane), then ``lanes_forward ..
+n_lanes - 1`` are the oncoming lanes (direction −1), from the centre outward. All lanes have the same
+width w, so lane k has its centre at d_k = (k + 0.5 − n_lanes / 2) w. The rural road thus has the home
+lane at d = −1.75 m and the oncoming lane at d = +1.75 m.
+
+Before s = 0 and after the last segment the reference line is extended by straight lines along its
+end tangents, so that every s (and any point in the plane near the road) has a pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from overtake_env.config import ConfigError, build, spec
+
+__all__ = ["Road", "RoadConfig", "load_road_config"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RoadConfig:
+    """Geometry of one road (the ``road:`` section of ``configs/env/<scenario>.yaml``)."""
+
+    kind: Literal["rural", "highway"] = spec("rural", doc="scenario family (informative)")
+    lanes_forward: int = spec(1, lo=1, hi=4, doc="lanes in the ego's direction (0 = rightmost)")
+    lanes_oncoming: int = spec(1, lo=0, hi=2, doc="lanes of oncoming traffic (direction −1)")
+    lane_width: float = spec(3.5, lo=2.5, hi=5.0, unit="m", doc="w, width of every lane")
+    shoulder_width: float = spec(0.5, lo=0.0, hi=3.0, unit="m", doc="paved shoulder on each side")
+    speed_limit: float = spec(25.0, lo=0.0, lo_open=True, hi=70.0, unit="m/s", doc="v_lim")
+    segment_lengths: tuple[float, ...] = spec([5000.0], lo=0.0, lo_open=True, unit="m",
+                                              doc="length of each reference-line segment")
+    segment_curvatures: tuple[float, ...] = spec([0.0], lo=-0.1, hi=0.1, unit="1/m",
+                                                 doc="κ of each segment (0 straight, > 0 turns left)")
+    origin: tuple[float, ...] = spec([0.0, 0.0, 0.0], length=3,
+                                     doc="X [m], Y [m], heading [rad] of the line at s = 0")
+
+    @property
+    def n_lanes(self) -> int:
+        """Total number of lanes, both directions."""
+        return self.lanes_forward + self.lanes_oncoming
+
+    @property
+    def half_width(self) -> float:
+        """Half of the paved width, lanes and shoulders [m]."""
+        return 0.5 * self.n_lanes * self.lane_width + self.shoulder_width
+
+    def _check(self) -> None:
+        if len(self.segment_lengths) != len(self.segment_curvatures):
+            raise ConfigError("one curvature per segment is needed", key="segment_curvatures",
+                              value=list(self.segment_curvatures),
+                              expected=f"a list of {len(self.segment_lengths)} numbers")
+        if len(self.segment_lengths) == 0:
+            raise ConfigError("the road needs at least one segment", key="segment_lengths",
+                              value=[], expected="a non-empty list")
+        for i, kappa in enumerate(self.segment_curvatures):
+            if abs(kappa) * self.half_width >= 0.9:
+                raise ConfigError("the arc is tighter than the road is wide",
+                                  key=f"segment_curvatures[{i}]", value=kappa,
+                                  expected=f"|κ| < {0.9 / self.half_width:.4f} 1/m")
+
+
+def load_road_config(data: Mapping[str, Any] | None, source: str = "<dict>") -> RoadConfig:
+    """Build and validate the ``road:`` section of a scenario file.
+
+    :param data: the mapping under ``road:`` (``None`` gives the defaults).
+    :param source: the file it came from, named in errors.
+    :raises ConfigError: on unknown keys, values out of range, inconsistent segments.
+    """
+    return build(RoadConfig, data, source=source, prefix="road")
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    """Wrap to [−π, π) [rad]."""
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+class Road:
+    """A road built from a :class:`RoadConfig`; all methods accept numpy arrays of any shape.
+
+    Attributes (SI units): ``n_lanes``, ``lanes_forward``, ``lanes_oncoming``, ``lane_width`` w [m],
+    ``lane_centers`` d_k [m] (shape ``(n_lanes,)``), ``lane_directions`` (+1 the ego's direction, −1
+    oncoming), ``home_lane`` (0), ``oncoming_lanes``, ``speed_limit`` v_lim [m/s], ``half_width`` [m]
+    (half the paved width), ``length`` [m] (of the configured segments).
+    """
+
+    def __init__(self, config: RoadConfig) -> None:
+        self.config = config
+        self.kind = config.kind
+        self.lanes_forward = config.lanes_forward
+        self.lanes_oncoming = config.lanes_oncoming
+        self.n_lanes = config.n_lanes
+        self.lane_width = config.lane_width
+        self.shoulder_width = config.shoulder_width
+        self.speed_limit = config.speed_limit
+        self.half_width = config.half_width
+        self.home_lane = 0
+        k = np.arange(self.n_lanes)
+        self.lane_centers = (k + 0.5 - 0.5 * self.n_lanes) * self.lane_width
+        self.lane_directions = np.where(k < self.lanes_forward, 1, -1).astype(np.int64)
+        self.oncoming_lanes = tuple(range(self.lanes_forward, self.n_lanes))
+        # Segment table: start s, length, curvature, start X, Y, heading.
+        lengths = np.asarray(config.segment_lengths, dtype=np.float64)
+        kappas = np.asarray(config.segment_curvatures, dtype=np.float64)
+        n = len(lengths)
+        s0 = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+        x0 = np.empty(n)
+        y0 = np.empty(n)
+        th0 = np.empty(n)
+        x, y, th = (float(v) for v in config.origin)
+        for i in range(n):
+            x0[i], y0[i], th0[i] = x, y, th
+            x, y, th = self._advance(x, y, th, lengths[i], kappas[i])
+        self._s0, self._len, self._kappa = s0, lengths, kappas
+        self._x0, self._y0, self._th0 = x0, y0, th0
+        self.length = float(lengths.sum())
+
+    @staticmethod
+    def _advance(x: float, y: float, th: float, u: float, kappa: float) -> tuple[float, float, float]:
+        if kappa == 0.0:
+            return x + u * math.cos(th), y + u * math.sin(th), th
+        th1 = th + kappa * u
+        return (x + (math.sin(th1) - math.sin(th)) / kappa,
+                y - (math.cos(th1) - math.cos(th)) / kappa, th1)
+
+    # ------------------------------------------------------------------ Frenet ↔ global
+    def to_global(self, s: Any, d: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Global pose of the Frenet point (s, d).
+
+        :param s: arc length along the reference line [m] (any shape; outside [0, length] the line
+            continues straight).
+        :param d: lateral offset, positive to the left [m] (broadcast with ``s``).
+        :return: X [m], Y [m] and the heading of the reference line at s [rad] (an oncoming vehicle
+            faces heading + π).
+        """
+        s = np.asarray(s, dtype=np.float64)
+        d = np.asarray(d, dtype=np.float64)
+        s, d = np.broadcast_arrays(s, d)
+        seg = np.clip(np.searchsorted(self._s0, s, side="right") - 1, 0, len(self._s0) - 1)
+        u = s - self._s0[seg]
+        kappa = self._kappa[seg]
+        # The last segment is extended straight past its end (the first one before s = 0).
+        last = len(self._s0) - 1
+        beyond = (seg == last) & (u > self._len[last])
+        before = u < 0.0
+        th0 = self._th0[seg]
+        x0, y0 = self._x0[seg], self._y0[seg]
+        # Arc part (u clipped to the segment for the arc formula, the rest is a tangent line).
+        u_arc = np.where(before, 0.0, np.where(beyond, self._len[seg], u))
+        k_safe = np.where(kappa == 0.0, 1.0, kappa)
+        th_arc = th0 + kappa * u_arc
+        xa = np.where(kappa == 0.0, x0 + u_arc * np.cos(th0),
+                      x0 + (np.sin(th_arc) - np.sin(th0)) / k_safe)
+        ya = np.where(kappa == 0.0, y0 + u_arc * np.sin(th0),
+                      y0 - (np.cos(th_arc) - np.cos(th0)) / k_safe)
+        rest = u - u_arc  # non-zero only before s = 0 or after the end
+        heading = th_arc
+        xc = xa + rest * np.cos(heading)
+        yc = ya + rest * np.sin(heading)
+        X = xc - d * np.sin(heading)
+        Y = yc + d * np.cos(heading)
+        return X, Y, _wrap(heading)
+
+    def to_frenet(self, X: Any, Y: Any, yaw: Any = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Project global poses onto the road.
+
+        :param X: global position [m] (any shape).
+        :param Y: global position [m] (same shape).
+        :param yaw: heading of the body in the global frame [rad].
+        :return: s [m], d [m] (left positive) and the heading error yaw − θ_road(s) wrapped to
+            [−π, π) [rad]. The nearest point of the reference line is taken; points must lie closer
+            to the road than the smallest arc radius.
+        """
+        X = np.asarray(X, dtype=np.float64)
+        Y = np.asarray(Y, dtype=np.float64)
+        X, Y, yaw = np.broadcast_arrays(X, Y, np.asarray(yaw, dtype=np.float64))
+        shape = X.shape
+        px = X.reshape(-1, 1)
+        py = Y.reshape(-1, 1)
+        kappa = self._kappa[None, :]
+        th0 = self._th0[None, :]
+        dx = px - self._x0[None, :]
+        dy = py - self._y0[None, :]
+        straight = kappa == 0.0
+        # Straight: u = Δ·t, d = Δ·n.
+        u_st = dx * np.cos(th0) + dy * np.sin(th0)
+        d_st = -dx * np.sin(th0) + dy * np.cos(th0)
+        # Arc: centre c = p0 + R n0 with R = 1/κ; r = p − c = (R − d)(sin θ, −cos θ).
+        k_safe = np.where(straight, 1.0, kappa)
+        R = 1.0 / k_safe
+        rx = dx + R * np.sin(th0)
+        ry = dy - R * np.cos(th0)
+        sgn = np.sign(k_safe)
+        th = np.arctan2(sgn * rx, -sgn * ry)
+        u_arc = _wrap(th - th0) / k_safe
+        # Resolve the 2π ambiguity so that u lies as close to the segment as possible.
+        period = 2.0 * np.pi / np.abs(k_safe)
+        mid = 0.5 * self._len[None, :]
+        u_arc = u_arc + np.round((mid - u_arc) / period) * period
+        d_arc = R - sgn * np.hypot(rx, ry)
+        u = np.where(straight, u_st, u_arc)
+        d = np.where(straight, d_st, d_arc)
+        n_seg = len(self._s0)
+        lo = np.where(np.arange(n_seg) == 0, -np.inf, 0.0)[None, :]
+        hi = np.where(np.arange(n_seg) == n_seg - 1, np.inf, self._len)[None, :]
+        inside = (u >= lo - 1e-9) & (u <= hi + 1e-9)
+        # Distance to the clipped foot point; a valid foot point has distance |d|.
+        u_c = np.clip(u, lo, hi)
+        Xc, Yc, _ = self.to_global(self._s0[None, :] + u_c, 0.0)
+        dist = np.where(inside, np.abs(d), np.hypot(px - Xc, py - Yc))
+        best = np.argmin(dist, axis=1)
+        rows = np.arange(px.shape[0])
+        s_out = (self._s0[best] + u_c[rows, best]).reshape(shape)
+        d_out = d[rows, best].reshape(shape)
+        _, _, theta = self.to_global(s_out, 0.0)
+        return s_out, d_out, _wrap(yaw - theta)
+
+    def heading(self, s: Any) -> np.ndarray:
+        """Heading θ of the reference line at s [rad]."""
+        return self.to_global(s, 0.0)[2]
+
+    def curvature(self, s: Any) -> np.ndarray:
+        """Curvature κ of the reference line at s [1/m] (0 on the straight extensions)."""
+        s = np.asarray(s, dtype=np.float64)
+        seg = np.clip(np.searchsorted(self._s0, s, side="right") - 1, 0, len(self._s0) - 1)
+        u = s - self._s0[seg]
+        outside = (u < 0.0) | (u > self._len[seg])
+        return np.where(outside, 0.0, self._kappa[seg])
+
+    # ------------------------------------------------------------------ lanes
+    def lane_center(self, lane_index: Any) -> np.ndarray:
+        """Lateral offset d_k of the centre of lane k [m]."""
+        return self.lane_centers[np.asarray(lane_index, dtype=np.int64)]
+
+    def lane_index(self, d: Any) -> np.ndarray:
+        """Index of the lane containing the lateral offset d [m] (clipped to 0 .. n_lanes − 1)."""
+        d = np.asarray(d, dtype=np.float64)
+        k = np.floor(d / self.lane_width + 0.5 * self.n_lanes).astype(np.int64)
+        return np.clip(k, 0, self.n_lanes - 1)
+
+    def lane_direction(self, lane_index: Any) -> np.ndarray:
+        """+1 for a lane of the ego's direction, −1 for an oncoming lane."""
+        return self.lane_directions[np.asarray(lane_index, dtype=np.int64)]
+
+    def on_paved_road(self, d: Any, half_width: Any = 0.0) -> np.ndarray:
+        """Whether a body of lateral half extent ``half_width`` [m] centred at d [m] lies on the
+        paved surface (lanes and shoulders): |d| + half_width ≤ n_lanes w / 2 + shoulder."""
+        d = np.asarray(d, dtype=np.float64)
+        return np.abs(d) + np.asarray(half_width, dtype=np.float64) <= self.half_width
+
+    def __repr__(self) -> str:
+        return (f"Road({self.kind}, lanes={self.lanes_forward}+{self.lanes_oncoming}, "
+                f"w={self.lane_width} m, v_lim={self.speed_limit} m/s, length={self.length:.0f} m)")

@@ -1,0 +1,364 @@
+"""Traffic state, initial placement and the step: pure functions over (E, N) arrays.
+
+Conventions (``overtaking-task.md``, Traffic):
+
+- ``speed`` v ≥ 0 [m/s] is the magnitude along the vehicle's direction of travel; ``direction`` is
+  +1 (toward +s, the ego's direction) or −1 (oncoming, toward −s). The velocity along s is
+  ``direction * speed``.
+- ``lane`` is the lane a vehicle is in; ``target_lane`` differs from it during a lane change, when the
+  vehicle occupies both lanes (its followers in both lanes react to it) and ``d`` follows a quintic
+  (minimum-jerk) profile over ``lane_change_duration``; ``lane`` switches to the target at the end.
+- Traffic moves along the reference line: ``s`` advances by the speed, whatever the lane's offset
+  (on an arc of radius R a lane at offset d is (1 − d / R) as long: a relative error below 2 % for
+  R ≥ 200 m).
+- Vehicles out of range are made inactive and placed again at the other end of the range when an
+  admissible gap is found (usually in the same step); ``active`` marks vehicles on the road.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from overtake_env.traffic import kernels
+from overtake_env.traffic.params import CAR, TRUCK, TrafficConfig
+from overtake_env.traffic.road import Road
+
+__all__ = ["EgoRelative", "EgoState", "TrafficState", "equilibrium_gap", "equilibrium_speed",
+           "init_traffic", "relative_to_ego", "step_traffic"]
+
+
+@dataclass
+class TrafficState:
+    """Traffic of E environments with N vehicles each; every field is an (E, N) array.
+
+    :ivar s: arc length of the vehicle centre [m].
+    :ivar d: lateral offset of the centre, left positive [m].
+    :ivar speed: v ≥ 0 along the direction of travel [m/s].
+    :ivar direction: +1 (ego's direction) or −1 (oncoming) [int].
+    :ivar lane: current lane index [int]; ``target_lane`` the lane being changed to [int].
+    :ivar lane_change_time: time since the lane change started [s]; −1 when not changing.
+    :ivar lane_change_from: d at the start of the lane change [m].
+    :ivar d_dot: lateral speed ḋ [m/s]; ``cooldown`` time before the next lane change [s].
+    :ivar vehicle_class: ``CAR`` (0) or ``TRUCK`` (1); ``length``, ``width`` [m].
+    :ivar desired_speed: IDM v0 [m/s]; ``delta`` IDM δ; ``time_headway`` IDM T [s].
+    :ivar acceleration: last IDM acceleration [m/s²].
+    :ivar active: on the road (False: waiting to be recycled); ``spawn_end`` +1 / −1: to be placed
+        ahead of / behind the ego, 0: nothing pending.
+    """
+
+    s: np.ndarray
+    d: np.ndarray
+    speed: np.ndarray
+    direction: np.ndarray
+    lane: np.ndarray
+    target_lane: np.ndarray
+    lane_change_time: np.ndarray
+    lane_change_from: np.ndarray
+    d_dot: np.ndarray
+    cooldown: np.ndarray
+    vehicle_class: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+    desired_speed: np.ndarray
+    delta: np.ndarray
+    time_headway: np.ndarray
+    acceleration: np.ndarray
+    active: np.ndarray
+    spawn_end: np.ndarray
+
+    @property
+    def n_envs(self) -> int:
+        """E."""
+        return self.s.shape[0]
+
+    @property
+    def n_vehicles(self) -> int:
+        """N (fixed for an episode)."""
+        return self.s.shape[1]
+
+    @property
+    def heading(self) -> np.ndarray:
+        """Heading relative to the road, ψ = atan2(ḋ, direction · v) [rad] (≈ π when oncoming)."""
+        return np.arctan2(self.d_dot, self.direction * np.maximum(self.speed, 0.1))
+
+    @property
+    def changing_lane(self) -> np.ndarray:
+        """(E, N) bool: the vehicle is in a lane change."""
+        return self.lane_change_time >= 0.0
+
+    def copy(self) -> TrafficState:
+        """Deep copy."""
+        return TrafficState(**{f.name: getattr(self, f.name).copy()
+                               for f in dataclasses.fields(self)})
+
+    def where(self, env_mask: np.ndarray, other: TrafficState) -> TrafficState:
+        """Rows of ``other`` for the environments where ``env_mask`` (E,) is True, else own rows
+        (for resetting some environments of a batch; both must have the same N)."""
+        m = np.asarray(env_mask, dtype=bool)[:, None]
+        return TrafficState(**{f.name: np.where(m, getattr(other, f.name), getattr(self, f.name))
+                               for f in dataclasses.fields(self)})
+
+
+@dataclass
+class EgoState:
+    """The ego as the traffic sees it, one row per environment (arrays of shape (E,)).
+
+    :ivar s: arc length of the ego's centre [m]; ``d`` its lateral offset, left positive [m].
+    :ivar speed: speed [m/s]; its component along the road is speed · cos(heading).
+    :ivar heading: heading error ψ relative to the road [rad].
+    :ivar length: body length [m]; ``width`` body width [m].
+    """
+
+    s: np.ndarray
+    d: np.ndarray
+    speed: np.ndarray
+    heading: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+
+    @classmethod
+    def make(cls, s, d, speed, heading=0.0, length=4.5, width=1.8, n_envs: int | None = None
+             ) -> EgoState:
+        """Build from scalars or (E,) arrays (broadcast to ``n_envs`` if given)."""
+        vals = [np.atleast_1d(np.asarray(x, dtype=np.float64))
+                for x in (s, d, speed, heading, length, width)]
+        E = n_envs if n_envs is not None else max(v.shape[0] for v in vals)
+        vals = [np.ascontiguousarray(np.broadcast_to(v, (E,)), dtype=np.float64) for v in vals]
+        return cls(*vals)
+
+
+@dataclass
+class EgoRelative:
+    """Traffic seen from the ego, (E, N) arrays for the observation.
+
+    :ivar ds: Δs = s − s_ego [m]; ``dd`` Δd = d − d_ego [m].
+    :ivar dv: Δv = direction · v − v_ego cos ψ_ego, relative speed along s [m/s].
+    :ivar length: [m]; ``width`` [m]; ``oncoming`` bool; ``active`` bool (inactive rows are not on
+        the road and must be masked).
+    :ivar heading: vehicle heading relative to the road [rad].
+    """
+
+    ds: np.ndarray
+    dd: np.ndarray
+    dv: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+    oncoming: np.ndarray
+    active: np.ndarray
+    heading: np.ndarray
+
+
+@functools.lru_cache(maxsize=64)
+def _cfg_array(cfg: TrafficConfig) -> np.ndarray:
+    return cfg.to_array()
+
+
+def equilibrium_gap(v: np.ndarray | float, v0: np.ndarray | float, delta: np.ndarray | float,
+                    T: np.ndarray | float, cfg: TrafficConfig) -> np.ndarray:
+    """IDM equilibrium gap for Δv = 0: s_e(v) = (s0 + v T) / sqrt(1 − (v / v0)^δ) [m] (bumper to
+    bumper; infinite for v ≥ v0)."""
+    v = np.asarray(v, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        free = 1.0 - (v / v0) ** delta
+        return np.where(free > 0.0, (cfg.min_gap + v * T) / np.sqrt(np.maximum(free, 1e-300)),
+                        np.inf)
+
+
+def equilibrium_speed(gap: np.ndarray | float, v0: np.ndarray | float, delta: np.ndarray | float,
+                      T: np.ndarray | float, cfg: TrafficConfig) -> np.ndarray:
+    """Inverse of :func:`equilibrium_gap`: the speed v_e [m/s] at which ``gap`` [m] is the IDM
+    equilibrium gap (0 for gap ≤ s0), by bisection to 1e-9 relative."""
+    gap = np.asarray(gap, dtype=np.float64)
+    lo = np.zeros(np.broadcast(gap, v0, delta, T).shape)
+    hi = np.broadcast_to(np.asarray(v0, dtype=np.float64), lo.shape).copy()
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        ok = equilibrium_gap(mid, v0, delta, T, cfg) <= gap
+        lo = np.where(ok, mid, lo)
+        hi = np.where(ok, hi, mid)
+    return lo
+
+
+def _draw_vehicle(rng: np.random.Generator, cfg: TrafficConfig, n: int, oncoming: bool
+                  ) -> tuple[np.ndarray, ...]:
+    """Class, length, width, v0, δ, T of n new vehicles (same draws as the compiled spawn)."""
+    u = rng.random((n, 5))
+    frac = cfg.oncoming_truck_fraction if oncoming else cfg.truck_fraction
+    truck = u[:, 0] < frac
+    car_v = cfg.oncoming_car_desired_speed if oncoming else cfg.car_desired_speed
+    lo = np.where(truck, cfg.truck_desired_speed[0], car_v[0])
+    hi = np.where(truck, cfg.truck_desired_speed[1], car_v[1])
+    v0 = lo + (hi - lo) * u[:, 1]
+    delta = cfg.delta[0] + (cfg.delta[1] - cfg.delta[0]) * u[:, 2]
+    T = cfg.time_headway[0] + (cfg.time_headway[1] - cfg.time_headway[0]) * u[:, 3]
+    cls = np.where(truck, TRUCK, CAR).astype(np.int64)
+    length = np.where(truck, cfg.truck_size[0], cfg.car_size[0])
+    width = np.where(truck, cfg.truck_size[1], cfg.car_size[1])
+    return cls, length, width, v0, delta, T, u[:, 4]
+
+
+def _lane_counts(road: Road, cfg: TrafficConfig, n_vehicles: int | None) -> np.ndarray:
+    counts = np.array([cfg.vehicles_per_lane(oncoming=bool(road.lane_directions[k] < 0))
+                       for k in range(road.n_lanes)], dtype=np.int64)
+    if n_vehicles is None:
+        return counts
+    weights = counts.astype(np.float64) if counts.sum() > 0 else np.ones(road.n_lanes)
+    exact = weights / weights.sum() * n_vehicles
+    out = np.floor(exact).astype(np.int64)
+    rest = n_vehicles - out.sum()
+    out[np.argsort(-(exact - out), kind="stable")[:rest]] += 1
+    return out
+
+
+def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator, ego_s=0.0,
+                 ego_speed=20.0, n_envs: int = 1, ego_d=None, ego_length: float = 4.5,
+                 n_vehicles: int | None = None) -> TrafficState:
+    """Initial traffic around the ego, each vehicle at an IDM equilibrium gap behind its leader.
+
+    Per lane, ``density × (range_behind + range_ahead)`` vehicles (oncoming lanes:
+    ``oncoming_density``) are spread evenly with ±30 % jitter over the range; going from the front
+    of the lane (in its direction of travel) to the back, each one gets the speed
+    v = min(v0, v_leader, v_e(gap)), v_e the equilibrium speed of its gap, so that no one starts
+    braking. A vehicle that would sit closer than s0 to its leader, or in front of the ego closer
+    than s0 + v_ego T, starts inactive and is placed by the recycling later.
+
+    :param road: the road (lanes, directions).
+    :param cfg: traffic configuration.
+    :param rng: the environment's seeded generator (the only source of randomness).
+    :param ego_s: ego arc length [m], scalar or (E,).
+    :param ego_speed: ego speed [m/s], scalar or (E,).
+    :param n_envs: E.
+    :param ego_d: ego lateral offset [m] (default: centre of the home lane).
+    :param ego_length: ego body length [m].
+    :param n_vehicles: N; by default from the densities. Given, it is split over the lanes in
+        proportion to the densities.
+    """
+    E = int(n_envs)
+    ego_s = np.broadcast_to(np.asarray(ego_s, dtype=np.float64), (E,))
+    ego_v = np.broadcast_to(np.asarray(ego_speed, dtype=np.float64), (E,))
+    if ego_d is None:
+        ego_d = road.lane_centers[road.home_lane]
+    ego_d = np.broadcast_to(np.asarray(ego_d, dtype=np.float64), (E,))
+    counts = _lane_counts(road, cfg, n_vehicles)
+    N = int(counts.sum())
+    f = {name: np.zeros((E, N)) for name in ("s", "d", "speed", "lane_change_from", "d_dot",
+                                            "cooldown", "length", "width", "desired_speed",
+                                            "delta", "time_headway", "acceleration")}
+    f["lane_change_time"] = np.full((E, N), -1.0)
+    for name in ("direction", "lane", "target_lane", "vehicle_class", "spawn_end"):
+        f[name] = np.zeros((E, N), dtype=np.int64)
+    f["active"] = np.zeros((E, N), dtype=bool)
+    s0 = cfg.min_gap
+    lo_s = -cfg.range_behind + cfg.spawn_margin
+    hi_s = cfg.range_ahead - cfg.spawn_margin
+    for e in range(E):
+        start = 0
+        for k in range(road.n_lanes):
+            n = int(counts[k])
+            if n == 0:
+                continue
+            idx = np.arange(start, start + n)
+            start += n
+            dl = int(road.lane_directions[k])
+            cls, length, width, v0, delta, T, jit = _draw_vehicle(rng, cfg, n, oncoming=dl < 0)
+            spacing = (hi_s - lo_s) / n
+            rel = lo_s + (np.arange(n) + 0.5 + 0.6 * (jit - 0.5)) * spacing
+            s = ego_s[e] + rel
+            ego_here = (dl > 0 and abs(ego_d[e] - road.lane_centers[k])
+                        < 0.5 * road.lane_width)
+            # Front of the lane first (in its direction of travel).
+            order = np.argsort(-dl * s, kind="stable")
+            speed = np.zeros(n)
+            active = np.zeros(n, dtype=bool)
+            lead_s, lead_L, lead_v = math.nan, 0.0, 0.0
+            for m in order:
+                cand = []
+                if not math.isnan(lead_s):
+                    cand.append((lead_s, lead_L, lead_v))
+                if ego_here and dl * (ego_s[e] - s[m]) > 0:
+                    cand.append((ego_s[e], ego_length, ego_v[e]))
+                vm = v0[m]
+                ok = True
+                if cand:
+                    ls, lL, lv = min(cand, key=lambda c: abs(c[0] - s[m]))
+                    gap = abs(ls - s[m]) - 0.5 * (lL + length[m])
+                    if gap < s0:
+                        ok = False
+                    else:
+                        v_e = float(equilibrium_speed(gap, v0[m], delta[m], T[m], cfg))
+                        vm = min(v0[m], v_e, max(lv, 0.0))
+                if ok and ego_here and dl * (s[m] - ego_s[e]) > 0:
+                    gap_ego = abs(s[m] - ego_s[e]) - 0.5 * (ego_length + length[m])
+                    if gap_ego < s0 + ego_v[e] * cfg.time_headway[1]:
+                        ok = False
+                if ok:
+                    speed[m] = vm
+                    active[m] = True
+                    lead_s, lead_L, lead_v = s[m], length[m], vm
+            f["s"][e, idx] = s
+            f["d"][e, idx] = road.lane_centers[k]
+            f["lane_change_from"][e, idx] = road.lane_centers[k]
+            f["speed"][e, idx] = speed
+            f["direction"][e, idx] = dl
+            f["lane"][e, idx] = k
+            f["target_lane"][e, idx] = k
+            f["vehicle_class"][e, idx] = cls
+            f["length"][e, idx] = length
+            f["width"][e, idx] = width
+            f["desired_speed"][e, idx] = v0
+            f["delta"][e, idx] = delta
+            f["time_headway"][e, idx] = T
+            f["active"][e, idx] = active
+            f["spawn_end"][e, idx] = np.where(active, 0, 1)
+    return TrafficState(**f)
+
+
+def step_traffic(state: TrafficState, road: Road, cfg: TrafficConfig, ego: EgoState, dt: float,
+                 rng: np.random.Generator, inplace: bool = False) -> TrafficState:
+    """Advance the traffic of every environment by dt.
+
+    IDM accelerations (leader per lane by sorting), MOBIL lane changes (keep-right bias, b_safe),
+    quintic lateral profiles, integration, then recycling of vehicles out of
+    [s_ego − range_behind, s_ego + range_ahead] to the other end. The ego takes part as a vehicle:
+    followers in every lane it reaches into brake for it, oncoming ones included.
+
+    :param state: traffic at time t.
+    :param road: the road.
+    :param cfg: traffic configuration.
+    :param ego: the ego at time t (its s, d, speed, heading error, length, width per environment).
+    :param dt: time step [s].
+    :param rng: seeded generator; each call draws E × ``max_spawns_per_step`` × 6 uniforms.
+    :param inplace: update ``state``'s arrays instead of copying them first (faster).
+    :return: traffic at t + dt (``state`` itself when ``inplace``).
+    """
+    new = state if inplace else state.copy()
+    uniforms = rng.random((new.n_envs, cfg.max_spawns_per_step, kernels.N_SPAWN_UNIFORMS))
+    kernels.step_kernel(
+        new.s, new.d, new.speed, new.direction, new.lane, new.target_lane, new.lane_change_time,
+        new.lane_change_from, new.d_dot, new.cooldown, new.vehicle_class, new.length, new.width,
+        new.desired_speed, new.delta, new.time_headway, new.acceleration, new.active,
+        new.spawn_end, ego.s, ego.d, ego.speed, ego.heading, ego.length, ego.width,
+        road.lane_centers, road.lane_directions, float(road.lane_width), _cfg_array(cfg),
+        uniforms, float(dt))
+    return new
+
+
+def relative_to_ego(state: TrafficState, ego: EgoState) -> EgoRelative:
+    """Every vehicle relative to the ego (for the observation); (E, N) arrays, see
+    :class:`EgoRelative`."""
+    v_ego = (ego.speed * np.cos(ego.heading))[:, None]
+    return EgoRelative(
+        ds=state.s - ego.s[:, None],
+        dd=state.d - ego.d[:, None],
+        dv=state.direction * state.speed - v_ego,
+        length=state.length,
+        width=state.width,
+        oncoming=state.direction < 0,
+        active=state.active,
+        heading=state.heading,
+    )
