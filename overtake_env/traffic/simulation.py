@@ -128,7 +128,7 @@ class EgoState:
         vals = [np.atleast_1d(np.asarray(x, dtype=np.float64))
                 for x in (s, d, speed, heading, length, width)]
         E = n_envs if n_envs is not None else max(v.shape[0] for v in vals)
-        vals = [np.ascontiguousarray(np.broadcast_to(v, (E,)), dtype=np.float64) for v in vals]
+        vals = [np.array(np.broadcast_to(v, (E,)), dtype=np.float64) for v in vals]  # writable
         return cls(*vals)
 
 
