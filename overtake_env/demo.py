@@ -13,29 +13,19 @@ from pathlib import Path
 import numpy as np
 
 from overtake_env.vehicle import Trajectory, load_vehicle, simulate
-from overtake_env.vehicle.params import GRAVITY, VehicleParams
+from overtake_env.vehicle.params import VehicleParams
+from overtake_env.vehicle.powertrain import steady_pedal
 
 
 def holding_pedal(params: VehicleParams, V: float) -> float:
     """Pedal whose traction cancels aerodynamic drag and rolling resistance at speed V [m/s]."""
-    resist = 0.5 * params.air_density * params.drag_area * V**2 + params.mass * GRAVITY * (
-        params.rolling_f0 + params.rolling_f2 * V**2)
-    omega = params.gear_ratio * V / params.wheel_radius
-    torque = min(params.motor_max_torque, params.motor_max_power / max(omega, params.motor_base_speed))
-    return resist / (params.driveline_efficiency * params.gear_ratio * torque / params.wheel_radius)
-
-
-def understeer_gradient(params: VehicleParams) -> float:
-    """K = m (b C_r − a C_f) / (L² C_f C_r) [s²/m²] of the linearised DSTP at the static loads."""
-    Cf, Cr = params.cornering_stiffness
-    a, b, L, m = params.cg_to_front, params.cg_to_rear, params.wheelbase, params.mass
-    return m * (b * Cr - a * Cf) / (L**2 * Cf * Cr)
+    return float(steady_pedal(params, V))
 
 
 def step_steer(model: str, params: VehicleParams, speed: float = 80 / 3.6) -> Trajectory:
     """Steer step at t = 1 s to the angle that gives a_y ≈ 4 m/s² in steady state (ISO 7401)."""
     L = params.wheelbase
-    delta = 4.0 * L * (1 + understeer_gradient(params) * speed**2) / speed**2
+    delta = 4.0 * L * (1 + params.understeer_gradient * speed**2) / speed**2
     pedal = holding_pedal(params, speed)
     return simulate(model, params, lambda t: (delta if t >= 1.0 else 0.0, pedal), dt=0.01,
                     initial_speed=speed, duration=5.0)
@@ -47,7 +37,7 @@ def lane_change(model: str, params: VehicleParams, speed: float = 25.0) -> Traje
     # A one-period sine of steering of duration T moves the car sideways by
     # ≈ V² δ0 T² / (2 π L (1 + K V²)) (steady-state lateral gain, understeer included).
     T = 3.0
-    delta0 = 3.5 * 2 * math.pi * L * (1 + understeer_gradient(params) * speed**2) / (speed**2 * T**2)
+    delta0 = 3.5 * 2 * math.pi * L * (1 + params.understeer_gradient * speed**2) / (speed**2 * T**2)
     pedal = holding_pedal(params, speed)
 
     def controls(t: float) -> tuple[float, float]:

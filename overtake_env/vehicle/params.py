@@ -122,6 +122,14 @@ class VehicleParams:
         return (lam * self.dstp_mu_front * Fzf * self.dstp_p2 * self.dstp_p3_front,
                 lam * self.dstp_mu_rear * Fzr * self.dstp_p2 * self.dstp_p3_rear)
 
+    @property
+    def understeer_gradient(self) -> float:
+        """K = m (b C_r − a C_f) / (L² C_f C_r) [s²/m²] of the linearised DSTP at the static loads
+        (section 5); K > 0 is understeer."""
+        Cf, Cr = self.cornering_stiffness
+        a, b, L = self.cg_to_front, self.cg_to_rear, self.wheelbase
+        return self.mass * (b * Cr - a * Cf) / (L**2 * Cf * Cr)
+
     def replace(self, **changes: Any) -> VehicleParams:
         """A validated copy with some keys changed (DSTP keys re-derived unless given)."""
         data = dataclasses.asdict(self)

@@ -12,11 +12,13 @@ parameter vector of :meth:`VehicleParams.to_array`.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
-from overtake_env.vehicle.params import P
+from overtake_env.vehicle.params import GRAVITY, P
 
-__all__ = ["brake_torque_total", "drive_force_dstp", "motor_torque", "steer_rate"]
+__all__ = ["brake_torque_total", "drive_force_dstp", "driving_resistance", "motor_torque", "steady_pedal",
+           "steer_rate"]
 
 CUTOFF_BAND = 0.05  # share of motor_max_speed over which the torque tapers to 0
 
@@ -60,3 +62,23 @@ def steer_rate(delta, steer_cmd, interval, p):
     rate_max = p[P.MAX_STEER_RATE]
     return min(max((target - delta) / interval, -rate_max), rate_max)
 
+
+
+def driving_resistance(params, V):
+    """F_aero + F_roll = ½ ρ C_x A_f V² + m g (f0 + f2 V²) [N] at speed V [m/s] (numpy, broadcasts)."""
+    V = np.asarray(V, dtype=np.float64)
+    return 0.5 * params.air_density * params.drag_area * V * V + params.mass * GRAVITY * (
+        params.rolling_f0 + params.rolling_f2 * V * V)
+
+
+def steady_pedal(params, V):
+    """Pedal whose DSTP traction force balances the driving resistance at speed V [m/s] (numpy).
+
+    Feed-forward of the speed controllers; > 1 means the speed cannot be held.
+    """
+    V = np.maximum(np.asarray(V, dtype=np.float64), 0.0)
+    omega = params.gear_ratio * V / params.wheel_radius
+    torque = np.minimum(params.motor_max_torque,
+                        params.motor_max_power / np.maximum(omega, params.motor_base_speed))
+    full = params.driveline_efficiency * params.gear_ratio * torque / params.wheel_radius
+    return driving_resistance(params, V) / full
