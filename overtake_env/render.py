@@ -25,6 +25,7 @@ trucks, the ego blue, the vehicle the ego hit yellow with a red outline), scale 
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import sys
@@ -309,6 +310,8 @@ class Renderer:
         self._offset = np.array([self.look_ahead * self.width, 0.5 * self.height]) - anchor @ self._matrix
         self._view_centre = anchor + (0.5 - self.look_ahead) * self.width / self.scale * np.array([c, s])
         self._view_radius = view_radius + 2.0
+        # screen row of the upper (left) edge of the road near the ego: the HUD panels stay above it
+        self._road_top = float(self._to_screen(left[0])[1]) if left is not None else float(self.height)
 
     def _to_screen(self, world: np.ndarray) -> np.ndarray:
         return world @ self._matrix + self._offset
@@ -322,7 +325,10 @@ class Renderer:
         a, b = self._clipped(left), self._clipped(right)
         if a is None or b is None:
             return
-        self._pg.draw.polygon(self._surface, colour, self._to_screen(np.vstack([a, b[::-1]])).tolist())
+        sa, sb = self._to_screen(a).tolist(), self._to_screen(b).tolist()
+        self._pg.draw.polygon(self._surface, colour, sa + sb[::-1])
+        self._pg.draw.aalines(self._surface, colour, False, sa)  # smooth the long edges
+        self._pg.draw.aalines(self._surface, colour, False, sb)
 
     def _draw_lines(self) -> None:
         width = max(2, round(MARKING_WIDTH * self.scale))
@@ -333,7 +339,9 @@ class Renderer:
                 continue
             pts, s = line.points[rng[0]:rng[1]], line.s[rng[0]:rng[1]]
             if style in ("solid", "edge"):
-                self._pg.draw.lines(self._surface, MARKING, False, self._to_screen(pts).tolist(), width)
+                screen = self._to_screen(pts).tolist()
+                for p, q in itertools.pairwise(screen):
+                    self._pg.draw.aaline(self._surface, MARKING, p, q, width)
                 continue
             starts = np.arange(math.floor(s[0] / period) * period, s[-1], period)
             s_dash = np.stack([starts, starts + DASH_LENGTH], axis=1).clip(s[0], s[-1]).ravel()
@@ -341,7 +349,7 @@ class Renderer:
             ends = self._to_screen(ends).reshape(-1, 2, 2)
             for p, q in ends.tolist():
                 if p != q:
-                    self._pg.draw.line(self._surface, MARKING, p, q, width)
+                    self._pg.draw.aaline(self._surface, MARKING, p, q, width)
 
     # ---------------------------------------------------------------- vehicles
     def _local_to_screen(self, pose: np.ndarray, local: np.ndarray) -> np.ndarray:
@@ -463,31 +471,46 @@ class Renderer:
             draw.rect(self._surface, colour, (x + half - fill if left_going else x + half, y, fill, h))
             draw.line(self._surface, HUD_TEXT, (x + half, y - 1), (x + half, y + h))
 
-    def _draw_table(self, items: list[tuple[str, float | str]], right: bool, with_bars: bool) -> None:
+    def _draw_table(self, items: list[tuple[str, float | str]], right: bool, with_bars: bool,
+                    max_height: int) -> None:
+        """A panel of ``key value [bar]`` rows at the top-left (or top-right), in as many columns as it
+        takes to keep it within ``max_height`` pixels."""
         if not items:
             return
-        pad, line_h = 6, self._font.get_linesize()
-        keys = [self._text(k, HUD_KEY) for k, _ in items]
-        values = [self._text(self._format(v), HUD_TEXT) for _, v in items]
-        key_w = max(s.get_width() for s in keys)
-        val_w = max(max(s.get_width() for s in values), self._font.size("+0.000")[0])
-        bars = with_bars and any(k.lower().startswith(("speed", "steer", "pedal")) for k, _ in items)
-        w = pad + key_w + 10 + val_w + (80 if bars else 0) + pad
-        h = 2 * pad + line_h * len(items) - 2
+        pad, gap, line_h = 6, 10, self._font.get_linesize()
+        rows = max(1, min(len(items), (max_height - 2 * pad + 2) // line_h))
+        columns = [items[i:i + rows] for i in range(0, len(items), rows)]
+        min_value_w = self._font.size("+0.000")[0]
+        layout = []  # per column: key surfaces, value surfaces, key width, value width, bars?
+        for column in columns:
+            keys = [self._text(k, HUD_KEY) for k, _ in column]
+            values = [self._text(self._format(v), HUD_TEXT) for _, v in column]
+            bars = with_bars and any(k.lower().startswith(("speed", "steer", "pedal")) for k, _ in column)
+            layout.append((keys, values, max(s.get_width() for s in keys),
+                           max(max(s.get_width() for s in values), min_value_w), bars))
+        w = pad + sum(kw + gap + vw + (80 if bars else 0) for _, _, kw, vw, bars in layout) \
+            + 2 * gap * (len(layout) - 1) + pad
+        h = 2 * pad + line_h * rows - 2
         x0 = self.width - w - 6 if right else 6
         self._panel(x0, 6, w, h)
-        for i, (k, v) in enumerate(items):
-            y = 6 + pad + i * line_h
-            self._surface.blit(keys[i], (x0 + pad, y))
-            self._surface.blit(values[i], (x0 + pad + key_w + 10 + val_w - values[i].get_width(), y))
-            if bars:
-                self._bar(x0 + pad + key_w + 10 + val_w + 10, y + (line_h - 10) // 2, k, v)
+        x = x0 + pad
+        for column, (keys, values, key_w, val_w, bars) in zip(columns, layout, strict=True):
+            for i, (k, v) in enumerate(column):
+                y = 6 + pad + i * line_h
+                self._surface.blit(keys[i], (x, y))
+                self._surface.blit(values[i], (x + key_w + gap + val_w - values[i].get_width(), y))
+                if bars:
+                    self._bar(x + key_w + gap + val_w + gap, y + (line_h - 10) // 2, k, v)
+            x += key_w + gap + val_w + (80 if bars else 0) + 2 * gap
 
     def _draw_hud(self, hud: dict[str, float | str]) -> None:
+        """Vehicle values top-left, reward terms (keys ``r_*``, ``reward*``) top-right, above the road."""
         state = [(k, v) for k, v in hud.items() if not k.lower().startswith(("r_", "reward"))]
         rewards = [(k, v) for k, v in hud.items() if k.lower().startswith(("r_", "reward"))]
-        self._draw_table(state, right=False, with_bars=True)
-        self._draw_table(rewards, right=True, with_bars=False)
+        line_h = self._font.get_linesize()
+        max_height = max(3 * line_h + 12, int(self._road_top) - 10)
+        self._draw_table(state, right=False, with_bars=True, max_height=max_height)
+        self._draw_table(rewards, right=True, with_bars=False, max_height=max_height)
 
     def _draw_scale_bar(self) -> None:
         """A bar of a round length (5, 10, 20, 50 m ...) bottom-left, about a tenth of the width."""
@@ -560,7 +583,11 @@ class Renderer:
         ``pygame.image.tobytes``)."""
         raw = np.frombuffer(self._surface.get_buffer().raw, dtype=np.uint8)
         rows = raw.reshape(self.height, self._surface.get_pitch())[:, :4 * self.width]
-        return np.ascontiguousarray(rows.reshape(self.height, self.width, 4)[:, :, self._rgb_bytes])
+        pixels = rows.reshape(self.height, self.width, 4)
+        frame = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        for channel, byte in enumerate(self._rgb_bytes):
+            frame[:, :, channel] = pixels[:, :, byte]
+        return frame
 
     def close(self) -> None:
         """Close the window (``"human"`` mode); further :meth:`render` calls raise."""
@@ -613,11 +640,13 @@ def _main() -> None:
     renderer = Renderer(rural_demo_road())
     scene = demo_scene()
     frame = renderer.render(scene)
-    n = 200
-    t0 = time.perf_counter()
-    for _ in range(n):
-        renderer.render(scene)
-    ms = (time.perf_counter() - t0) / n * 1e3
+    n, times = 100, []
+    for _ in range(5):  # best of 5 batches: the machine may be busy
+        t0 = time.perf_counter()
+        for _ in range(n):
+            renderer.render(scene)
+        times.append((time.perf_counter() - t0) / n * 1e3)
+    ms = min(times)
     out = Path("runs/render_demo.png")
     out.parent.mkdir(parents=True, exist_ok=True)
     renderer._pg.image.save(renderer._pg.surfarray.make_surface(frame.swapaxes(0, 1)), str(out))
