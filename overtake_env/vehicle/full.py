@@ -35,7 +35,12 @@ Equations, per wheel w at (x_w, y_w) = FL (a, T_f/2), FR (a, −T_f/2), RL (−b
   (2.3). Combined slip (2.4), rule: when (F_x0/D_x)² + (F_y0/D_y)² > 1 both are scaled by the same
   factor onto the ellipse (direction kept); a wheel without grip (D = 0) gets exactly 0.
 * Relaxation (2.5): Ḟ_x,w = (F_x,Pac − F_x,w) V_cr,w / L_rel,L, Ḟ_y,w = (F_y,Pac − F_y,w) V_cr,w / L_rel,T,
-  V_cr,w = max(sqrt(u_w² + v_w²), ``relaxation_min_speed``). With different relaxation lengths the
+  V_cr,w = max(sqrt(u_w² + v_w²), |R_e ω|, ``relaxation_min_speed``). The tread speed |R_e ω| is
+  an addition to the doc (equal to the wheel-centre speed for a rolling wheel, so it changes only
+  spinning wheels): the relaxation length is a distance travelled by the tread through the contact
+  patch, and without it a wheel launched at full pedal from standstill spins up for
+  L_rel,L / V_min = 0.2 s before its force builds, runs past the slip peak and keeps spinning
+  (0–100 km/h 10 % slower than with it, σ = 1 at launch). With different relaxation lengths the
   lagged pair may leave the ellipse (e.g. a jump from pure cornering to pure braking: F_x follows
   2.5 times faster than F_y decays), and it also may when F_z falls faster than the force relaxes.
   The force **transmitted** to the wheel and the body is therefore the lagged pair projected onto the
@@ -170,7 +175,7 @@ WQ_FX_PAC = 6  # F_x,Pac [N], combined-slip target of the lag
 WQ_FY_PAC = 7  # F_y,Pac [N]
 WQ_DX = 8  # D_x, ellipse semi-axis [N]
 WQ_DY = 9  # D_y [N]
-WQ_VCR = 10  # V_cr,w, clamped [m/s]
+WQ_VCR = 10  # relaxation speed max(V_cr,w, |R_e ω|, V_min) [m/s]
 N_WQ = 11
 
 
@@ -281,7 +286,9 @@ def _tyres(x, p, wq):
         wq[WQ_FY_PAC, w] = s_pac * Fy0
         wq[WQ_DX, w] = Dx
         wq[WQ_DY, w] = Dy
-        wq[WQ_VCR, w] = max(math.sqrt(uw * uw + vw * vw), Vmin)
+        # Relaxation speed: the wheel-centre speed V_cr,w, or the tread speed |R_e ω| of a spinning
+        # wheel if larger (see the module docstring), clamped below by V_min.
+        wq[WQ_VCR, w] = max(math.sqrt(uw * uw + vw * vw), abs(Rw), Vmin)
     return F_aero
 
 
