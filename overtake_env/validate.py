@@ -184,7 +184,12 @@ def _write_report(results: Sequence[object], diffs: dict[str, dict], vehicle: st
         d = diffs[r.key]
         cells = [f"{_fmt(d[k]['rms'])} / {_fmt(d[k]['peak'])}" for k, _, _ in COMPARED]
         lines.append(f"| {r.title} | " + " | ".join(cells) + " |")
-    lines += ["", "## Manoeuvres", ""]
+    lines += ["", "On the circle the lateral position Y compares points of the two cars at the same "
+              "time, which lie at different places on the circle as soon as their speeds differ "
+              "slightly: its difference measures the phase along the path, not the tracking (see "
+              "the path error in the table of levels instead).", ""]
+    lines += _reading(results, diffs)
+    lines += ["## Manoeuvres", ""]
     for r in results:
         lines += [f"### {r.title}", "", r.description, ""]
         keys = list(next(iter(r.figures.values())).keys())
@@ -210,6 +215,65 @@ def _write_report(results: Sequence[object], diffs: dict[str, dict], vehicle: st
                              + " | ".join(f"{lv['a_y'][i]:.2f}" for lv in r.levels.values()) + " |")
             lines.append("")
     (out / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _reading(results: Sequence[object], diffs: dict[str, dict]) -> list[str]:
+    """Where the DSTP stops being a good stand-in, from the numbers of this run."""
+    by = {r.key: r for r in results}
+    out = ["## Reading: where the DSTP stops being a good stand-in", ""]
+    if "step_steer" in by:
+        f = by["step_steer"].figures
+        out.append("- Linear range (step steer, a_y ≈ 4 m/s²): steady yaw gain "
+                   f"{f['full']['yaw_gain_1/s']:.2f} vs {f['dstp']['yaw_gain_1/s']:.2f} 1/s "
+                   f"({100 * (f['full']['yaw_gain_1/s'] / f['dstp']['yaw_gain_1/s'] - 1):+.1f} %), "
+                   f"yaw-rate peak response time {f['full']['yaw_rate_peak_response_time_s']:.2f} vs "
+                   f"{f['dstp']['yaw_rate_peak_response_time_s']:.2f} s, overshoot "
+                   f"{f['full']['yaw_rate_overshoot_%']:.1f} vs "
+                   f"{f['dstp']['yaw_rate_overshoot_%']:.1f} %: the DSTP is a good stand-in; the full "
+                   "model responds a little faster "
+                   "(roll and the tyre lag shape the transient).")
+    if "circular" in by:
+        lv = by["circular"].levels
+        a = lv["dstp"]["a_y"]
+        d = np.degrees(lv["full"]["steer"] - lv["dstp"]["steer"])
+        idx = np.flatnonzero(np.abs(d) > 0.05)
+        where = f"{a[idx[0]]:.1f}" if idx.size else "–"
+        f = by["circular"].figures
+        out.append("- Steady state (ISO 4138): the understeer curves agree to 0.05° of road-wheel "
+                   f"angle up to a_y ≈ {where} m/s²; above it the full model's lateral load transfer (roll, "
+                   "four loads, degressive Pacejka in F_z) adds understeer that the axle-lumped DSTP "
+                   f"does not have; largest a_y held {f['full']['max_a_y_held']:.1f} vs "
+                   f"{f['dstp']['max_a_y_held']:.1f} m/s².")
+    if "dlc_80" in by and "dlc_60" in by:
+        out.append("- Transients (ISO 3888-1): a_y peak differences "
+                   f"{diffs['dlc_60']['lateral_accel']['peak']:.2f} (60 km/h) and "
+                   f"{diffs['dlc_80']['lateral_accel']['peak']:.2f} m/s² (80 km/h), lateral "
+                   f"position {diffs['dlc_60']['y']['peak']:.3f} and {diffs['dlc_80']['y']['peak']:.3f} m: "
+                   "the driver closes the loop, so the paths stay close, but the gap grows with the "
+                   "lateral acceleration (≈ 7–8 m/s² at 80 km/h).")
+    if "overtake" in by:
+        out.append(f"- Overtaking lane change at 25 m/s (a_y ≈ 1.5 m/s²): differences of "
+                   f"{diffs['overtake']['y']['peak'] * 100:.1f} cm and "
+                   f"{diffs['overtake']['lateral_accel']['peak']:.3f} m/s² — for the manoeuvres the "
+                   "environment is about, the DSTP is an excellent stand-in.")
+    if "braking_mu1" in by and "braking_mu03" in by:
+        f1 = by["braking_mu1"].figures
+        f3 = by["braking_mu03"].figures
+        out.append(f"- Braking is where the models part most: the full model without ABS locks its wheels "
+                   f"(σ = −1) and slides on the Pacejka '89 sliding friction (≈ 0.6 of the peak), "
+                   f"stopping from 100 km/h in {f1['full']['stopping_distance_m']:.0f} m vs "
+                   f"{f1['dstp']['stopping_distance_m']:.0f} m on λ_μ = 1 and "
+                   f"{f3['full']['stopping_distance_m']:.0f} m vs {f3['dstp']['stopping_distance_m']:.0f} m "
+                   "on λ_μ = 0.3; the DSTP caps its brake force at the peak grip, i.e. it behaves "
+                   "like a car with an ideal ABS.")
+    if "acceleration" in by:
+        f = by["acceleration"].figures
+        out.append(f"- Full-pedal launch: 0–100 km/h in {f['full']['t_0_100_s']:.2f} s (full) vs "
+                   f"{f['dstp']['t_0_100_s']:.2f} s (DSTP): the full model spins its front wheels at "
+                   "launch (the motor-torque step outruns the force lag and the slip passes the peak); "
+                   "the DSTP caps traction at the grip. Top speeds agree within 1 % (test suite).")
+    out.append("")
+    return out
 
 
 def run_validation(vehicle: str = "compact_ev", out: str | Path = "runs/validation", dpi: int = 80,

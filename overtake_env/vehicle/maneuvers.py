@@ -288,7 +288,7 @@ def run_braking(params: VehicleParams, road_friction: float = 1.0,
     """Full braking (pedal −1, no ABS) from ``speed_kmh`` on λ_μ = ``road_friction``."""
     vp = params.replace(road_friction=road_friction)
     speed = speed_kmh * KMH
-    duration = speed / (0.25 * 9.81 * road_friction) + 2.0
+    duration = speed / (0.5 * 9.81 * road_friction) + 3.0
     n = round(duration / dt)
     u = np.column_stack([np.zeros(n), -np.ones(n)])
     trajs = {m: simulate(m, vp, u, dt=dt, initial_speed=speed) for m in models}
