@@ -147,7 +147,7 @@ def test_overrides_from_python_and_command_line():
         "reward": {"K_overtake": 2}, "a": {"b": {"c": True}}, "name": "car", "xs": [1, 2]}
     merged = apply_overrides({"reward": {"K_overtake": 1, "K_goback": 1}}, {"reward.K_goback": 3})
     assert merged == {"reward": {"K_overtake": 1, "K_goback": 3}}
-    with pytest.raises(ConfigError, match="key.sub=value"):
+    with pytest.raises(ConfigError, match=r"key\.sub=value"):
         parse_overrides(["no_equals_sign"])
     with pytest.raises(ConfigError, match="mass"):
         load_vehicle("compact_ev", ["mass=-1"])

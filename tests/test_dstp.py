@@ -42,7 +42,7 @@ def linear_coefficients(params, V: float):
 
 @pytest.mark.parametrize("V", [10.0, 20.0, 30.0])
 def test_steady_state_yaw_gain(V):
-    Cf, Cr, K = linear_coefficients(PARAMS, V)
+    _Cf, _Cr, K = linear_coefficients(PARAMS, V)
     L = PARAMS.wheelbase
     gain = V / (L * (1 + K * V**2))  # r / δ
     delta = 0.5 / (V * gain)  # a_y = V r = 0.5 m/s²: linear range
@@ -159,7 +159,7 @@ def test_spin_out_stays_finite():
 def double_lane_change(t: float) -> tuple[float, float]:
     """Open-loop steering of a double lane change at 22 m/s (peak a_y ≈ 4 m/s²)."""
     if 1.0 <= t < 5.0:
-        return 0.03 * np.sin(np.pi * (t - 1.0) / 2.0) * (1 if t < 3 else 1), 0.1
+        return 0.03 * np.sin(np.pi * (t - 1.0) / 2.0), 0.1
     if 6.0 <= t < 8.0:
         return -0.03 * np.sin(np.pi * (t - 6.0) / 2.0), 0.1
     return 0.0, 0.1

@@ -55,7 +55,7 @@ def test_pacejka89_longitudinal():
     b = np.asarray(load_vehicle("compact_ev").pacejka_b)
     sigma = np.linspace(-1, 1, 20001)
     Fz = 4000.0
-    F, D = pacejka89_longitudinal(sigma, Fz, b, 1.0)
+    F, _D = pacejka89_longitudinal(sigma, Fz, b, 1.0)
     fz = Fz / 1000
     np.testing.assert_allclose(F, -F[::-1], atol=1e-8)
     assert np.max(F) == pytest.approx((b[1] * fz + b[2]) * fz, rel=1e-5)

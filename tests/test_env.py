@@ -1,0 +1,321 @@
+"""The Gymnasium environment: API checks, determinism, scripted events, robustness, rendering."""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import overtake_env  # noqa: F401  (registers the ids)
+from overtake_env import ConfigError
+from overtake_env.envs.core import FASTER, IDLE, LANE_LEFT, LANE_RIGHT, REWARD_TERMS
+from overtake_env.traffic import CAR, TRUCK
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+
+IDS = ["overtake/Rural-v0", "overtake/Highway-v0"]
+ACTION_TYPES = ["continuous", "discrete"]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("action_type", ACTION_TYPES)
+def test_gymnasium_and_sb3_env_checkers_pass_without_warnings(env_id, action_type):
+    from gymnasium.utils.env_checker import check_env as gym_check
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = gym.make(env_id, config={"action.type": action_type})
+        gym_check(env.unwrapped)
+        sb3_check(env.unwrapped, warn=True)
+        env.close()
+    messages = [str(w.message) for w in caught if "overtake_env" in (w.filename or "") or
+                issubclass(w.category, UserWarning)]
+    assert messages == [], messages
+
+
+def rollout(env, actions, seed):
+    obs, info = env.reset(seed=seed)
+    out = [(obs.copy(), 0.0, False, False, info)]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs.copy(), r, term, trunc, info))
+        if term or trunc:
+            break
+    return out
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_same_episode_bit_for_bit(env_id):
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.3, 1.0, size=(150, 2)).astype(np.float32)
+    a = rollout(gym.make(env_id), actions, seed=7)
+    b = rollout(gym.make(env_id), actions, seed=7)
+    c = rollout(gym.make(env_id), actions, seed=8)
+    assert len(a) == len(b)
+    for (o1, r1, t1, u1, i1), (o2, r2, t2, u2, i2) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2 and t1 == t2 and u1 == u2
+        assert i1 == i2
+    assert any(not np.array_equal(x[0], y[0]) for x, y in zip(a, c, strict=False))
+
+
+def test_unseeded_resets_follow_the_first_seed():
+    env1, env2 = gym.make("overtake/Rural-v0"), gym.make("overtake/Rural-v0")
+    env1.reset(seed=3)
+    env2.reset(seed=3)
+    o1, _ = env1.reset()
+    o2, _ = env2.reset()
+    np.testing.assert_array_equal(o1, o2)
+
+
+# ---------------------------------------------------------------------- scripted scenarios
+def isolate(env, keep: int = 0, **state):
+    """Deactivate every traffic vehicle but ``keep`` and set that one's state (s relative to ego)."""
+    sim = env.unwrapped.sim
+    tr = sim.traffic
+    tr.active[0, :] = False
+    tr.spawn_end[0, :] = 0
+    tr.active[0, keep] = True
+    tr.lane_change_time[0, keep] = -1.0
+    tr.d_dot[0, keep] = 0.0
+    for name, value in state.items():
+        if name == "s":
+            value = sim.frenet_s[0] + value
+        getattr(tr, name)[0, keep] = value
+    return sim
+
+
+def test_scripted_overtake_is_counted_once_and_earns_K_overtake_plus_K_goback():
+    K_o, K_g = 3.0, 0.5
+    env = gym.make("overtake/Rural-v0", config={
+        "action.type": "discrete", "episode.initial_speed": [20.0, 20.0],
+        "reward": {"K_overtake": K_o, "K_goback": K_g}})
+    env.reset(seed=1)
+    sim = isolate(env, s=40.0, d=-1.75, lane=0, target_lane=0, speed=14.0, desired_speed=14.0,
+                  direction=1, vehicle_class=TRUCK, length=12.0, width=2.5)
+    totals = dict.fromkeys(REWARD_TERMS, 0.0)
+    phase = "follow"
+    for _ in range(300):
+        ds = sim.traffic.s[0, 0] - sim.frenet_s[0]
+        if phase == "follow" and ds < 30.0:
+            action, phase = LANE_LEFT, "pull_out"
+        elif phase == "pull_out":
+            action, phase = FASTER, "pass"
+        elif phase == "pass" and ds < -(12.0 + 4.3) / 2 - 5.0 - 12.0:
+            action, phase = LANE_RIGHT, "return"
+        else:
+            action = IDLE
+        _, _, term, _trunc, info = env.step(action)
+        for k, v in info["rewards"].items():
+            totals[k] += v
+        assert not term, info
+        if phase == "return" and info["lane"] == 0 and info["time"] > 0 and abs(info["d"] + 1.75) < 0.3:
+            for _ in range(30):  # drive on: nothing more is counted
+                _, _, term, _, info = env.step(IDLE)
+                for k, v in info["rewards"].items():
+                    totals[k] += v
+            break
+    assert phase == "return"
+    assert info["overtakes"] == 1 and info["returns_home"] == 1
+    assert totals["overtake"] == K_o
+    assert totals["goback"] == K_g
+    assert info["time_in_oncoming"] > 1.0
+    assert len(info["pass_durations"]) == 1 and info["pass_durations"][0] > 1.0
+
+
+def test_aborted_pass_is_not_counted():
+    env = gym.make("overtake/Rural-v0", config={"action.type": "discrete",
+                                                "episode.initial_speed": [20.0, 20.0]})
+    env.reset(seed=2)
+    sim = isolate(env, s=40.0, d=-1.75, lane=0, target_lane=0, speed=14.0, desired_speed=14.0,
+                  direction=1, vehicle_class=TRUCK, length=12.0, width=2.5)
+    env.step(LANE_LEFT)
+    for _ in range(20):
+        env.step(IDLE)
+    env.step(LANE_RIGHT)  # back behind the truck
+    for _ in range(3):
+        env.step(4)  # SLOWER
+    total = 0.0
+    for _ in range(40):
+        _, _, term, _, info = env.step(IDLE)
+        total += info["rewards"]["overtake"] + info["rewards"]["goback"]
+        if term:
+            break
+    assert sim.traffic.s[0, 0] > sim.frenet_s[0]  # still behind
+    assert info["overtakes"] == 0 and info["returns_home"] == 0 and total == 0.0
+
+
+def test_head_on_collision_terminates_with_the_collision_term():
+    K_c = 7.0
+    env = gym.make("overtake/Rural-v0", config={"action.type": "discrete", "reward.K_collision": K_c,
+                                                "episode.initial_speed": [22.0, 22.0]})
+    env.reset(seed=4)
+    isolate(env, s=120.0, d=1.75, lane=1, target_lane=1, speed=22.0, desired_speed=22.0,
+            direction=-1, vehicle_class=CAR, length=4.5, width=1.8)
+    env.step(LANE_LEFT)
+    for _ in range(200):
+        _, reward, term, trunc, info = env.step(IDLE)
+        if term or trunc:
+            break
+    assert term and not trunc
+    assert info["collision"] and info["collision_kind"] == "head-on"
+    assert info["rewards"]["collision"] == -K_c
+    assert reward <= -K_c + 1.0
+
+
+def test_leaving_the_road_terminates_with_the_offroad_term():
+    env = gym.make("overtake/Rural-v0", config={"reward.K_offroad": 4.0})
+    env.reset(seed=5)
+    isolate(env, s=-200.0)  # nobody near
+    for _ in range(200):
+        _, _, term, _trunc, info = env.step(np.array([-1.0, 0.2], dtype=np.float32))
+        if term:
+            break
+    assert term and info["offroad"] and not info["collision"]
+    assert info["rewards"]["offroad"] == -4.0
+
+
+def test_truncates_at_the_configured_duration():
+    env = gym.make("overtake/Highway-v0", config={"episode.duration": 3.0, "action.type": "discrete"})
+    env.reset(seed=0)
+    isolate(env, s=-200.0)
+    steps = 0
+    while True:
+        _, _, term, trunc, info = env.step(IDLE)
+        steps += 1
+        if term or trunc:
+            break
+    assert trunc and not term and steps == 30 and info["time"] == pytest.approx(3.0)
+
+
+# ---------------------------------------------------------------------- robustness
+def random_steps(env_id, n_steps, seed, model="dstp", action_type="continuous"):
+    env = gym.make(env_id, config={"vehicle_model": model, "action.type": action_type})
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    assert env.observation_space.contains(obs)
+    for i in range(n_steps):
+        if action_type == "continuous" and i % 3 == 0:
+            action = np.array([np.sign(np.sin(i)) * 5.0, -3.0 if i % 7 else 4.0], dtype=np.float32)
+        else:
+            action = env.action_space.sample()
+        obs, reward, term, trunc, info = env.step(action)
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward), (i, obs, reward)
+        assert env.observation_space.contains(obs)
+        assert all(np.isfinite(v) for v in info["rewards"].values())
+        if term or trunc:
+            obs, _ = env.reset()
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_random_and_extreme_actions_never_give_nan_dstp(env_id):
+    random_steps(env_id, 3000, seed=11)
+    random_steps(env_id, 1000, seed=12, action_type="discrete")
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_random_actions_never_give_nan_full_model(env_id):
+    random_steps(env_id, 500, seed=13, model="full")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", IDS)
+def test_1e5_random_steps_dstp_and_1e4_full_model(env_id):
+    random_steps(env_id, 50_000, seed=21)  # 10⁵ over the two scenarios
+    random_steps(env_id, 5_000, seed=22, model="full")  # 10⁴ over the two scenarios
+
+
+def test_bad_actions_raise_clear_errors():
+    env = gym.make("overtake/Rural-v0")
+    env.reset(seed=0)
+    for bad in ([np.nan, 0.0], [0.0, np.inf]):
+        with pytest.raises(ValueError, match="finite"):
+            env.step(np.array(bad, dtype=np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(3))
+    denv = gym.make("overtake/Rural-v0", config={"action.type": "discrete"})
+    denv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"0\.\.4"):
+        denv.step(7)
+
+
+def test_out_of_range_continuous_actions_are_clipped():
+    e1 = gym.make("overtake/Rural-v0")
+    e2 = gym.make("overtake/Rural-v0")
+    e1.reset(seed=9)
+    e2.reset(seed=9)
+    for _ in range(5):
+        o1, r1, *_ = e1.step(np.array([3.0, -8.0], dtype=np.float32))
+        o2, r2, *_ = e2.step(np.array([1.0, -1.0], dtype=np.float32))
+        np.testing.assert_array_equal(o1, o2)
+        assert r1 == r2
+
+
+# ---------------------------------------------------------------------- configuration
+def test_config_from_make_and_reset_options():
+    env = gym.make("overtake/Rural-v0", config={"reward": {"K_overtake": 2.5}, "vehicle_model": "full"})
+    assert env.unwrapped.config.reward.K_overtake == 2.5
+    assert env.unwrapped.sim.model.name == "full"
+    env.reset(seed=0, options={"config": {"reward.K_goback": 4.0}})
+    assert env.unwrapped.config.reward.K_goback == 4.0 and env.unwrapped.config.reward.K_overtake == 2.5
+    with pytest.raises(ValueError, match="space"):
+        env.reset(options={"config": {"action.type": "discrete"}})
+    with pytest.raises(ConfigError, match=r"reward\.K_overtake"):
+        gym.make("overtake/Rural-v0", config={"reward": {"K_overtake": "lots"}})
+    with pytest.raises(ConfigError, match="did you mean 'reward'"):
+        gym.make("overtake/Rural-v0", config={"rewards": {}})
+    with pytest.raises(ConfigError, match="physics_frequency"):
+        gym.make("overtake/Rural-v0", config={"simulation.policy_frequency": 7})
+
+
+def test_make_with_module_prefix_for_subprocess_workers():
+    env = gym.make("overtake_env:overtake/Rural-v0")
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape
+
+
+def test_vehicle_model_swap_changes_nothing_else():
+    a = gym.make("overtake/Rural-v0")
+    b = gym.make("overtake/Rural-v0", config={"vehicle_model": "full"})
+    assert a.observation_space == b.observation_space and a.action_space == b.action_space
+    oa, _ = a.reset(seed=5)
+    ob, _ = b.reset(seed=5)
+    np.testing.assert_allclose(oa, ob, atol=1e-6)  # same start, same traffic
+    for _ in range(20):
+        oa, *_ = a.step(np.array([0.0, 0.1], dtype=np.float32))
+        ob, *_ = b.step(np.array([0.0, 0.1], dtype=np.float32))
+    # The two models agree closely on a gentle straight-line drive.
+    assert abs(oa[0] - ob[0]) < 0.02
+
+
+# ---------------------------------------------------------------------- rendering
+def test_rendered_frame_has_shape_and_content():
+    env = gym.make("overtake/Rural-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    frame = env.render()
+    assert frame.shape == (300, 800, 3) and frame.dtype == np.uint8
+    colours = np.unique(frame.reshape(-1, 3), axis=0)
+    assert len(colours) > 10
+    env.close()
+
+
+def test_record_video_wrapper(tmp_path):
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(gym.make("overtake/Rural-v0", render_mode="rgb_array",
+                               config={"episode.duration": 2.0}), str(tmp_path),
+                      episode_trigger=lambda e: True, disable_logger=True)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        done = term or trunc
+    env.close()
+    videos = list(tmp_path.glob("*.mp4"))
+    assert videos and videos[0].stat().st_size > 1000
