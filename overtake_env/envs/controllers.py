@@ -1,7 +1,8 @@
 """Lane and speed controllers of the discrete meta-actions (and of the rule-based baseline).
 
-Pure functions over (E,) arrays. They act through the same vehicle model as any agent: they only
-produce ``[steer_cmd, pedal]``, which then goes through the steering actuator and the powertrain.
+They act through the same vehicle model as any agent: they only produce ``[steer_cmd, pedal]``,
+which then goes through the steering actuator and the powertrain. Scalar numba kernels, used by the
+environment's compiled step, with numpy wrappers for agents.
 
 Lateral (cascaded, after highway-env's controller, with the physics of a real car):
 
@@ -16,43 +17,81 @@ Longitudinal: ``pedal = steady_pedal(V_target) + k_v (V_target − V)``, clipped
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from overtake_env.envs.config import ActionConfig
+from overtake_env.envs.kernels import curvature_at
 from overtake_env.vehicle.params import VehicleParams
-from overtake_env.vehicle.powertrain import steady_pedal
+from overtake_env.vehicle.powertrain import steady_pedal_p
 
-__all__ = ["lane_steering", "speed_pedal"]
+__all__ = ["controller_kernel", "lane_steering", "lane_steering_scalar", "speed_pedal",
+           "speed_pedal_scalar"]
 
 
-def lane_steering(d: np.ndarray, d_target: np.ndarray, heading_error: np.ndarray, speed: np.ndarray,
-                  curvature: np.ndarray, params: VehicleParams, cfg: ActionConfig,
-                  K: float | None = None) -> np.ndarray:
-    """Road-wheel steering command [rad] that brings the ego to the lateral offset ``d_target``.
+@njit(cache=True)
+def lane_steering_scalar(d, d_target, heading_error, speed, curvature, L, K, max_steer, tau_lat,
+                         v_lat_max, tau_psi, ay_max):
+    """Road-wheel steering command δ [rad] toward the lateral offset ``d_target`` [m].
 
-    :param d: lateral offset of the ego [m], left positive.
-    :param d_target: wanted offset (a lane centre) [m].
-    :param heading_error: ψ − ψ_road [rad].
-    :param speed: forward speed V [m/s].
-    :param curvature: road curvature κ at the ego [1/m].
-    :param params: the ego vehicle (wheelbase, understeer gradient).
-    :param cfg: controller constants (``lateral_time_constant``, ...).
-    :param K: understeer gradient [s²/m²] (computed from ``params`` if not given).
+    :param d: lateral offset of the ego [m], left positive; ``heading_error`` ψ − ψ_road [rad];
+        ``speed`` V [m/s]; ``curvature`` κ of the road [1/m]; ``L`` wheelbase [m]; ``K`` understeer
+        gradient [s²/m²]; ``max_steer`` δ_max [rad]; the constants of :class:`ActionConfig`.
     """
-    K = params.understeer_gradient if K is None else K
-    V = np.maximum(speed, 1.0)
-    L = params.wheelbase
-    v_lat = np.clip((d_target - d) / cfg.lateral_time_constant, -cfg.max_lateral_speed,
-                    cfg.max_lateral_speed)
-    psi_ref = np.arcsin(np.clip(v_lat / V, -0.5, 0.5))
-    r_ref = V * curvature + (psi_ref - heading_error) / cfg.heading_time_constant
+    V = max(speed, 1.0)
+    v_lat = min(max((d_target - d) / tau_lat, -v_lat_max), v_lat_max)
+    psi_ref = math.asin(min(max(v_lat / V, -0.5), 0.5))
+    r_ref = V * curvature + (psi_ref - heading_error) / tau_psi
     gain = 1.0 + K * V * V
-    delta = np.arctan(L * r_ref / V) * gain
-    cap = np.minimum(cfg.max_lateral_accel * L * gain / (V * V), params.max_steer)
-    return np.clip(delta, -cap, cap)
+    delta = math.atan(L * r_ref / V) * gain
+    cap = min(ay_max * L * gain / (V * V), max_steer)
+    return min(max(delta, -cap), cap)
 
 
-def speed_pedal(speed: np.ndarray, target: np.ndarray, params: VehicleParams, cfg: ActionConfig
-                ) -> np.ndarray:
-    """Pedal ∈ [−1, 1] that tracks the target speed [m/s]: feed-forward plus proportional."""
-    return np.clip(steady_pedal(params, target) + cfg.speed_gain * (target - speed), -1.0, 1.0)
+@njit(cache=True)
+def speed_pedal_scalar(speed, target, p, gain):
+    """Pedal ∈ [−1, 1] tracking ``target`` [m/s]: feed-forward plus ``gain`` × speed error."""
+    return min(max(steady_pedal_p(target, p) + gain * (target - speed), -1.0), 1.0)
+
+
+@njit(cache=True)
+def controller_kernel(x, fs, fd, fhe, d_target, v_target, seg, p, L, K, max_steer, c, commands):
+    """Commands (E, 2) of the lane and speed controllers for every environment.
+
+    ``c`` holds (τ_lat, v_lat,max, τ_ψ, a_y,max, k_v) of :class:`ActionConfig`.
+    """
+    for e in range(x.shape[0]):
+        commands[e, 0] = lane_steering_scalar(fd[e], d_target[e], fhe[e], x[e, 3], curvature_at(fs[e], seg),
+                                              L, K, max_steer, c[0], c[1], c[2], c[3])
+        commands[e, 1] = speed_pedal_scalar(x[e, 3], v_target[e], p, c[4])
+
+
+def controller_constants(cfg: ActionConfig) -> np.ndarray:
+    """The vector ``c`` of :func:`controller_kernel`."""
+    return np.array([cfg.lateral_time_constant, cfg.max_lateral_speed, cfg.heading_time_constant,
+                     cfg.max_lateral_accel, cfg.speed_gain])
+
+
+_lane_vec = np.vectorize(lane_steering_scalar, otypes=[np.float64])
+
+
+def lane_steering(d, d_target, heading_error, speed, curvature, params: VehicleParams, cfg: ActionConfig,
+                  K: float | None = None) -> np.ndarray:
+    """:func:`lane_steering_scalar` over arrays (broadcast), for agents; δ [rad]."""
+    K = params.understeer_gradient if K is None else K
+    return _lane_vec(d, d_target, heading_error, speed, curvature, params.wheelbase, K, params.max_steer,
+                     cfg.lateral_time_constant, cfg.max_lateral_speed, cfg.heading_time_constant,
+                     cfg.max_lateral_accel)
+
+
+def speed_pedal(speed, target, params: VehicleParams, cfg: ActionConfig) -> np.ndarray:
+    """:func:`speed_pedal_scalar` over arrays (broadcast), for agents; pedal ∈ [−1, 1]."""
+    p = params.to_array()
+    speed, target = np.broadcast_arrays(np.asarray(speed, dtype=np.float64),
+                                        np.asarray(target, dtype=np.float64))
+    out = np.empty(speed.shape)
+    for i in np.ndindex(speed.shape):
+        out[i] = speed_pedal_scalar(float(speed[i]), float(target[i]), p, cfg.speed_gain)
+    return out

@@ -21,21 +21,16 @@ from typing import Any
 
 import numpy as np
 
+from overtake_env.envs import kernels as kern
 from overtake_env.envs.config import EnvConfig
-from overtake_env.envs.controllers import lane_steering, speed_pedal
-from overtake_env.traffic import (
-    COLLISION_KINDS,
-    EgoState,
-    Road,
-    TrafficState,
-    ego_collision,
-    init_traffic,
-    relative_to_ego,
-    step_traffic,
-)
+from overtake_env.envs.controllers import controller_constants, controller_kernel
+from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
+from overtake_env.traffic import kernels as traffic_kernels
+from overtake_env.traffic.simulation import _cfg_array
 from overtake_env.vehicle import get_model, load_vehicle
 
-__all__ = ["EGO_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim", "StepResult"]
+__all__ = ["EGO_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim", "StepResult",
+           "reward_vector"]
 
 #: Names of the ego features of the observation, in order.
 EGO_FEATURES = ("speed", "yaw_rate", "sideslip", "lane_offset", "heading_error", "steer", "lane",
@@ -55,6 +50,30 @@ RECYCLE_JUMP = 30.0  # [m] a vehicle whose s jumps by more than this in one traf
 # Discrete meta-actions (highway-env's order).
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 META_ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
+
+
+def reward_vector(cfg: EnvConfig, road: Road) -> np.ndarray:
+    """The constants the evaluation kernel reads (order of the ``R_*`` indices of ``kernels``)."""
+    rw, ep = cfg.reward, cfg.episode
+    out = np.empty(kern.N_REWARD_PARAMS)
+    out[kern.R_K_OVERTAKE] = rw.K_overtake
+    out[kern.R_K_GOBACK] = rw.K_goback
+    out[kern.R_K_COLLISION] = rw.K_collision
+    out[kern.R_K_OFFROAD] = rw.K_offroad
+    out[kern.R_K_LOST] = rw.K_lost_control
+    out[kern.R_K_SPEED] = rw.K_speed
+    out[kern.R_K_ONCOMING] = rw.K_oncoming
+    out[kern.R_K_COMFORT] = rw.K_comfort
+    out[kern.R_ACC_TH] = rw.comfort_accel_threshold
+    out[kern.R_JERK_TH] = rw.comfort_jerk_threshold
+    out[kern.R_MARGIN] = rw.overtake_margin
+    out[kern.R_START_DIST] = rw.overtake_start_distance
+    out[kern.R_MAX_BETA] = ep.max_sideslip
+    out[kern.R_MAX_HEADING] = ep.max_heading_error
+    out[kern.R_SPEED_LIMIT] = road.speed_limit
+    out[kern.R_TTC_CAP] = TTC_CAP
+    out[kern.R_RECYCLE_JUMP] = RECYCLE_JUMP
+    return out
 
 
 @dataclass
@@ -77,31 +96,44 @@ class OvertakeSim:
 
     def __init__(self, config: EnvConfig, n_envs: int = 1) -> None:
         self.cfg = config
-        self.E = int(n_envs)
+        self.E = E = int(n_envs)
         self.params = load_vehicle(config.vehicle, config.vehicle_overrides or None)
         self.p = self.params.to_array()
         self.model = get_model(config.vehicle_model)
+        if self.model.state_names[:6] != ("x", "y", "yaw", "vx", "vy", "yaw_rate"):
+            raise ValueError(f"vehicle model {self.model.name!r}: the first six states must be "
+                             "x, y, yaw, vx, vy, yaw_rate")
+        self.steer_index = self.model.state_names.index("steer")
         self.road = Road(config.road)
+        self.seg = np.ascontiguousarray(self.road.segment_table)
         self.dt = config.physics_dt
         self.dt_traffic = 1.0 / config.simulation.traffic_frequency
         self.nsub = self.model.substeps(self.dt)
         self.K_understeer = self.params.understeer_gradient
         self.obs_dim = len(EGO_FEATURES) + len(VEHICLE_FEATURES) * config.observation.vehicles_count
         self.discrete = config.action.type == "discrete"
-        E = self.E
+        self.traffic_cfg = _cfg_array(config.traffic)
+        self.controller_c = controller_constants(config.action)
+        self.target_speeds = np.asarray(config.action.target_speeds, dtype=np.float64)
+        self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
+        self.lane_dirs = np.ascontiguousarray(self.road.lane_directions)
+        self.reward_params = reward_vector(config, self.road)
         self.x = np.zeros((E, self.model.n_states))
         self.deriv = np.zeros_like(self.x)
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(E)]
         self.traffic: TrafficState | None = None
         self.commands = np.zeros((E, 2))
         self.t = np.zeros(E)
+        self.ego = EgoState.make(0.0, 0.0, 0.0, 0.0, self.params.length, self.params.width, n_envs=E)
+        self.terms = np.zeros((E, len(REWARD_TERMS)))
+        self._obs = np.zeros((E, self.obs_dim))
         self._alloc_episode_arrays()
 
     # ------------------------------------------------------------------ state
     def _alloc_episode_arrays(self) -> None:
         E = self.E
         z = np.zeros
-        self.done = z(E, dtype=bool)
+        self.done = z(E, dtype=np.bool_)
         self.frenet_s = z(E)
         self.frenet_d = z(E)
         self.heading_error = z(E)
@@ -123,11 +155,14 @@ class OvertakeSim:
         self.peak_jerk = z(E)
         self.collision_kind = z(E, dtype=np.int64)
         self.collided_with = np.full(E, -1, dtype=np.int64)
-        self.offroad = z(E, dtype=bool)
-        self.lost_control = z(E, dtype=bool)
+        self.offroad = z(E, dtype=np.bool_)
+        self.lost_control = z(E, dtype=np.bool_)
+        self.returned_now = z(E, dtype=np.bool_)
+        self.pass_time = z(E)
         self.pass_durations: list[list[float]] = [[] for _ in range(E)]
-        self.passing = None  # (E, N) bool, set at reset
-        self.pass_lane = None
+        self.passing = z((E, 0), dtype=np.bool_)
+        self.pass_lane = z((E, 0), dtype=np.int64)
+        self.follow = z((E, 0), dtype=np.bool_)
 
     def reset(self, mask: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:
         """Start new episodes in the environments where ``mask`` is True (all by default).
@@ -141,7 +176,6 @@ class OvertakeSim:
         mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         idx = np.flatnonzero(mask)
         seeds = [None] * len(idx) if seeds is None else list(seeds)
-        n_vehicles = cfg.traffic_vehicles
         new_rows: list[TrafficState] = []
         for e, seed in zip(idx, seeds, strict=True):
             if seed is not None:
@@ -153,13 +187,13 @@ class OvertakeSim:
             d0 = float(self.road.lane_center(self.road.home_lane))
             X, Y, th = self.road.to_global(np.array([s0]), np.array([d0]))
             row = self.model.initial_state(self.params, np.array([v0]), th)
-            names = self.model.state_names
-            row[0, names.index("x")] = X[0]
-            row[0, names.index("y")] = Y[0]
+            row[0, 0] = X[0]
+            row[0, 1] = Y[0]
             self.x[e] = row[0]
-            tr = init_traffic(self.road, cfg.traffic, rng, ego_s=s0, ego_speed=v0, n_envs=1,
-                              ego_d=d0, ego_length=self.params.length, n_vehicles=n_vehicles)
-            new_rows.append(tr)
+            self.deriv[e] = 0.0
+            new_rows.append(init_traffic(self.road, cfg.traffic, rng, ego_s=s0, ego_speed=v0, n_envs=1,
+                                         ego_d=d0, ego_length=self.params.length,
+                                         n_vehicles=cfg.traffic_vehicles))
             self.t[e] = 0.0
             self.start_s[e] = s0
         if new_rows:
@@ -167,12 +201,12 @@ class OvertakeSim:
         self._reset_episode_rows(idx)
         self._project()
         self.prev_lane[idx] = self.lane[idx]
-        speed = self._signals()["vx"]
         if self.discrete:
-            ts = np.asarray(cfg.action.target_speeds)
             self.target_lane[idx] = self.lane[idx]
-            self.target_speed[idx] = np.argmin(np.abs(ts[None, :] - speed[idx, None]), axis=1)
+            speed = self.x[idx, 3]
+            self.target_speed[idx] = np.argmin(np.abs(self.target_speeds[None, :] - speed[:, None]), axis=1)
         self.commands[idx] = 0.0
+        self.terms[idx] = 0.0
         return self.observe()
 
     def _merge_traffic(self, idx: np.ndarray, rows: list[TrafficState]) -> None:
@@ -184,8 +218,8 @@ class OvertakeSim:
             raise ValueError("every environment of a batch needs the same number of vehicles: "
                              "set traffic_vehicles in the config")
         if len(idx) == self.E:
-            self.traffic = TrafficState(**{f: np.concatenate([getattr(r, f) for r in rows], axis=0)
-                                           for f in fields})
+            self.traffic = TrafficState(**{f: np.ascontiguousarray(np.concatenate(
+                [getattr(r, f) for r in rows], axis=0)) for f in fields})
         elif self.traffic is None:
             raise RuntimeError("the first reset must reset every environment")
         else:
@@ -193,21 +227,24 @@ class OvertakeSim:
                 for f in fields:
                     getattr(self.traffic, f)[e] = getattr(r, f)[0]
         N = self.traffic.n_vehicles
-        if self.passing is None or self.passing.shape != (self.E, N):
-            self.passing = np.zeros((self.E, N), dtype=bool)
+        if self.passing.shape != (self.E, N):
+            self.passing = np.zeros((self.E, N), dtype=np.bool_)
             self.pass_lane = np.zeros((self.E, N), dtype=np.int64)
-            self.follow = np.zeros((self.E, N), dtype=bool)
+            self.follow = np.zeros((self.E, N), dtype=np.bool_)
+            self._old_s = np.zeros((self.E, N))
+            self._old_active = np.zeros((self.E, N), dtype=np.bool_)
         self.passing[idx] = False
         self.pass_lane[idx] = 0
         self.follow[idx] = False
 
     def _reset_episode_rows(self, idx: np.ndarray) -> None:
         for name in ("overtakes", "returns_home", "passes_this_excursion", "time_oncoming",
-                     "time_out_of_home", "peak_ay", "peak_jerk", "prev_ay", "collision_kind"):
+                     "time_out_of_home", "peak_ay", "peak_jerk", "prev_ay", "collision_kind", "pass_time"):
             getattr(self, name)[idx] = 0
         self.done[idx] = False
         self.offroad[idx] = False
         self.lost_control[idx] = False
+        self.returned_now[idx] = False
         self.collided_with[idx] = -1
         self.excursion_start[idx] = -1.0
         self.min_ttc[idx] = TTC_CAP
@@ -219,24 +256,17 @@ class OvertakeSim:
         return self.model.signals_fn(self.x, self.deriv, self.params)
 
     def _project(self) -> None:
-        sig = self._signals()
-        s, d, he = self.road.to_frenet(sig["x"], sig["y"], sig["yaw"])
-        self.frenet_s[:] = s
-        self.frenet_d[:] = d
-        self.heading_error[:] = he
-        self.lane[:] = self.road.lane_index(d)
-
-    def _ego(self, sig: dict[str, np.ndarray]) -> EgoState:
-        return EgoState.make(self.frenet_s, self.frenet_d, sig["speed"],
-                             self.heading_error + sig["sideslip"], self.params.length,
-                             self.params.width, n_envs=self.E)
+        eg = self.ego
+        kern.project_kernel(self.x, self.seg, self.road.n_lanes, self.road.lane_width, self.params.length,
+                         self.params.width, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
+                         eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width)
 
     def action_commands(self, actions: np.ndarray) -> None:
         """Turn the agents' actions (E, 2) floats or (E,) ints into commands / controller targets."""
         cfg = self.cfg.action
         if self.discrete:
             a = np.asarray(actions).reshape(self.E)
-            n_lanes = self.road.lanes_forward + self.road.lanes_oncoming
+            n_lanes = self.road.n_lanes
             self.target_lane = np.where(a == LANE_LEFT, np.minimum(self.target_lane + 1, n_lanes - 1),
                                         self.target_lane)
             self.target_lane = np.where(a == LANE_RIGHT, np.maximum(self.target_lane - 1, 0),
@@ -251,174 +281,75 @@ class OvertakeSim:
             self.commands[:, 0] = np.clip(a[:, 0], -1.0, 1.0) * cfg.steer_scale
             self.commands[:, 1] = np.clip(a[:, 1], -1.0, 1.0)
 
-    def _controller_commands(self, sig: dict[str, np.ndarray]) -> None:
-        cfg = self.cfg.action
-        d_target = self.road.lane_center(self.target_lane)
-        kappa = self.road.curvature(self.frenet_s)
-        self.commands[:, 0] = lane_steering(self.frenet_d, d_target, self.heading_error, sig["vx"], kappa,
-                                            self.params, cfg, self.K_understeer)
-        target = np.asarray(cfg.target_speeds)[self.target_speed]
-        self.commands[:, 1] = speed_pedal(sig["vx"], target, self.params, cfg)
+    def _controller_commands(self) -> None:
+        controller_kernel(self.x, self.frenet_s, self.frenet_d, self.heading_error,
+                          self.lane_centers[self.target_lane], self.target_speeds[self.target_speed],
+                          self.seg, self.p, self.params.wheelbase, self.K_understeer, self.params.max_steer,
+                          self.controller_c, self.commands)
 
     # ------------------------------------------------------------------ step
     def step(self, actions: np.ndarray) -> StepResult:
         """One policy step of every environment."""
         cfg = self.cfg
-        rw = cfg.reward
-        E = self.E
-        terms = {name: np.zeros(E) for name in REWARD_TERMS}
+        tr = self.traffic
+        eg = self.ego
         alive = ~self.done
+        self.terms[:] = 0.0
+        self.returned_now[:] = False
         self.action_commands(actions)
         per_traffic = cfg.physics_per_traffic
-        v_lim = self.road.speed_limit
-        oncoming_lanes = np.asarray(self.road.oncoming_lanes, dtype=np.int64)
-        sig = self._signals()
-        for k in range(cfg.physics_per_policy):
-            if self.discrete and k % per_traffic == 0:
-                self._controller_commands(sig)
-            self.model.step(self.x, self.commands, self.p, self.dt, self.nsub, self.deriv)
-            if (k + 1) % per_traffic:
-                continue
-            # ---- traffic-rate evaluation
-            sig = self._signals()
+        n_traffic = cfg.physics_per_policy // per_traffic
+        # One generator per environment: a batch draws exactly what each environment alone would.
+        spawns = cfg.traffic.max_spawns_per_step
+        shape = (n_traffic, spawns, traffic_kernels.N_SPAWN_UNIFORMS)
+        uniforms = np.stack([rng.random(shape) for rng in self.rngs], axis=1)
+        for k in range(n_traffic):
+            if self.discrete:
+                self._controller_commands()
+            for _ in range(per_traffic):
+                self.model.step(self.x, self.commands, self.p, self.dt, self.nsub, self.deriv)
             self._project()
-            ego = self._ego(sig)
-            old_s = self.traffic.s.copy()
-            old_active = self.traffic.active.copy()
-            for e in range(E):
-                # One generator per environment: batched and single runs draw the same numbers.
-                row = TrafficState(**{f: getattr(self.traffic, f)[e:e + 1]
-                                      for f in TrafficState.__dataclass_fields__})
-                ego_e = EgoState(*(getattr(ego, f)[e:e + 1] for f in EgoState.__dataclass_fields__))
-                step_traffic(row, self.road, cfg.traffic, ego_e, self.dt_traffic, self.rngs[e], inplace=True)
-            recycled = (np.abs(self.traffic.s - old_s) > RECYCLE_JUMP) | (self.traffic.active != old_active)
-            ego = self._ego(sig)
-            live = alive & ~self.done
-            dt = self.dt_traffic
-            self.t += dt
-            # Collisions, road departure, loss of control.
-            hit, kind = ego_collision(self.traffic, ego)
-            collided = live & (hit >= 0)
-            offroad = live & ~self.road.on_paved_road(self.frenet_d, 0.0)
-            lost = live & ((np.abs(sig["sideslip"]) > cfg.episode.max_sideslip)
-                           | (np.abs(self.heading_error) > cfg.episode.max_heading_error))
-            self.collided_with = np.where(collided, hit, self.collided_with)
-            self.collision_kind = np.where(collided, kind, self.collision_kind)
-            self.offroad |= offroad & ~collided
-            self.lost_control |= lost & ~collided & ~offroad
-            terms["collision"] -= rw.K_collision * collided
-            terms["offroad"] -= rw.K_offroad * (offroad & ~collided)
-            terms["lost_control"] -= rw.K_lost_control * (lost & ~collided & ~offroad)
-            # Per-second terms.
-            in_oncoming = np.isin(self.lane, oncoming_lanes)
-            speed_track = np.clip(1.0 - np.abs(sig["vx"] - v_lim) / v_lim, 0.0, 1.0)
-            ay = sig["lateral_accel"]
-            jerk = (ay - self.prev_ay) / dt
-            self.prev_ay = ay.copy()
-            comfort = (np.maximum(np.abs(ay) - rw.comfort_accel_threshold, 0) / rw.comfort_accel_threshold
-                       + np.maximum(np.abs(jerk) - rw.comfort_jerk_threshold, 0) / rw.comfort_jerk_threshold)
-            terms["speed"] += live * rw.K_speed * speed_track * dt
-            terms["oncoming"] -= live * rw.K_oncoming * in_oncoming * dt
-            terms["comfort"] -= live * rw.K_comfort * comfort * dt
-            self.time_oncoming += live * in_oncoming * dt
-            self.time_out_of_home += live * (self.lane != self.road.home_lane) * dt
-            self.peak_ay = np.where(live, np.maximum(self.peak_ay, np.abs(ay)), self.peak_ay)
-            self.peak_jerk = np.where(live, np.maximum(self.peak_jerk, np.abs(jerk)), self.peak_jerk)
-            self._update_ttc(ego, live)
-            passed, returned = self._update_overtakes(ego, recycled, live)
-            terms["overtake"] += rw.K_overtake * passed
-            terms["goback"] += rw.K_goback * returned
-            self.done |= collided | offroad | lost
-        reward = np.zeros(E)
-        for v in terms.values():
-            reward += v
+            self._old_s[:] = tr.s
+            self._old_active[:] = tr.active
+            traffic_kernels.step_kernel(
+                tr.s, tr.d, tr.speed, tr.direction, tr.lane, tr.target_lane, tr.lane_change_time,
+                tr.lane_change_from, tr.d_dot, tr.cooldown, tr.vehicle_class, tr.length, tr.width,
+                tr.desired_speed, tr.delta, tr.time_headway, tr.acceleration, tr.active, tr.spawn_end,
+                eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width, self.lane_centers, self.lane_dirs,
+                float(self.road.lane_width), self.traffic_cfg, uniforms[k], float(self.dt_traffic))
+            kern.evaluate_kernel(
+                self.x, self.deriv, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
+                eg.length, eg.width, eg.speed, eg.heading,
+                tr.s, tr.d, tr.speed, tr.direction, tr.lane, tr.length, tr.width, tr.d_dot, tr.active,
+                self._old_s, self._old_active, self.follow, self.passing, self.pass_lane,
+                self.done, self.prev_lane, self.prev_ay, self.t, self.overtakes, self.returns_home,
+                self.passes_this_excursion, self.excursion_start, self.time_oncoming, self.time_out_of_home,
+                self.min_ttc, self.peak_ay, self.peak_jerk, self.collision_kind, self.collided_with,
+                self.offroad, self.lost_control, self.returned_now, self.pass_time, self.terms,
+                self.reward_params, float(self.dt_traffic), float(self.road.half_width),
+                int(self.road.lanes_forward), int(self.road.home_lane))
+            for e in np.flatnonzero(self.returned_now):
+                self.pass_durations[e].append(float(self.pass_time[e]))
+                self.returned_now[e] = False
+        reward = self.terms.sum(axis=1)
         terminated = self.done & alive
-        truncated = ~self.done & (self.t >= cfg.episode.duration - 1e-9)
-        return StepResult(self.observe(), reward, terminated, truncated & alive, terms)
-
-    def _update_ttc(self, ego: EgoState, live: np.ndarray) -> None:
-        rel = relative_to_ego(self.traffic, ego)
-        overlap = rel.active & (np.abs(rel.dd) < 0.5 * (ego.width[:, None] + rel.width))
-        gap = np.abs(rel.ds) - 0.5 * (ego.length[:, None] + rel.length)
-        closing = np.where(rel.ds > 0, -rel.dv, rel.dv)
-        ok = overlap & (closing > 0.1) & (gap > 0)
-        ttc = np.where(ok, gap / np.where(ok, closing, 1.0), TTC_CAP)
-        nearest = ttc.min(axis=1, initial=TTC_CAP)
-        self.min_ttc = np.where(live, np.minimum(self.min_ttc, nearest), self.min_ttc)
-
-    def _update_overtakes(self, ego: EgoState, recycled: np.ndarray, live: np.ndarray
-                          ) -> tuple[np.ndarray, np.ndarray]:
-        """Overtake events (``overtaking-task.md``): returns (vehicles passed (E,), returned home (E,))."""
-        rw = self.cfg.reward
-        tr = self.traffic
-        ego_lane = self.lane[:, None]
-        same_dir = (tr.direction > 0) & tr.active & ~recycled
-        ds = tr.s - ego.s[:, None]  # > 0: vehicle ahead
-        in_its_lane = ego_lane == tr.lane
-        behind = (ds > 0) & (ds < rw.overtake_start_distance)
-        # Start: the ego was following j in j's lane and has left it, j still ahead.
-        start = self.follow & ~in_its_lane & (ds > 0) & same_dir & ~self.passing
-        self.passing = (self.passing | start) & same_dir
-        self.pass_lane = np.where(start, ego_lane, np.where(self.passing,
-                                                            np.maximum(self.pass_lane, ego_lane), 0))
-        # Abort: back in j's lane while still behind it.
-        self.passing &= ~(in_its_lane & (ds > 0))
-        # Complete: rear bumper ahead of j's front bumper by the margin, in a lane right of the pass lane.
-        ahead = (-ds - 0.5 * (ego.length[:, None] + tr.length)) > rw.overtake_margin
-        done = self.passing & ahead & (ego_lane < self.pass_lane) & live[:, None]
-        self.passing &= ~done
-        self.follow = behind & in_its_lane & same_dir
-        n_passed = done.sum(axis=1)
-        self.overtakes += n_passed
-        self.passes_this_excursion += n_passed
-        # Going back: returning to the home lane after at least one pass in this excursion.
-        home = self.road.home_lane
-        left_home = (self.prev_lane == home) & (self.lane != home)
-        self.excursion_start = np.where(left_home, self.t, self.excursion_start)
-        back = live & (self.prev_lane != home) & (self.lane == home)
-        returned = back & (self.passes_this_excursion > 0)
-        for e in np.flatnonzero(returned):
-            self.pass_durations[e].append(float(self.t[e] - max(self.excursion_start[e], 0.0)))
-        self.returns_home += returned
-        self.passes_this_excursion = np.where(back, 0, self.passes_this_excursion)
-        self.prev_lane = self.lane.copy()
-        return n_passed.astype(np.float64), returned
+        truncated = alive & ~self.done & (self.t >= cfg.episode.duration - 1e-9)
+        terms = {name: self.terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
+        return StepResult(self.observe(), reward, terminated, truncated, terms)
 
     # ------------------------------------------------------------------ observation
     def observe(self) -> np.ndarray:
         """(E, obs_dim) float32 in [-1, 1]; features documented in :class:`OvertakeEnv`."""
         cfg = self.cfg.observation
-        sig = self._signals()
+        tr = self.traffic
         road = self.road
-        E, K = self.E, cfg.vehicles_count
-        obs = np.zeros((E, self.obs_dim))
-        lane_c = road.lane_center(self.lane)
-        obs[:, 0] = sig["vx"] / cfg.speed_scale
-        obs[:, 1] = sig["yaw_rate"] / YAW_RATE_SCALE
-        obs[:, 2] = sig["sideslip"] / self.cfg.episode.max_sideslip
-        obs[:, 3] = (self.frenet_d - lane_c) / (0.5 * road.lane_width)
-        obs[:, 4] = self.heading_error / HEADING_SCALE
-        obs[:, 5] = sig["steer"] / self.params.max_steer
-        obs[:, 6] = self.lane / max(road.n_lanes - 1, 1)
-        obs[:, 7] = self.frenet_d / road.half_width
-        if self.traffic is not None and self.traffic.n_vehicles:
-            rel = relative_to_ego(self.traffic, self._ego(sig))
-            dist = np.where(rel.active & (np.abs(rel.ds) <= cfg.longitudinal_range), np.abs(rel.ds), np.inf)
-            order = np.argsort(dist, axis=1, kind="stable")[:, :K]
-            rows = np.arange(E)[:, None]
-            present = np.isfinite(dist[rows, order])
-            feats = np.stack([
-                present.astype(np.float64),
-                rel.ds[rows, order] / cfg.longitudinal_range,
-                rel.dd[rows, order] / cfg.lateral_scale,
-                rel.dv[rows, order] / cfg.speed_scale,
-                rel.length[rows, order] / LENGTH_SCALE,
-                rel.oncoming[rows, order].astype(np.float64),
-            ], axis=-1) * present[..., None]
-            k = feats.shape[1]
-            obs[:, len(EGO_FEATURES):len(EGO_FEATURES) + k * len(VEHICLE_FEATURES)] = feats.reshape(E, -1)
-        np.clip(obs, -1.0, 1.0, out=obs)
-        return np.nan_to_num(obs, nan=0.0, posinf=1.0, neginf=-1.0).astype(np.float32)
+        kern.observe_kernel(self.x, self.steer_index, self.frenet_s, self.frenet_d, self.heading_error,
+                         self.lane, self.ego.speed, self.ego.heading, tr.s, tr.d, tr.speed, tr.direction,
+                         tr.length, tr.active, cfg.vehicles_count, cfg.longitudinal_range,
+                         cfg.lateral_scale, cfg.speed_scale, self.cfg.episode.max_sideslip,
+                         self.params.max_steer, road.lane_width, road.n_lanes, road.half_width,
+                         self.lane_centers, self._obs)
+        return self._obs.astype(np.float32)
 
     # ------------------------------------------------------------------ info
     def info(self, e: int) -> dict[str, Any]:

@@ -81,6 +81,10 @@ def load_road_config(data: Mapping[str, Any] | None, source: str = "<dict>") -> 
     return build(RoadConfig, data, source=source, prefix="road")
 
 
+#: Length of the straight continuation added after (before) a road that ends (starts) with an arc [m].
+EXTENSION = 100_000.0
+
+
 def _wrap(angle: np.ndarray) -> np.ndarray:
     """Wrap to [−π, π) [rad]."""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
@@ -122,9 +126,28 @@ class Road:
         for i in range(n):
             x0[i], y0[i], th0[i] = x, y, th
             x, y, th = self._advance(x, y, th, lengths[i], kappas[i])
+        self.length = float(lengths.sum())
+        # The line continues straight before s = 0 and after the end. When an end segment is an
+        # arc, that straight continuation is an explicit segment of its own, so that a point on it
+        # is never projected onto the arc's full circle.
+        if kappas[-1] != 0.0:
+            xe, ye, the = self._advance(x0[-1], y0[-1], th0[-1], lengths[-1], kappas[-1])
+            s0, lengths, kappas = (np.append(s0, self.length), np.append(lengths, EXTENSION),
+                                   np.append(kappas, 0.0))
+            x0, y0, th0 = np.append(x0, xe), np.append(y0, ye), np.append(th0, the)
+        if kappas[0] != 0.0:
+            xb, yb, thb = x0[0] - EXTENSION * math.cos(th0[0]), y0[0] - EXTENSION * math.sin(th0[0]), th0[0]
+            s0, lengths, kappas = (np.insert(s0, 0, -EXTENSION), np.insert(lengths, 0, EXTENSION),
+                                   np.insert(kappas, 0, 0.0))
+            x0, y0, th0 = np.insert(x0, 0, xb), np.insert(y0, 0, yb), np.insert(th0, 0, thb)
         self._s0, self._len, self._kappa = s0, lengths, kappas
         self._x0, self._y0, self._th0 = x0, y0, th0
-        self.length = float(lengths.sum())
+
+    @property
+    def segment_table(self) -> np.ndarray:
+        """(6, n) table of the reference-line segments, rows s0 [m], length [m], κ [1/m], X0 [m],
+        Y0 [m], θ0 [rad] (read by the compiled kernels of the environment)."""
+        return np.vstack([self._s0, self._len, self._kappa, self._x0, self._y0, self._th0])
 
     @staticmethod
     def _advance(x: float, y: float, th: float, u: float, kappa: float) -> tuple[float, float, float]:

@@ -319,7 +319,8 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator, ego_s
 
 
 def step_traffic(state: TrafficState, road: Road, cfg: TrafficConfig, ego: EgoState, dt: float,
-                 rng: np.random.Generator, inplace: bool = False) -> TrafficState:
+                 rng: np.random.Generator | None, inplace: bool = False,
+                 uniforms: np.ndarray | None = None) -> TrafficState:
     """Advance the traffic of every environment by dt.
 
     IDM accelerations (leader per lane by sorting), MOBIL lane changes (keep-right bias, b_safe),
@@ -334,10 +335,16 @@ def step_traffic(state: TrafficState, road: Road, cfg: TrafficConfig, ego: EgoSt
     :param dt: time step [s].
     :param rng: seeded generator; each call draws E × ``max_spawns_per_step`` × 6 uniforms.
     :param inplace: update ``state``'s arrays instead of copying them first (faster).
+    :param uniforms: (E, ``max_spawns_per_step``, ``N_SPAWN_UNIFORMS``) numbers in [0, 1) to use
+        instead of drawing from ``rng`` (a batch of environments with one generator each draws its
+        own rows).
     :return: traffic at t + dt (``state`` itself when ``inplace``).
     """
     new = state if inplace else state.copy()
-    uniforms = rng.random((new.n_envs, cfg.max_spawns_per_step, kernels.N_SPAWN_UNIFORMS))
+    if uniforms is None:
+        if rng is None:
+            raise ValueError("step_traffic needs `rng` or `uniforms`")
+        uniforms = rng.random((new.n_envs, cfg.max_spawns_per_step, kernels.N_SPAWN_UNIFORMS))
     kernels.step_kernel(
         new.s, new.d, new.speed, new.direction, new.lane, new.target_lane, new.lane_change_time,
         new.lane_change_from, new.d_dot, new.cooldown, new.vehicle_class, new.length, new.width,

@@ -17,8 +17,8 @@ from numba import njit
 
 from overtake_env.vehicle.params import GRAVITY, P
 
-__all__ = ["brake_torque_total", "drive_force_dstp", "driving_resistance", "motor_torque", "steady_pedal",
-           "steer_rate"]
+__all__ = ["brake_torque_total", "drive_force_dstp", "driving_resistance", "driving_resistance_p",
+           "motor_torque", "steady_pedal", "steady_pedal_p", "steer_rate"]
 
 CUTOFF_BAND = 0.05  # share of motor_max_speed over which the torque tapers to 0
 
@@ -64,21 +64,37 @@ def steer_rate(delta, steer_cmd, interval, p):
 
 
 
+
+@njit(cache=True)
+def driving_resistance_p(V, p):
+    """F_aero + F_roll = ½ ρ C_x A_f V² + m g (f0 + f2 V²) [N] at speed V [m/s] (parameter vector)."""
+    return 0.5 * p[P.AIR_DENSITY] * p[P.DRAG_AREA] * V * V + p[P.MASS] * GRAVITY * (
+        p[P.ROLLING_F0] + p[P.ROLLING_F2] * V * V)
+
+
+@njit(cache=True)
+def steady_pedal_p(V, p):
+    """Pedal whose DSTP traction balances the driving resistance at V [m/s] (> 1: not holdable).
+
+    Feed-forward of the speed controllers (the motor cut-off taper is left out).
+    """
+    V = max(V, 0.0)
+    omega = p[P.GEAR_RATIO] * V / p[P.WHEEL_RADIUS]
+    omega_base = p[P.MOTOR_MAX_POWER] / p[P.MOTOR_MAX_TORQUE]
+    torque = min(p[P.MOTOR_MAX_TORQUE], p[P.MOTOR_MAX_POWER] / max(omega, omega_base))
+    full = p[P.DRIVELINE_EFFICIENCY] * p[P.GEAR_RATIO] * torque / p[P.WHEEL_RADIUS]
+    return driving_resistance_p(V, p) / full
+
+
+_resistance_vec = np.vectorize(driving_resistance_p, excluded={1}, otypes=[np.float64])
+_steady_vec = np.vectorize(steady_pedal_p, excluded={1}, otypes=[np.float64])
+
+
 def driving_resistance(params, V):
-    """F_aero + F_roll = ½ ρ C_x A_f V² + m g (f0 + f2 V²) [N] at speed V [m/s] (numpy, broadcasts)."""
-    V = np.asarray(V, dtype=np.float64)
-    return 0.5 * params.air_density * params.drag_area * V * V + params.mass * GRAVITY * (
-        params.rolling_f0 + params.rolling_f2 * V * V)
+    """:func:`driving_resistance_p` for a :class:`VehicleParams` and any array of speeds [m/s]."""
+    return _resistance_vec(np.asarray(V, dtype=np.float64), params.to_array())
 
 
 def steady_pedal(params, V):
-    """Pedal whose DSTP traction force balances the driving resistance at speed V [m/s] (numpy).
-
-    Feed-forward of the speed controllers; > 1 means the speed cannot be held.
-    """
-    V = np.maximum(np.asarray(V, dtype=np.float64), 0.0)
-    omega = params.gear_ratio * V / params.wheel_radius
-    torque = np.minimum(params.motor_max_torque,
-                        params.motor_max_power / np.maximum(omega, params.motor_base_speed))
-    full = params.driveline_efficiency * params.gear_ratio * torque / params.wheel_radius
-    return driving_resistance(params, V) / full
+    """:func:`steady_pedal_p` for a :class:`VehicleParams` and any array of speeds [m/s]."""
+    return _steady_vec(np.asarray(V, dtype=np.float64), params.to_array())

@@ -1,0 +1,75 @@
+"""The compiled environment kernels agree with the reference numpy implementations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from overtake_env.envs import kernels
+from overtake_env.traffic import EgoState, Road, RoadConfig, ego_collision, init_traffic, load_scenario
+
+
+@pytest.fixture(scope="module")
+def curved_road() -> Road:
+    return Road(RoadConfig(segment_lengths=(300.0, 400.0, 300.0, 500.0),
+                           segment_curvatures=(0.0, 1 / 250.0, 0.0, -1 / 180.0)))
+
+
+def test_frenet_point_matches_road_to_frenet(curved_road):
+    rng = np.random.default_rng(0)
+    seg = curved_road.segment_table
+    s = rng.uniform(-100.0, curved_road.length + 100.0, 2000)
+    d = rng.uniform(-4.0, 4.0, 2000)
+    X, Y, th = curved_road.to_global(s, d)
+    yaw = th + rng.uniform(-0.5, 0.5, 2000)
+    s_ref, d_ref, he_ref = curved_road.to_frenet(X, Y, yaw)
+    for i in range(len(s)):
+        sk, dk, hk = kernels.frenet_point(X[i], Y[i], yaw[i], seg)
+        assert sk == pytest.approx(s_ref[i], abs=1e-9)
+        assert dk == pytest.approx(d_ref[i], abs=1e-9)
+        assert hk == pytest.approx(he_ref[i], abs=1e-9)
+        assert sk == pytest.approx(s[i], abs=1e-6) and dk == pytest.approx(d[i], abs=1e-6)
+        Xk, Yk, _ = kernels.to_global_point(s[i], d[i], seg)
+        assert (Xk, Yk) == (pytest.approx(X[i], abs=1e-9), pytest.approx(Y[i], abs=1e-9))
+
+
+def test_collision_kernel_matches_reference_ego_collision():
+    road_cfg, traffic_cfg = load_scenario("rural")
+    road = Road(road_cfg)
+    rng = np.random.default_rng(1)
+    hits = 0
+    for trial in range(300):
+        tr = init_traffic(road, traffic_cfg, np.random.default_rng(trial), ego_s=300.0, ego_speed=20.0)
+        N = tr.n_vehicles
+        # Scatter the vehicles close to the ego so that many overlap.
+        tr.s[0] = 300.0 + rng.uniform(-15, 15, N)
+        tr.d[0] = rng.uniform(-3, 3, N)
+        tr.d_dot[0] = rng.uniform(-1, 1, N)
+        ego = EgoState.make(300.0, rng.uniform(-2, 2), 20.0, rng.uniform(-0.4, 0.4), 4.3, 1.8)
+        j_ref, kind_ref = ego_collision(tr, ego)
+        # One evaluation step of the kernel on the same scene.
+        E = 1
+        z = np.zeros
+        x = z((1, 7))
+        x[0, 3] = 20.0
+        done = z(E, dtype=np.bool_)
+        collision_kind = z(E, dtype=np.int64)
+        collided_with = np.full(E, -1, dtype=np.int64)
+        rp = np.ones(kernels.N_REWARD_PARAMS)
+        rp[kernels.R_MAX_BETA] = rp[kernels.R_MAX_HEADING] = 10.0
+        rp[kernels.R_SPEED_LIMIT] = 25.0
+        rp[kernels.R_TTC_CAP] = 100.0
+        rp[kernels.R_RECYCLE_JUMP] = 30.0
+        kernels.evaluate_kernel(
+            x, z((1, 7)), ego.s, ego.d, ego.heading, z(E, dtype=np.int64), ego.length, ego.width,
+            ego.speed, ego.heading, tr.s, tr.d, tr.speed, tr.direction, tr.lane, tr.length, tr.width,
+            tr.d_dot, tr.active, tr.s.copy(), tr.active.copy(), z((1, N), dtype=np.bool_),
+            z((1, N), dtype=np.bool_), z((1, N), dtype=np.int64), done, z(E, dtype=np.int64), z(E), z(E),
+            z(E, dtype=np.int64), z(E, dtype=np.int64), z(E, dtype=np.int64), np.full(E, -1.0), z(E), z(E),
+            np.full(E, 100.0), z(E), z(E), collision_kind, collided_with, z(E, dtype=np.bool_),
+            z(E, dtype=np.bool_), z(E, dtype=np.bool_), z(E), z((1, 8)), rp, 0.05, 4.0, 1, 0)
+        assert collided_with[0] == j_ref[0], trial
+        assert collision_kind[0] == kind_ref[0], trial
+        assert done[0] == (j_ref[0] >= 0)
+        hits += j_ref[0] >= 0
+    assert 50 < hits < 290  # both outcomes well represented
