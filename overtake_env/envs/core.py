@@ -16,7 +16,7 @@ its next step) but collects no further reward.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -84,7 +84,8 @@ class StepResult:
     reward: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
-    terms: dict[str, np.ndarray] = field(default_factory=dict)
+    #: (E, 8) reward terms of the step, columns in the order of ``REWARD_TERMS`` (a view: copy to keep)
+    terms: np.ndarray
 
 
 class OvertakeSim:
@@ -261,6 +262,11 @@ class OvertakeSim:
                          self.params.width, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
                          eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width)
 
+    def set_commands(self, e: int, steer: float, pedal: float) -> None:
+        """Continuous action of environment ``e`` (already finite): clipped, scaled commands."""
+        self.commands[e, 0] = min(max(steer, -1.0), 1.0) * self.cfg.action.steer_scale
+        self.commands[e, 1] = min(max(pedal, -1.0), 1.0)
+
     def action_commands(self, actions: np.ndarray) -> None:
         """Turn the agents' actions (E, 2) floats or (E,) ints into commands / controller targets."""
         cfg = self.cfg.action
@@ -295,32 +301,29 @@ class OvertakeSim:
         eg = self.ego
         alive = ~self.done
         self.terms[:] = 0.0
-        self.returned_now[:] = False
-        self.action_commands(actions)
+        if actions is not None:
+            self.action_commands(actions)
         per_traffic = cfg.physics_per_traffic
         n_traffic = cfg.physics_per_policy // per_traffic
         # One generator per environment: a batch draws exactly what each environment alone would.
         spawns = cfg.traffic.max_spawns_per_step
         shape = (n_traffic, spawns, traffic_kernels.N_SPAWN_UNIFORMS)
-        uniforms = np.stack([rng.random(shape) for rng in self.rngs], axis=1)
+        if self.E == 1:
+            uniforms = self.rngs[0].random(shape)[:, None]
+        else:
+            uniforms = np.stack([rng.random(shape) for rng in self.rngs], axis=1)
         for k in range(n_traffic):
             if self.discrete:
                 self._controller_commands()
-            for _ in range(per_traffic):
-                self.model.step(self.x, self.commands, self.p, self.dt, self.nsub, self.deriv)
-            self._project()
-            self._old_s[:] = tr.s
-            self._old_active[:] = tr.active
-            traffic_kernels.step_kernel(
+            self.model.step_many(self.x, self.commands, self.p, self.dt, per_traffic, self.deriv, self.nsub)
+            n_returned = kern.interval_kernel(
+                self.x, self.deriv, self.seg, self.road.n_lanes, float(self.road.lane_width),
+                self.params.length, self.params.width, self.frenet_s, self.frenet_d, self.heading_error,
+                self.lane, eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width,
                 tr.s, tr.d, tr.speed, tr.direction, tr.lane, tr.target_lane, tr.lane_change_time,
                 tr.lane_change_from, tr.d_dot, tr.cooldown, tr.vehicle_class, tr.length, tr.width,
                 tr.desired_speed, tr.delta, tr.time_headway, tr.acceleration, tr.active, tr.spawn_end,
-                eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width, self.lane_centers, self.lane_dirs,
-                float(self.road.lane_width), self.traffic_cfg, uniforms[k], float(self.dt_traffic))
-            kern.evaluate_kernel(
-                self.x, self.deriv, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
-                eg.length, eg.width, eg.speed, eg.heading,
-                tr.s, tr.d, tr.speed, tr.direction, tr.lane, tr.length, tr.width, tr.d_dot, tr.active,
+                self.lane_centers, self.lane_dirs, self.traffic_cfg, uniforms[k],
                 self._old_s, self._old_active, self.follow, self.passing, self.pass_lane,
                 self.done, self.prev_lane, self.prev_ay, self.t, self.overtakes, self.returns_home,
                 self.passes_this_excursion, self.excursion_start, self.time_oncoming, self.time_out_of_home,
@@ -328,14 +331,14 @@ class OvertakeSim:
                 self.offroad, self.lost_control, self.returned_now, self.pass_time, self.terms,
                 self.reward_params, float(self.dt_traffic), float(self.road.half_width),
                 int(self.road.lanes_forward), int(self.road.home_lane))
-            for e in np.flatnonzero(self.returned_now):
-                self.pass_durations[e].append(float(self.pass_time[e]))
-                self.returned_now[e] = False
+            if n_returned:
+                for e in np.flatnonzero(self.returned_now):
+                    self.pass_durations[e].append(float(self.pass_time[e]))
+                    self.returned_now[e] = False
         reward = self.terms.sum(axis=1)
         terminated = self.done & alive
         truncated = alive & ~self.done & (self.t >= cfg.episode.duration - 1e-9)
-        terms = {name: self.terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
-        return StepResult(self.observe(), reward, terminated, truncated, terms)
+        return StepResult(self.observe(), reward, terminated, truncated, self.terms)
 
     # ------------------------------------------------------------------ observation
     def observe(self) -> np.ndarray:
@@ -354,7 +357,7 @@ class OvertakeSim:
     # ------------------------------------------------------------------ info
     def info(self, e: int) -> dict[str, Any]:
         """What evaluation needs about environment ``e`` (cumulative over the episode)."""
-        sig = self._signals()
+        u, v, r = self.x[e, 3], self.x[e, 4], self.x[e, 5]
         kind = int(self.collision_kind[e])
         return {
             "time": float(self.t[e]),
@@ -368,11 +371,11 @@ class OvertakeSim:
             "time_out_of_home": float(self.time_out_of_home[e]),
             "distance": float(self.frenet_s[e] - self.start_s[e]),
             "min_ttc": float(self.min_ttc[e]),
-            "speed": float(sig["speed"][e]),
+            "speed": math.hypot(u, v),
             "lane": int(self.lane[e]),
             "s": float(self.frenet_s[e]),
             "d": float(self.frenet_d[e]),
-            "lateral_accel": float(sig["lateral_accel"][e]),
+            "lateral_accel": float(self.deriv[e, 4] + r * u),
             "peak_lateral_accel": float(self.peak_ay[e]),
             "peak_jerk": float(self.peak_jerk[e]),
             "pass_durations": list(self.pass_durations[e]),

@@ -23,8 +23,10 @@ import numpy as np
 from numba import njit
 
 from overtake_env.traffic.collision import HEAD_ON, REAR_END, SIDE
+from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
 
-__all__ = ["evaluate_kernel", "frenet_point", "observe_kernel", "project_kernel", "to_global_point"]
+__all__ = ["evaluate_kernel", "frenet_point", "interval_kernel", "observe_kernel", "project_kernel",
+           "to_global_point"]
 
 TWO_PI = 2.0 * math.pi
 # Reward term columns (order of core.REWARD_TERMS).
@@ -199,9 +201,11 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
     control, the per-second reward terms, time-to-collision and the overtake and go-back events of
     ``overtaking-task.md``; termination latches in ``done``. ``terms`` (E, 8) accumulates the reward
     terms of the policy step; ``returned_now`` / ``pass_time`` flag a return home and its duration.
+    Returns the number of environments that returned home in this interval.
     """
     E = x.shape[0]
     N = tr_s.shape[1]
+    n_returned = 0
     for e in range(E):
         live = not done[e]
         t[e] += dt
@@ -319,6 +323,7 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
         back = live and prev_lane[e] != home_lane and lane_e == home_lane
         if back and passes_excursion[e] > 0:
             returned_now[e] = True
+            n_returned += 1
             pass_time[e] = t[e] - max(excursion_start[e], 0.0)
             returns_home[e] += 1
             terms[e, T_GOBACK] += rp[R_K_GOBACK]
@@ -327,6 +332,7 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
         prev_lane[e] = lane_e
         if collided or off or lost:
             done[e] = True
+    return n_returned
 
 
 @njit(cache=True)
@@ -377,3 +383,34 @@ def observe_kernel(x, steer_index, fs, fd, fhe, lane, ego_v, ego_psi, tr_s, tr_d
             if not math.isfinite(value):
                 value = 0.0
             row[i] = min(max(value, -1.0), 1.0)
+
+
+@njit(cache=True)
+def interval_kernel(x, deriv, seg, n_lanes, lane_width, ego_length, ego_width, fs, fd, fhe, lane,
+                    ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
+                    tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_target, tr_lc_time, tr_lc_from, tr_ddot,
+                    tr_cooldown, tr_class, tr_len, tr_wid, tr_v0, tr_delta, tr_T, tr_acc, tr_active,
+                    tr_spawn_end, lane_centers, lane_dirs, traffic_cfg, uniforms,
+                    old_s, old_active, follow, passing, pass_lane,
+                    done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
+                    excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
+                    collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
+                    terms, rp, dt, half_width, lanes_forward, home_lane):
+    """One traffic interval after the vehicle-model steps: :func:`project_kernel`, the traffic's
+    IDM/MOBIL step (:func:`overtake_env.traffic.kernels.step_kernel`) and :func:`evaluate_kernel`
+    in a single compiled call. Returns the number of environments that returned home."""
+    project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width, fs, fd, fhe, lane,
+                   ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W)
+    old_s[:] = tr_s
+    old_active[:] = tr_active
+    traffic_step_kernel(tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_target, tr_lc_time, tr_lc_from,
+                        tr_ddot, tr_cooldown, tr_class, tr_len, tr_wid, tr_v0, tr_delta, tr_T, tr_acc,
+                        tr_active, tr_spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
+                        lane_centers, lane_dirs, lane_width, traffic_cfg, uniforms, dt)
+    return evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
+                           tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_len, tr_wid, tr_ddot, tr_active,
+                           old_s, old_active, follow, passing, pass_lane,
+                           done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
+                           excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
+                           collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
+                           terms, rp, dt, half_width, lanes_forward, home_lane)

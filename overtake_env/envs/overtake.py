@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -161,9 +162,13 @@ class OvertakeEnv(gym.Env):
         return obs[0], info
 
     def step(self, action):
-        a = self._check_action(action)
-        res = self.sim.step(a[None])
-        self._last_terms = {k: float(v[0]) for k, v in res.terms.items()}
+        if self.sim.discrete:
+            res = self.sim.step(self._check_action(action)[None])
+        else:
+            steer, pedal = self._check_action(action)
+            self.sim.set_commands(0, steer, pedal)
+            res = self.sim.step(None)
+        self._last_terms = dict(zip(REWARD_TERMS, res.terms[0].tolist(), strict=True))
         info = self.sim.info(0)
         info["rewards"] = dict(self._last_terms)
         if self.render_mode == "human":
@@ -185,7 +190,7 @@ class OvertakeEnv(gym.Env):
             self._renderer = None
 
     # ------------------------------------------------------------------ helpers
-    def _check_action(self, action: Any) -> np.ndarray:
+    def _check_action(self, action: Any) -> Any:
         if self.config.action.type == "discrete":
             a = np.asarray(action)
             if a.size != 1 or not (np.issubdtype(a.dtype, np.integer) or float(a).is_integer()):
@@ -194,12 +199,13 @@ class OvertakeEnv(gym.Env):
             if not 0 <= value < len(META_ACTIONS):
                 raise ValueError(f"action must be in 0..4 ({', '.join(META_ACTIONS)}), got {value}")
             return np.array([value])
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (2,):
-            raise ValueError(f"action must have shape (2,) [steer, pedal], got {np.shape(action)}")
-        if not np.all(np.isfinite(a)):
+        try:
+            steer, pedal = (float(v) for v in np.asarray(action).reshape(-1))
+        except (TypeError, ValueError):
+            raise ValueError(f"action must have shape (2,) [steer, pedal], got {np.shape(action)}") from None
+        if not (math.isfinite(steer) and math.isfinite(pedal)):
             raise ValueError(f"action must be finite, got {action!r}")
-        return a
+        return steer, pedal
 
     def _reconfigure(self, overrides: Mapping[str, Any]) -> None:
         merged = {**self._overrides, **dict(overrides)}

@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from overtake_env.traffic import kernels
 from overtake_env.traffic.params import CAR, TRUCK, TrafficConfig
@@ -158,30 +159,45 @@ def _cfg_array(cfg: TrafficConfig) -> np.ndarray:
     return cfg.to_array()
 
 
-def equilibrium_gap(v: np.ndarray | float, v0: np.ndarray | float, delta: np.ndarray | float,
-                    T: np.ndarray | float, cfg: TrafficConfig) -> np.ndarray:
+@njit(cache=True)
+def equilibrium_gap_scalar(v, v0, delta, T, s0):
     """IDM equilibrium gap for Δv = 0: s_e(v) = (s0 + v T) / sqrt(1 − (v / v0)^δ) [m] (bumper to
     bumper; infinite for v ≥ v0)."""
-    v = np.asarray(v, dtype=np.float64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        free = 1.0 - (v / v0) ** delta
-        return np.where(free > 0.0, (cfg.min_gap + v * T) / np.sqrt(np.maximum(free, 1e-300)),
-                        np.inf)
+    free = 1.0 - (v / v0) ** delta
+    if free > 0.0:
+        return (s0 + v * T) / math.sqrt(max(free, 1e-300))
+    return np.inf
+
+
+@njit(cache=True)
+def equilibrium_speed_scalar(gap, v0, delta, T, s0):
+    """Inverse of :func:`equilibrium_gap_scalar`: the speed v_e [m/s] at which ``gap`` [m] is the
+    IDM equilibrium gap (0 for gap ≤ s0), by bisection to 1e-9 relative."""
+    lo = 0.0
+    hi = v0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if equilibrium_gap_scalar(mid, v0, delta, T, s0) <= gap:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+_gap_vec = np.vectorize(equilibrium_gap_scalar, otypes=[np.float64])
+_speed_vec = np.vectorize(equilibrium_speed_scalar, otypes=[np.float64])
+
+
+def equilibrium_gap(v: np.ndarray | float, v0: np.ndarray | float, delta: np.ndarray | float,
+                    T: np.ndarray | float, cfg: TrafficConfig) -> np.ndarray:
+    """:func:`equilibrium_gap_scalar` over arrays (broadcast) [m]."""
+    return _gap_vec(v, v0, delta, T, cfg.min_gap)
 
 
 def equilibrium_speed(gap: np.ndarray | float, v0: np.ndarray | float, delta: np.ndarray | float,
                       T: np.ndarray | float, cfg: TrafficConfig) -> np.ndarray:
-    """Inverse of :func:`equilibrium_gap`: the speed v_e [m/s] at which ``gap`` [m] is the IDM
-    equilibrium gap (0 for gap ≤ s0), by bisection to 1e-9 relative."""
-    gap = np.asarray(gap, dtype=np.float64)
-    lo = np.zeros(np.broadcast(gap, v0, delta, T).shape)
-    hi = np.broadcast_to(np.asarray(v0, dtype=np.float64), lo.shape).copy()
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        ok = equilibrium_gap(mid, v0, delta, T, cfg) <= gap
-        lo = np.where(ok, mid, lo)
-        hi = np.where(ok, hi, mid)
-    return lo
+    """:func:`equilibrium_speed_scalar` over arrays (broadcast) [m/s]."""
+    return _speed_vec(gap, v0, delta, T, cfg.min_gap)
 
 
 def _draw_vehicle(rng: np.random.Generator, cfg: TrafficConfig, n: int, oncoming: bool
@@ -290,7 +306,8 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator, ego_s
                     if gap < s0:
                         ok = False
                     else:
-                        v_e = float(equilibrium_speed(gap, v0[m], delta[m], T[m], cfg))
+                        v_e = equilibrium_speed_scalar(float(gap), float(v0[m]), float(delta[m]),
+                                                       float(T[m]), cfg.min_gap)
                         vm = min(v0[m], v_e, max(lv, 0.0))
                 if ok and ego_here and dl * (s[m] - ego_s[e]) > 0:
                     gap_ego = abs(s[m] - ego_s[e]) - 0.5 * (ego_length + length[m])

@@ -214,3 +214,10 @@ def dstp_step_parallel(states, commands, p, dt, substeps, deriv):
     k = np.empty((n, 5, N_STATES))
     for i in prange(n):
         _integrate(states[i], commands[i, 0], commands[i, 1], p, dt, substeps, deriv[i], k[i])
+
+
+@njit(cache=True)
+def dstp_repeat(states, commands, p, dt, substeps, deriv, n):
+    """``n`` consecutive :func:`dstp_step` intervals in one call (identical results)."""
+    for _ in range(n):
+        dstp_step(states, commands, p, dt, substeps, deriv)

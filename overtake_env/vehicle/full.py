@@ -578,6 +578,13 @@ def full_signals(states: np.ndarray, deriv: np.ndarray, params: VehicleParams
     }
 
 
+@njit(cache=True)
+def full_repeat(states, commands, p, dt, substeps, deriv, n):
+    """``n`` consecutive :func:`full_step` intervals in one call (identical results)."""
+    for _ in range(n):
+        full_step(states, commands, p, dt, substeps, deriv)
+
+
 register_model(VehicleModel(
     name="full",
     state_names=tuple(m.name.lower() for m in S),
@@ -585,4 +592,5 @@ register_model(VehicleModel(
     initial_state=full_initial_state,
     step_fn=full_step,
     signals_fn=full_signals,
+    repeat_fn=full_repeat,
 ))

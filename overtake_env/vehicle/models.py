@@ -35,6 +35,8 @@ class VehicleModel:
     :param step_fn: compiled ``(states, commands, p, dt, substeps, deriv) -> None`` (in place).
     :param parallel_step_fn: the same step with the batch shared among numba's threads, used for
         batches of at least ``PARALLEL_MIN_BATCH`` vehicles (results are identical).
+    :param repeat_fn: compiled ``(states, commands, p, dt, substeps, deriv, n)``: ``n`` intervals of
+        ``step_fn`` in one call (identical results; saves the call overhead of small batches).
     :param signals_fn: ``(states, deriv, params) -> dict`` of per-vehicle signals: ``x, y, yaw,
         speed, vx, vy, yaw_rate, sideslip, lateral_accel, longitudinal_accel, steer`` plus extras.
     """
@@ -46,6 +48,7 @@ class VehicleModel:
     step_fn: Callable[..., None]
     signals_fn: Callable[[np.ndarray, np.ndarray, VehicleParams], dict[str, np.ndarray]]
     parallel_step_fn: Callable[..., None] | None = None
+    repeat_fn: Callable[..., None] | None = None
 
     @property
     def n_states(self) -> int:
@@ -54,6 +57,17 @@ class VehicleModel:
     def substeps(self, dt: float) -> int:
         """Number of integration steps per control interval ``dt``."""
         return max(1, int(np.ceil(dt / self.max_step - 1e-9)))
+
+    def step_many(self, states: np.ndarray, commands: np.ndarray, p: np.ndarray, dt: float, n: int,
+                  deriv: np.ndarray, substeps: int | None = None) -> None:
+        """``n`` control intervals of ``dt`` with the same commands, in one compiled call."""
+        nsub = int(substeps or self.substeps(dt))
+        if self.repeat_fn is None or (self.parallel_step_fn is not None
+                                      and states.shape[0] >= PARALLEL_MIN_BATCH):
+            for _ in range(n):
+                self.step(states, commands, p, dt, nsub, deriv)
+        else:
+            self.repeat_fn(states, commands, p, float(dt), nsub, deriv, int(n))
 
     def step(self, states: np.ndarray, commands: np.ndarray, p: np.ndarray, dt: float,
              substeps: int | None = None, deriv: np.ndarray | None = None) -> np.ndarray:
@@ -103,6 +117,7 @@ MODELS: dict[str, VehicleModel] = {
         step_fn=dstp.dstp_step,
         signals_fn=_dstp_signals,
         parallel_step_fn=dstp.dstp_step_parallel,
+        repeat_fn=dstp.dstp_repeat,
     ),
 }
 
