@@ -16,5 +16,6 @@ ENV_IDS = {"overtake/Rural-v0": "rural", "overtake/Highway-v0": "highway"}
 
 for _env_id, _scenario in ENV_IDS.items():
     if _env_id not in registry:
-        register(id=_env_id, entry_point="overtake_env.envs:OvertakeEnv", kwargs={"scenario": _scenario},
-                 max_episode_steps=None)
+        register(id=_env_id, entry_point="overtake_env.envs:OvertakeEnv",
+                 vector_entry_point="overtake_env.envs.vector:OvertakeVectorEnv",
+                 kwargs={"scenario": _scenario}, max_episode_steps=None)

@@ -251,6 +251,7 @@ class OvertakeSim:
         self.min_ttc[idx] = TTC_CAP
         for e in idx:
             self.pass_durations[e] = []
+        self._obs[idx] = 0.0
 
     # ------------------------------------------------------------------ helpers
     def _signals(self) -> dict[str, np.ndarray]:
@@ -294,8 +295,46 @@ class OvertakeSim:
                           self.controller_c, self.commands)
 
     # ------------------------------------------------------------------ step
-    def step(self, actions: np.ndarray) -> StepResult:
-        """One policy step of every environment."""
+    # Per-environment state: every array with a leading axis E (for snapshot / restore).
+    _ROW_ARRAYS = ("x", "deriv", "commands", "t", "done", "frenet_s", "frenet_d", "heading_error", "lane",
+                   "prev_lane", "start_s", "prev_ay", "target_lane", "target_speed", "overtakes",
+                   "returns_home", "passes_this_excursion", "excursion_start", "time_oncoming",
+                   "time_out_of_home", "min_ttc", "peak_ay", "peak_jerk", "collision_kind", "collided_with",
+                   "offroad", "lost_control", "returned_now", "pass_time", "passing", "pass_lane", "follow",
+                   "terms", "_obs")
+
+    def _rows(self) -> list[np.ndarray]:
+        rows = [getattr(self, name) for name in self._ROW_ARRAYS]
+        rows += [getattr(self.ego, f) for f in EgoState.__dataclass_fields__]
+        rows += [getattr(self.traffic, f) for f in TrafficState.__dataclass_fields__]
+        return rows
+
+    def snapshot(self, idx: np.ndarray) -> list[np.ndarray]:
+        """Copies of the rows ``idx`` of every per-environment array."""
+        return [a[idx].copy() for a in self._rows()]
+
+    def restore(self, idx: np.ndarray, snap: list[np.ndarray]) -> None:
+        """Put back rows taken by :meth:`snapshot`."""
+        for a, saved in zip(self._rows(), snap, strict=True):
+            a[idx] = saved
+
+    def step(self, actions: np.ndarray | None, skip: np.ndarray | None = None) -> StepResult:
+        """One policy step of every environment.
+
+        :param actions: (E, 2) continuous actions, (E,) meta-actions, or None when the commands were
+            set with :meth:`set_commands`.
+        :param skip: (E,) bool: environments left exactly as they are (no random draw, no change),
+            e.g. those a vector env has just reset; their rows of the result are not meaningful.
+        """
+        skipped = None if skip is None or not np.any(skip) else np.flatnonzero(skip)
+        if skipped is not None:
+            snap = self.snapshot(skipped)
+        res = self._step(actions, skip)
+        if skipped is not None:
+            self.restore(skipped, snap)
+        return res
+
+    def _step(self, actions: np.ndarray | None, skip: np.ndarray | None) -> StepResult:
         cfg = self.cfg
         tr = self.traffic
         eg = self.ego
@@ -308,10 +347,11 @@ class OvertakeSim:
         # One generator per environment: a batch draws exactly what each environment alone would.
         spawns = cfg.traffic.max_spawns_per_step
         shape = (n_traffic, spawns, traffic_kernels.N_SPAWN_UNIFORMS)
-        if self.E == 1:
+        if self.E == 1 and skip is None:
             uniforms = self.rngs[0].random(shape)[:, None]
         else:
-            uniforms = np.stack([rng.random(shape) for rng in self.rngs], axis=1)
+            uniforms = np.stack([np.zeros(shape) if skip is not None and skip[e] else rng.random(shape)
+                                 for e, rng in enumerate(self.rngs)], axis=1)
         for k in range(n_traffic):
             if self.discrete:
                 self._controller_commands()
@@ -333,7 +373,8 @@ class OvertakeSim:
                 int(self.road.lanes_forward), int(self.road.home_lane))
             if n_returned:
                 for e in np.flatnonzero(self.returned_now):
-                    self.pass_durations[e].append(float(self.pass_time[e]))
+                    if skip is None or not skip[e]:
+                        self.pass_durations[e].append(float(self.pass_time[e]))
                     self.returned_now[e] = False
         reward = self.terms.sum(axis=1)
         terminated = self.done & alive

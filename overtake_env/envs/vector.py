@@ -1,0 +1,187 @@
+"""A natively batched vector env: ``gymnasium.make_vec("overtake/Rural-v0", num_envs=N)``.
+
+:class:`OvertakeVectorEnv` steps the ego dynamics, traffic, collisions, rewards and observations of
+all N environments as arrays, in the compiled kernels of :class:`~overtake_env.envs.core.OvertakeSim`,
+the way gymnasium's ``CartPoleVectorEnv`` does. Every sub-environment is the single
+:class:`~overtake_env.envs.OvertakeEnv` with the same seed, step for step and through resets:
+
+- ``reset(seed=s)`` seeds sub-environment i with ``s + i`` (a list gives one seed each), exactly as
+  ``OvertakeEnv.reset(seed=s + i)``; unseeded resets draw the episode seed from each
+  sub-environment's own generator, as the single env does;
+- NEXT_STEP autoreset (``metadata["autoreset_mode"]``): the step after a sub-environment
+  terminated or truncated resets it, ignores its action and returns its first observation with
+  reward 0 and ``terminated = truncated = False``;
+- infos in gymnasium's vector format: ``info[key]`` is an (N,) array and ``info["_" + key]`` its
+  mask; ``info["rewards"]`` is a dict of (N,) arrays of the reward terms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from overtake_env.envs.config import load_env_config
+from overtake_env.envs.core import REWARD_TERMS, OvertakeSim
+from overtake_env.envs.overtake import make_spaces
+from overtake_env.traffic import COLLISION_KINDS
+
+__all__ = ["BatchedEpisodes", "OvertakeVectorEnv", "vector_infos"]
+
+
+class BatchedEpisodes:
+    """Per-sub-environment seeding shared by the vector env and the SB3 adapter.
+
+    Each sub-environment owns a generator ``np_random[i]`` created like ``gymnasium.Env``'s
+    (``seeding.np_random(seed)``); an episode seed is the reset seed when given, else a draw from it.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.np_random: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
+
+    def episode_seeds(self, idx: np.ndarray, seeds: list[int | None] | None = None) -> list[int]:
+        out = []
+        for k, i in enumerate(idx):
+            seed = None if seeds is None else seeds[k]
+            if seed is not None:
+                self.np_random[i], _ = seeding.np_random(int(seed))
+                out.append(int(seed))
+            else:
+                out.append(int(self.np_random[i].integers(2**63 - 1)))
+        return out
+
+
+def vector_infos(sim: OvertakeSim, terms: np.ndarray) -> dict[str, Any]:
+    """The single env's info keys as (N,) arrays with gymnasium's ``_key`` masks."""
+    E = sim.E
+    mask = np.ones(E, dtype=bool)
+    x = sim.x
+    info: dict[str, Any] = {
+        "time": sim.t.copy(),
+        "overtakes": sim.overtakes.copy(),
+        "returns_home": sim.returns_home.copy(),
+        "collision": sim.collided_with >= 0,
+        "collision_kind": np.array([COLLISION_KINDS[k] for k in sim.collision_kind], dtype=object),
+        "offroad": sim.offroad.copy(),
+        "lost_control": sim.lost_control.copy(),
+        "time_in_oncoming": sim.time_oncoming.copy(),
+        "time_out_of_home": sim.time_out_of_home.copy(),
+        "distance": sim.frenet_s - sim.start_s,
+        "min_ttc": sim.min_ttc.copy(),
+        "speed": np.hypot(x[:, 3], x[:, 4]),
+        "lane": sim.lane.copy(),
+        "s": sim.frenet_s.copy(),
+        "d": sim.frenet_d.copy(),
+        "lateral_accel": sim.deriv[:, 4] + x[:, 5] * x[:, 3],
+        "peak_lateral_accel": sim.peak_ay.copy(),
+        "peak_jerk": sim.peak_jerk.copy(),
+        "pass_durations": np.array([list(p) for p in sim.pass_durations] + [None], dtype=object)[:-1],
+        "steer": sim.commands[:, 0].copy(),
+        "pedal": sim.commands[:, 1].copy(),
+    }
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        out[key] = value
+        out["_" + key] = mask
+    out["rewards"] = {name: terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
+    out["_rewards"] = mask
+    return out
+
+
+class OvertakeVectorEnv(VectorEnv):
+    """N overtaking environments stepped as arrays (see the module docstring).
+
+    :param num_envs: N.
+    :param scenario: ``"rural"`` or ``"highway"`` (set by the registered id).
+    :param config: overrides, as for :class:`~overtake_env.envs.OvertakeEnv`.
+    :param render_mode: not supported (None); render a single env instead.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, scenario: str = "rural", config: Mapping[str, Any] | None = None,
+                 render_mode: str | None = None, max_episode_steps: int | None = None) -> None:
+        if render_mode is not None:
+            raise ValueError("the batched vector env does not render; "
+                             "use gymnasium.make(id, render_mode=...) for one env")
+        if max_episode_steps is not None:
+            raise ValueError("episodes end at episode.duration; set it in the config, not max_episode_steps")
+        if not (isinstance(num_envs, int) and num_envs >= 1):
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        self.num_envs = num_envs
+        self.scenario = scenario
+        self.config = load_env_config(scenario, dict(config or {}))
+        self.render_mode = None
+        self.sim = OvertakeSim(self.config, n_envs=num_envs)
+        self.single_action_space, self.single_observation_space = make_spaces(self.config)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.episodes = BatchedEpisodes(num_envs)
+        self.prev_done = np.zeros(num_envs, dtype=bool)
+        self._started = False
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        if options:
+            raise ValueError("options are not supported by the vector env; pass config= to make_vec")
+        N = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * N
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(N)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != N:
+                raise ValueError(f"reset(seed=...) needs {N} seeds, got {len(seeds)}")
+        idx = np.arange(N)
+        obs = self.sim.reset(seeds=self.episodes.episode_seeds(idx, seeds))
+        self.prev_done[:] = False
+        self._started = True
+        return obs.copy(), vector_infos(self.sim, np.zeros((N, len(REWARD_TERMS))))
+
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        actions = self._check_actions(actions)
+        restart = self.prev_done.copy()
+        if restart.any():
+            idx = np.flatnonzero(restart)
+            first_obs = self.sim.reset(restart, seeds=self.episodes.episode_seeds(idx)).copy()
+        res = self.sim.step(actions, skip=restart if restart.any() else None)
+        obs = res.observation
+        reward = res.reward.copy()
+        terminated = res.terminated.copy()
+        truncated = res.truncated.copy()
+        terms = res.terms.copy()
+        if restart.any():
+            obs[restart] = first_obs[restart].astype(np.float32)
+            reward[restart] = 0.0
+            terminated[restart] = False
+            truncated[restart] = False
+            terms[restart] = 0.0
+        self.prev_done = terminated | truncated
+        return obs, reward, terminated, truncated, vector_infos(self.sim, terms)
+
+    def _check_actions(self, actions: Any) -> np.ndarray:
+        a = np.asarray(actions)
+        if self.sim.discrete:
+            if a.shape != (self.num_envs,) or not np.all((a >= 0) & (a < 5) & (a == np.round(a))):
+                raise ValueError(f"actions must be {self.num_envs} meta-actions in 0..4, got {actions!r}")
+            return a.astype(np.int64)
+        a = a.astype(np.float64)
+        if a.shape != (self.num_envs, 2):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(a), axis=1))[0])
+            raise ValueError(f"actions must be finite; sub-environment {bad} got {a[bad]}")
+        return a
+
+    def close_extras(self, **kwargs: Any) -> None:
+        pass
+
+    def __repr__(self) -> str:
+        return f"OvertakeVectorEnv({self.scenario}, num_envs={self.num_envs})"
+

@@ -1,0 +1,138 @@
+"""The batched vector env equals N single envs, step for step, through resets; the SB3 adapter."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import overtake_env  # noqa: F401
+from overtake_env.envs.vector import OvertakeVectorEnv
+
+N = 4
+STEPS = 160
+# Short episodes and wild actions: terminations and truncations both happen within the run.
+CONFIG = {"episode.duration": 4.0}
+
+
+def single_rollouts(env_id, config, actions, seed):
+    """Each single env driven with NEXT_STEP semantics: the step after the end resets it."""
+    out = []
+    for i in range(N):
+        env = gym.make(env_id, config=config)
+        obs, info = env.reset(seed=seed + i)
+        rows = [(obs, 0.0, False, False, info)]
+        done = False
+        for t in range(STEPS):
+            if done:
+                obs, info = env.reset()
+                rows.append((obs, 0.0, False, False, info))
+                done = False
+                continue
+            obs, r, term, trunc, info = env.step(actions[t, i])
+            rows.append((obs, r, term, trunc, info))
+            done = term or trunc
+        out.append(rows)
+    return out
+
+
+def random_actions(space, seed):
+    rng = np.random.default_rng(seed)
+    if isinstance(space, gym.spaces.Discrete):
+        return rng.integers(0, 5, size=(STEPS, N))
+    return rng.uniform(-1.0, 1.0, size=(STEPS, N, 2)).astype(np.float32)
+
+
+@pytest.mark.parametrize(("env_id", "action_type", "seed"), [
+    ("overtake/Rural-v0", "continuous", 0), ("overtake/Rural-v0", "continuous", 100),
+    ("overtake/Rural-v0", "discrete", 7), ("overtake/Highway-v0", "continuous", 3),
+    ("overtake/Highway-v0", "discrete", 11)])
+def test_every_sub_env_equals_the_single_env_with_the_same_seed(env_id, action_type, seed):
+    config = {**CONFIG, "action.type": action_type}
+    venv = gym.make_vec(env_id, num_envs=N, config=config)
+    assert isinstance(venv, OvertakeVectorEnv)
+    actions = random_actions(venv.single_action_space, seed)
+    singles = single_rollouts(env_id, config, actions, seed)
+    obs, info = venv.reset(seed=seed)
+    vec_rows = [(obs, np.zeros(N), np.zeros(N, bool), np.zeros(N, bool), info)]
+    for t in range(STEPS):
+        vec_rows.append(venv.step(actions[t]))
+    ends = 0
+    for t, (v_obs, v_r, v_term, v_trunc, v_info) in enumerate(vec_rows):
+        for i in range(N):
+            s_obs, s_r, s_term, s_trunc, s_info = singles[i][t]
+            np.testing.assert_array_equal(v_obs[i], s_obs, err_msg=f"t={t} env={i}")
+            assert v_r[i] == s_r and v_term[i] == s_term and v_trunc[i] == s_trunc, (t, i)
+            for key, value in s_info.items():
+                if key == "rewards":
+                    for term, x in value.items():
+                        assert v_info["rewards"][term][i] == x, (t, i, term)
+                else:
+                    got = v_info[key][i]
+                    assert (list(got) if key == "pass_durations" else got) == value, (t, i, key)
+            ends += bool(s_term or s_trunc)
+    assert ends >= 2  # the run really went through resets
+
+
+def test_vector_env_rejects_bad_input():
+    venv = gym.make_vec("overtake/Rural-v0", num_envs=2)
+    with pytest.raises(RuntimeError, match="reset"):
+        venv.step(np.zeros((2, 2)))
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]]))
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="2 seeds"):
+        venv.reset(seed=[1, 2, 3])
+
+
+def test_gymnasium_vector_checks():
+    from gymnasium.utils.env_checker import data_equivalence
+
+    venv = gym.make_vec("overtake/Rural-v0", num_envs=3)
+    obs, _ = venv.reset(seed=5)
+    assert venv.observation_space.contains(obs)
+    obs2, _ = gym.make_vec("overtake/Rural-v0", num_envs=3).reset(seed=5)
+    assert data_equivalence(obs, obs2)
+    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+
+
+@pytest.mark.parametrize("algo", ["PPO", "SAC"])
+def test_sb3_adapter_learns_a_few_hundred_steps(algo, tmp_path):
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.env_checker import check_env  # noqa: F401  (import cost only)
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    venv = VecMonitor(OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=4, config={"episode.duration": 3.0},
+                                        seed=0))
+    kwargs = {"n_steps": 64, "batch_size": 64} if algo == "PPO" else {"learning_starts": 50, "batch_size": 32}
+    model = getattr(sb3, algo)("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs={"net_arch": [32]},
+                               **kwargs)
+    model.learn(300)
+    assert model.num_timesteps >= 300
+    path = tmp_path / "model.zip"
+    model.save(path)
+    loaded = getattr(sb3, algo).load(path, device="cpu")
+    obs = venv.reset()
+    action, _ = loaded.predict(obs, deterministic=True)
+    assert action.shape == (4, 2)
+
+
+def test_sb3_adapter_same_step_semantics():
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    venv = OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=2, config={"episode.duration": 1.0}, seed=3)
+    venv.reset()
+    dones_seen = 0
+    for _ in range(25):
+        obs, rewards, dones, infos = venv.step(np.tile([0.0, 0.3], (2, 1)))
+        assert obs.shape == (2, venv.observation_space.shape[0]) and np.all(np.isfinite(rewards))
+        for i in np.flatnonzero(dones):
+            dones_seen += 1
+            assert "terminal_observation" in infos[i]
+            assert infos[i]["TimeLimit.truncated"] is True  # 1 s episodes end by the time limit
+            assert not np.array_equal(infos[i]["terminal_observation"], obs[i])  # obs is the new episode's
+    assert dones_seen >= 2
