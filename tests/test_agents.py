@@ -1,0 +1,113 @@
+"""agents: the baseline, the random agent, the metrics and the evaluation CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import overtake_env  # noqa: F401
+from agents import Agent, RandomAgent
+from agents.baseline import RuleBasedAgent
+from agents.evaluate import episode_record, main, plot_episode, run_episode, summarise, wilson
+
+
+def info(**kw):
+    base = {"overtakes": 0, "returns_home": 0, "collision": False, "collision_kind": "none", "offroad": False,
+            "lost_control": False, "time_in_oncoming": 0.0, "time_out_of_home": 0.0, "distance": 1000.0,
+            "time": 50.0, "min_ttc": 100.0, "peak_lateral_accel": 1.0, "peak_jerk": 2.0, "pass_durations": []}
+    base.update(kw)
+    return base
+
+
+def test_metrics_of_synthetic_episodes():
+    records = [
+        episode_record(info(overtakes=2, returns_home=1, time_out_of_home=9.0, pass_durations=[6.0, 8.0],
+                            distance=1500.0, time=60.0), 5.0, 600, seed=0),
+        episode_record(info(overtakes=1, returns_home=1, collision=True, collision_kind="head-on",
+                            time_out_of_home=4.0, pass_durations=[5.0]), -8.0, 300, seed=1),
+        episode_record(info(time_out_of_home=3.0), 2.0, 600, seed=2),        # pulled out, aborted
+        episode_record(info(offroad=True, distance=100.0, time=5.0), -10.0, 50, seed=3),  # never left home
+    ]
+    assert records[0]["passes_per_km"] == pytest.approx(2 / 1.5)
+    assert records[0]["pass_time"] == 7.0 and records[0]["mean_speed"] == 25.0
+    assert records[1]["success"] == 0.0 and records[1]["collision_head_on"] == 1.0
+    assert math.isnan(records[3]["went_back"]) and math.isnan(records[3]["pass_time"])
+    s = summarise(records)
+    assert s["success"]["mean"] == 0.25 and s["collision"]["mean"] == 0.25 and s["offroad"]["mean"] == 0.25
+    assert s["collision_head_on"]["mean"] == 0.25 and s["collision_rear_end"]["mean"] == 0.0
+    assert s["went_back"]["mean"] == pytest.approx(2 / 3) and s["went_back"]["n"] == 3
+    assert s["pass_time"]["mean"] == pytest.approx(6.0) and s["return"]["mean"] == pytest.approx(-11 / 4)
+    lo, hi = s["success"]["ci95"]
+    assert s["success"]["interval"] == "wilson" and 0.0 < lo < 0.25 < hi < 1.0
+    lo, hi = s["return"]["ci95"]
+    assert s["return"]["interval"] == "bootstrap" and lo <= -11 / 4 <= hi
+    assert wilson(0, 10)[0] == 0.0 and wilson(10, 10)[1] == pytest.approx(1.0)
+
+
+class SteerRight(Agent):
+    """Drives straight into the right road edge."""
+
+    def act(self, obs):
+        return np.array([-1.0, 0.0], dtype=np.float32)
+
+
+def test_scripted_agent_into_the_road_edge_is_off_road_without_collision():
+    env = gym.make("overtake/Rural-v0", config={"episode.duration": 20.0})
+    records = [run_episode(env, SteerRight(env), seed)[0] for seed in (7_000_000, 7_000_001)]
+    s = summarise(records)
+    assert s["offroad"]["mean"] == 1.0 and s["collision"]["mean"] == 0.0 and s["success"]["mean"] == 0.0
+    assert s["duration"]["mean"] < 10.0
+
+
+def test_baseline_overtakes_without_collisions_in_light_oncoming_traffic():
+    # In the default rural traffic (8 oncoming veh/km, 200 m sight) safe gaps are rare: see the report.
+    env = gym.make("overtake/Rural-v0", config={"traffic.oncoming_density": 2.0})
+    agent = RuleBasedAgent(env)
+    records = [run_episode(env, agent, seed)[0] for seed in range(1_000_000, 1_000_004)]
+    s = summarise(records)
+    assert s["collision"]["mean"] == 0.0 and s["offroad"]["mean"] == 0.0 and s["lost_control"]["mean"] == 0.0
+    assert s["success"]["mean"] >= 0.75, records
+    assert s["went_back"]["mean"] == 1.0
+
+
+@pytest.mark.parametrize("action_type", ["continuous", "discrete"])
+def test_baseline_and_random_agents_drive_both_action_spaces(action_type):
+    env = gym.make("overtake/Rural-v0", config={"action.type": action_type, "episode.duration": 8.0})
+    for agent in (RuleBasedAgent(env), RandomAgent(env, seed=1)):
+        obs, _ = env.reset(seed=3)
+        agent.reset()
+        for _ in range(20):
+            action = agent.act(obs)
+            assert env.action_space.contains(np.asarray(action, dtype=env.action_space.dtype)
+                                             if action_type == "continuous" else int(action))
+            obs, *_ = env.step(action)
+    rec, _ = run_episode(env, RuleBasedAgent(env), seed=3)
+    assert rec["collision"] == 0.0 and rec["offroad"] == 0.0 and rec["duration"] == pytest.approx(8.0)
+
+
+def test_trajectory_plot_is_written(tmp_path):
+    env = gym.make("overtake/Rural-v0", config={"episode.duration": 5.0})
+    _, traj = run_episode(env, RuleBasedAgent(env), seed=11, record=True)
+    assert traj is not None and len(traj.t) == 51 and len(traj.traffic_s) == 51
+    path = plot_episode(traj, tmp_path / "p.png", title="test", road=env.unwrapped.config.road)
+    assert path.stat().st_size > 10_000
+
+
+def test_evaluate_cli_writes_csv_summary_and_the_sim_to_sim_gap(tmp_path, capsys):
+    out = tmp_path / "eval"
+    code = main(["--agent", "baseline", "--agent", "random", "--episodes", "2", "--seed", "8000000",
+                 "--set", "episode.duration=4", "--vehicle-model", "full", "--plots", "1", "--out", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "| baseline |" in printed and "full − dstp" in printed
+    summary = json.loads((out / "baseline" / "summary.json").read_text())
+    assert summary["summary"]["success"]["n"] == 2 and summary["first_seed"] == 8_000_000
+    assert (out / "baseline_full" / "summary.json").is_file()
+    gap = json.loads((out / "baseline_sim_to_sim_gap.json").read_text())
+    assert set(gap["mean_speed"]) >= {"dstp", "full", "full_minus_dstp", "ci95"}
+    assert (out / "random" / "episodes.csv").is_file() and (out / "comparison.md").is_file()
+    assert main(["--agent", "nope.zip", "--out", str(out)]) == 2

@@ -1,0 +1,117 @@
+"""train.py and agents.factory: every algorithm trains, saves, loads and evaluates; resume; bad configs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+import train
+from agents import factory
+from agents.evaluate import evaluate_agent
+from overtake_env import ConfigError
+
+TINY_ENV = {"episode": {"duration": 5.0}}
+TINY_ALGO = {
+    "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
+    "sac": {"learning_starts": 50, "buffer_size": 1000, "batch_size": 32},
+    "td3": {"learning_starts": 50, "buffer_size": 1000, "batch_size": 32},
+    "dqn": {"learning_starts": 50, "buffer_size": 1000, "batch_size": 32, "target_update_interval": 50},
+}
+
+
+def tiny_config(algo: str, steps: int = 256, **extra) -> dict:
+    env_config = dict(TINY_ENV)
+    if algo == "dqn":
+        env_config["action"] = {"type": "discrete"}
+    cfg = {"algo": algo, "env_config": env_config, "total_timesteps": steps, "n_envs": 1, "vec_env": "dummy",
+           "eval_freq": 128, "eval_episodes": 1, "checkpoint_freq": 128, "progress_bar": False,
+           "policy_kwargs": {"net_arch": [16]}, "algo_kwargs": TINY_ALGO[algo]}
+    if algo == "td3":
+        cfg["action_noise"] = 0.1
+    cfg.update(extra)
+    return cfg
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "dqn"])
+def test_each_algorithm_trains_saves_loads_and_evaluates(algo, tmp_path):
+    run = train.train(tiny_config(algo), source="<test>", out=tmp_path, run_name=algo)
+    for name in ("model.zip", "config.yaml", "metrics.json", "best_model.zip", "evaluations.npz"):
+        assert (run / name).is_file(), name
+    assert list((run / "checkpoints").glob("*.zip"))
+    assert list((run / "tb").iterdir())
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["num_timesteps"] >= 256 and metrics["algo"] == algo
+    resolved = yaml.safe_load((run / "config.yaml").read_text())
+    assert resolved["algo"] == algo and resolved["total_timesteps"] == 256 and "eval_seed" in resolved
+    result = evaluate_agent(str(run / "model.zip"), episodes=2, seed=5_000_000, out=tmp_path / "eval",
+                            plots=1, verbose=False)
+    assert len(result["episodes"]) == 2
+    assert (tmp_path / "eval" / "episodes.csv").read_text().count("\n") == 3
+    assert (tmp_path / "eval" / "plots" / "episode_5000000.png").is_file()
+    assert result["summary"]["duration"]["mean"] <= 5.0 + 1e-6  # the run's env config was used
+
+
+def test_resume_continues_the_step_count(tmp_path):
+    run = train.train(tiny_config("ppo", steps=128), source="<test>", out=tmp_path, run_name="r")
+    checkpoint = run / "checkpoints" / "ppo_128_steps.zip"
+    assert checkpoint.is_file()
+    train.train(tiny_config("ppo", steps=256), source="<test>", out=tmp_path, resume=checkpoint)
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert metrics["num_timesteps"] == 256 and metrics["trained_steps"] == 128
+    assert metrics["resumed_from"] == str(checkpoint)
+
+
+@pytest.mark.parametrize(("change", "key"), [
+    ({"total_timestep": 10}, "total_timestep"),
+    ({"algo_kwargs": {"learnig_rate": 1e-3}}, "algo_kwargs.learnig_rate"),
+    ({"algo_kwargs": {"seed": 3}}, "algo_kwargs.seed"),
+    ({"env_config": {"reward": {"K_overtake": "lots"}}}, "env_config.reward.K_overtake"),
+    ({"env_config": {"episode": {"durashun": 3}}}, "env_config.episode.durashun"),
+    ({"algo": "dqn"}, "env_config.action.type"),
+    ({"n_envs": 0}, "n_envs"),
+    ({"vec_env": "batched"}, "vec_env"),
+    ({"policy_kwargs": {"net_arch": [16, -3]}}, "policy_kwargs.net_arch[1]"),
+])
+def test_bad_config_fails_with_config_error_before_training(change, key, tmp_path, monkeypatch):
+    if key == "vec_env" and factory._batched_available():
+        pytest.skip("the batched env exists now")
+
+    def no_env(*args, **kwargs):
+        raise AssertionError("an env was built before the config was validated")
+
+    monkeypatch.setattr(train, "make_vec_env", no_env)
+    cfg = {**tiny_config("ppo"), **change}
+    with pytest.raises(ConfigError) as err:
+        train.train(cfg, source="<test>", out=tmp_path)
+    assert err.value.key == key, str(err.value)
+    assert not list(tmp_path.iterdir())  # no run directory either
+
+
+def test_unknown_sb3_kwarg_suggests_the_close_name():
+    with pytest.raises(ConfigError, match="did you mean 'learning_rate'"):
+        factory.resolve_train_config({"algo_kwargs": {"learnig_rate": 1e-3}})
+
+
+def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("algo: ppo\nalgo_kwargs: {n_step: 5}\n")
+    assert train.main(["--config", str(bad), "--out", str(tmp_path)]) == 2
+    assert "algo_kwargs.n_step" in capsys.readouterr().err
+    shipped = sorted(Path(factory.__file__).resolve().parents[1].glob("configs/train/*.yaml"))
+    assert {p.stem for p in shipped} >= {"ppo_rural", "ppo_rural_long", "sac_rural", "td3_rural", "dqn_rural",
+                                        "ppo_highway"}
+    for path in shipped:
+        cfg = factory.load_train_config(path)
+        assert cfg.total_timesteps >= 1
+    assert factory.load_train_config("ppo_rural").total_timesteps <= 50_000  # make run stays short
+
+
+def test_batched_vec_env_trains_when_available(tmp_path):
+    if not factory._batched_available():
+        pytest.skip("no batched env yet")
+    run = train.train(tiny_config("ppo", steps=128, n_envs=2, vec_env="batched"), source="<test>",
+                      out=tmp_path, run_name="b")
+    assert json.loads((run / "metrics.json").read_text())["num_timesteps"] >= 128
