@@ -1,0 +1,108 @@
+"""Learning benchmark: train the default PPO config on ``overtake/Rural-v0`` for a fixed budget, then
+evaluate it on held-out episodes beside the rule-based baseline and the random agent.
+
+    python benchmarks/learning.py [--timesteps 200000] [--episodes 200] [--quick] [--config ppo_rural]
+
+Prints a table of the overtake success, collision and go-back rates and the mean speed of each agent
+(95 % intervals in the JSON), the training throughput (env steps/s) and the share of the training
+wall time spent inside the environments: every worker's env is wrapped in a timer
+(:class:`agents.factory.EnvStepTimer`) around ``step``/``reset``; the times are summed over the
+workers and divided by (wall time × workers), i.e. the share of the workers' time spent in the env
+(the rest: IPC, policy inference, PPO updates, during which the workers wait). Writes
+``benchmarks/results/learning.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import yaml  # noqa: E402
+from common import RESULTS, table, write_json  # noqa: E402
+
+from agents.evaluate import evaluate_agent  # noqa: E402
+from agents.factory import load_train_config, make_model, make_vec_env, train_config_to_dict  # noqa: E402
+
+#: Held out from training (0..), the periodic evaluations (1e6..) and agents.evaluate's default (2e6..).
+EVAL_SEED = 3_000_000
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", default="ppo_rural", help="train config (default ppo_rural)")
+    parser.add_argument("--timesteps", type=int, default=200_000, help="training budget (default 200000)")
+    parser.add_argument("--episodes", type=int, default=200, help="held-out evaluation episodes per agent")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="train config override (e.g. env_config.reward.K_overtake=2); repeatable")
+    parser.add_argument("--quick", action="store_true", help="smoke run: 4096 steps, 5 episodes")
+    parser.add_argument("--out", default=str(RESULTS / "learning.json"), help="JSON output path")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.timesteps, args.episodes = 4096, 5
+    import torch
+
+    torch.set_num_threads(1)
+    overrides = [*args.overrides, f"total_timesteps={args.timesteps}", "progress_bar=false"]
+    cfg = load_train_config(args.config, overrides)
+    run_dir = ROOT / "runs" / f"learning_{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    env = make_vec_env(cfg, timer=True)
+    model = make_model(cfg, env, tensorboard_log=str(run_dir / "tb"))
+    print(f"[learning] {cfg.algo.upper()} {args.config}: {args.timesteps} steps on {cfg.n_envs} "
+          f"{cfg.vec_env} env(s) -> {run_dir}", flush=True)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=args.timesteps, progress_bar=False, tb_log_name="tb")
+    wall = time.perf_counter() - t0
+    env_times = env.get_attr("env_time")
+    env_steps = sum(env.get_attr("env_steps"))
+    env.close()
+    model_path = run_dir / "model.zip"
+    model.save(model_path)
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(train_config_to_dict(cfg), sort_keys=False))
+    steps = int(model.num_timesteps)
+    env_share = sum(env_times) / (wall * cfg.n_envs)
+    print(f"[learning] trained {steps} steps in {wall:.0f} s: {steps / wall:.0f} steps/s, "
+          f"env share {env_share:.0%} of the workers' time", flush=True)
+
+    rows, results = [], {}
+    for spec, name in ((str(model_path), f"ppo ({steps // 1000}k steps)"), ("baseline", "baseline"),
+                       ("random", "random")):
+        t1 = time.perf_counter()
+        res = evaluate_agent(spec, episodes=args.episodes, seed=EVAL_SEED,
+                             out=run_dir / "eval" / name.split()[0], plots=1, name=name, verbose=False)
+        summ = res["summary"]
+        results[name] = {"summary": summ, "eval_wall_s": time.perf_counter() - t1}
+        rows.append({"agent": name, "success": summ["success"]["mean"],
+                     "collision": summ["collision"]["mean"],
+                     "offroad": summ["offroad"]["mean"], "go-back": summ["went_back"]["mean"],
+                     "passes/km": summ["passes_per_km"]["mean"], "speed [m/s]": summ["mean_speed"]["mean"],
+                     "return": summ["return"]["mean"],
+                     "success 95%": "[{:.2f}, {:.2f}]".format(*summ["success"]["ci95"]),
+                     "collision 95%": "[{:.2f}, {:.2f}]".format(*summ["collision"]["ci95"])})
+        print(f"[learning] evaluated {name}", flush=True)
+    cols = ["agent", "success", "success 95%", "collision", "collision 95%", "offroad", "go-back",
+            "passes/km", "speed [m/s]", "return"]
+    print(f"\n{args.episodes} held-out episodes per agent (seeds {EVAL_SEED}..), training budget "
+          f"{steps} steps\n")
+    print(table(rows, cols))
+    print(f"\ntraining: {steps / wall:.0f} env steps/s over {cfg.n_envs} workers; {sum(env_times):.0f} s in "
+          f"the env summed over workers = {env_share:.0%} of the workers' time ({wall:.0f} s wall)")
+    path = write_json(args.out, {
+        "config": args.config, "overrides": args.overrides, "timesteps": steps, "episodes": args.episodes,
+        "eval_seed": EVAL_SEED, "n_envs": cfg.n_envs, "vec_env": cfg.vec_env, "train_wall_s": wall,
+        "steps_per_s": steps / wall, "env_time_s": env_times, "env_steps": env_steps,
+        "env_share": env_share, "run_dir": str(run_dir.relative_to(ROOT)), "table": rows, "agents": results})
+    print(f"\n[learning] JSON: {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
