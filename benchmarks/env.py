@@ -1,6 +1,10 @@
 """Environment speed: overtake_env against highway-env, side by side in one run.
 
-    python benchmarks/env.py [--quick] [--out benchmarks/results/env.json]
+    python benchmarks/env.py [--quick] [--no-batched] [--out benchmarks/results/env.json]
+
+Three sections: single envs against highway-env; the natively batched vector env at N = 16 ... 1024
+beside gymnasium's SyncVectorEnv and SB3's SubprocVecEnv over the single env; PPO training steps/s
+with each vectorisation (and highway-env's) and the share of training wall time spent in the env.
 
 Random actions (drawn before the timed loop) through ``gymnasium.make`` (so both go through the
 same wrappers), resets included.
@@ -15,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -59,10 +64,128 @@ def measure(env_id: str, config: dict | None, steps: int, repeats: int) -> dict:
             "steps_per_s": steps / wall, "real_time_factor": steps * sim_dt / wall}
 
 
+class TimedVecEnv:
+    """Wraps an SB3 VecEnv and accumulates the wall time spent inside it [s]."""
+
+    def __init__(self, venv) -> None:
+        from stable_baselines3.common.vec_env import VecEnvWrapper
+
+        outer = self
+
+        class _Timed(VecEnvWrapper):
+            def reset(self):
+                t0 = time.perf_counter()
+                obs = self.venv.reset()
+                outer.seconds += time.perf_counter() - t0
+                return obs
+
+            def step_wait(self):
+                t0 = time.perf_counter()
+                out = self.venv.step_wait()
+                outer.seconds += time.perf_counter() - t0
+                return out
+
+            def step_async(self, actions):
+                t0 = time.perf_counter()
+                self.venv.step_async(actions)
+                outer.seconds += time.perf_counter() - t0
+
+        self.seconds = 0.0
+        self.env = _Timed(venv)
+
+
+def batched_rows(sizes: list[int], steps: int, repeats: int) -> list[dict]:
+    """The natively batched env at several N, and gymnasium's / SB3's vectorisation of the single env."""
+    import numpy as np
+
+    rows = []
+    cfg = {"traffic_vehicles": 20}
+
+    def rate(step_fn, reset_fn, n: int, n_steps: int) -> float:
+        rng = np.random.default_rng(0)
+        actions = [np.column_stack([rng.uniform(-0.3, 0.3, n), rng.uniform(-0.3, 1.0, n)]).astype(np.float32)
+                   for _ in range(n_steps)]
+        reset_fn()
+
+        def run() -> None:
+            for a in actions:
+                step_fn(a)
+
+        return n * n_steps / median_time(run, repeats=repeats)
+
+    for n in sizes:
+        venv = gym.make_vec("overtake/Rural-v0", num_envs=n, config=cfg)
+        r = rate(venv.step, lambda v=venv: v.reset(seed=0), n, max(10, steps // n))
+        rows.append({"vectorisation": "overtake_env batched (make_vec)", "num_envs": n, "env_steps_per_s": r,
+                     "real_time_factor": r * 0.1})
+        print(f"  batched N={n}: {r:,.0f} env-steps/s", flush=True)
+    n = 16
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("overtake/Rural-v0", config=cfg) for _ in range(n)])
+    r = rate(sync.step, lambda: sync.reset(seed=0), n, max(10, steps // n))
+    rows.append({"vectorisation": "gymnasium SyncVectorEnv", "num_envs": n, "env_steps_per_s": r,
+                 "real_time_factor": r * 0.1})
+    sync.close()
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    sub = SubprocVecEnv([lambda: gym.make("overtake_env:overtake/Rural-v0", config=cfg) for _ in range(2)])
+
+    def sub_step(a):
+        sub.step(a)
+
+    r = rate(sub_step, sub.reset, 2, max(10, steps // 4))
+    rows.append({"vectorisation": "SB3 SubprocVecEnv (2 workers)", "num_envs": 2, "env_steps_per_s": r,
+                 "real_time_factor": r * 0.1})
+    sub.close()
+    return rows
+
+
+def ppo_rows(timesteps: int) -> list[dict]:
+    """PPO training steps/s and the share of its wall time spent in the env, per vectorisation."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    torch.set_num_threads(1)
+    cfg = {"traffic_vehicles": 20}
+    setups = [
+        ("overtake_env batched (SB3 adapter)", 256,
+         lambda: OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=256, config=cfg, seed=0), timesteps),
+        ("SB3 DummyVecEnv over OvertakeEnv", 16,
+         lambda: make_vec_env("overtake/Rural-v0", 16, seed=0, env_kwargs={"config": cfg},
+                              vec_env_cls=DummyVecEnv), timesteps),
+        ("SB3 SubprocVecEnv over OvertakeEnv", 2,
+         lambda: make_vec_env("overtake_env:overtake/Rural-v0", 2, seed=0, env_kwargs={"config": cfg},
+                              vec_env_cls=SubprocVecEnv), timesteps // 2),
+        ("highway-env highway-fast-v0 (DummyVecEnv)", 4,
+         lambda: make_vec_env("highway-fast-v0", 4, seed=0, vec_env_cls=DummyVecEnv),
+         max(512, timesteps // 32)),
+    ]
+    rows = []
+    for name, n, make, steps in setups:
+        timed = TimedVecEnv(VecMonitor(make()))
+        n_steps = max(32, 2048 // n)
+        model = PPO("MlpPolicy", timed.env, n_steps=n_steps, batch_size=min(256, n_steps * n), n_epochs=4,
+                    policy_kwargs={"net_arch": [64, 64]}, device="cpu", seed=0, verbose=0)
+        t0 = time.perf_counter()
+        model.learn(steps)
+        wall = time.perf_counter() - t0
+        rows.append({"vectorisation": name, "num_envs": n, "timesteps": model.num_timesteps,
+                     "train_steps_per_s": model.num_timesteps / wall, "env_share": timed.seconds / wall})
+        print(f"  PPO {name}: {model.num_timesteps / wall:,.0f} steps/s, env {timed.seconds / wall:.0%}",
+              flush=True)
+        timed.env.close()
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     parser.add_argument("--out", default=str(RESULTS / "env.json"), help="JSON output path")
+    parser.add_argument("--no-batched", action="store_true", help="skip the vector-env and PPO sections")
+    parser.add_argument("--ppo-timesteps", type=int, default=32768, help="PPO budget per vectorisation")
     args = parser.parse_args()
     warnings.filterwarnings("ignore")
     import highway_env  # noqa: F401  (registers highway-env's ids)
@@ -95,7 +218,17 @@ def main() -> None:
     print("\nRandom actions, medians (real-time factor = simulated s per wall s):\n")
     print(table(rows, ["scenario", "env", "variant", "vehicles", "steps_per_s", "real_time_factor",
                        "ratio_vs_highway_env"]))
-    path = write_json(args.out, {"rows": rows})
+    payload: dict = {"rows": rows}
+    if not args.no_batched:
+        sizes = [16, 64] if args.quick else [16, 64, 256, 1024]
+        vec = batched_rows(sizes, 2000 if args.quick else 20000, repeats)
+        print("\nVectorised rural env, 20 vehicles per env, DSTP at 100 Hz (env-steps/s: agent decisions):\n")
+        print(table(vec, ["vectorisation", "num_envs", "env_steps_per_s", "real_time_factor"]))
+        ppo = ppo_rows(4096 if args.quick else args.ppo_timesteps)
+        print("\nPPO training (MLP 64x64, 1 torch thread), steps/s and share of wall time in the env:\n")
+        print(table(ppo, ["vectorisation", "num_envs", "timesteps", "train_steps_per_s", "env_share"]))
+        payload.update({"vector": vec, "ppo": ppo})
+    path = write_json(args.out, payload)
     print(f"wrote {path}")
 
 

@@ -100,8 +100,9 @@ def time_stepping(step, n_cars: int, sim_seconds: float, repeats: int) -> float:
 
 
 class CompiledStep:
-    def __init__(self, name: str, params: VehicleParams) -> None:
+    def __init__(self, name: str, params: VehicleParams, threaded: bool = False) -> None:
         self.model = get_model(name)
+        self.threaded = threaded
         self.params = params
         self.p = params.to_array()
         self.deriv: np.ndarray | None = None
@@ -112,7 +113,8 @@ class CompiledStep:
         return self.model.initial_state(self.params, np.full(n, 25.0), np.zeros(n))
 
     def __call__(self, x: np.ndarray, cmd: np.ndarray) -> None:
-        self.model.step(x, cmd, self.p, DT, self.nsub, self.deriv)
+        fn = self.model.parallel_step_fn if self.threaded else self.model.step_fn
+        fn(x, cmd, self.p, DT, self.nsub, self.deriv)
 
 
 class NumpyStep:
@@ -168,6 +170,8 @@ def main() -> None:
     repeats = 3 if args.quick else 7
     sim_s = {1: 2.0 if args.quick else 10.0, 64: 1.0 if args.quick else 2.0, 1024: 0.2 if args.quick else 0.5}
     candidates: list[tuple[str, object]] = [(name, CompiledStep(name, params)) for name in MODELS]
+    candidates += [(f"{name} (numba threads)", CompiledStep(name, params, threaded=True))
+                   for name, m in MODELS.items() if m.parallel_step_fn is not None]
     candidates.append(("dstp (numpy reference)", NumpyStep(params)))
 
     rows = []
@@ -204,9 +208,13 @@ def main() -> None:
                                              if r["model"] == "dstp" and r["cars"] == 1),
         "dstp_1024_car_seconds_per_s": next(r["car_seconds_per_wall_second"] for r in rows
                                             if r["model"] == "dstp" and r["cars"] == 1024),
+        "dstp_threads_1024_car_seconds_per_s": next(r["car_seconds_per_wall_second"] for r in rows
+                                                    if r["model"] == "dstp (numba threads)"
+                                                    and r["cars"] == 1024),
     }
     print(f"\nTargets: DSTP one car {targets['dstp_single_real_time_factor']:,.0f}x real time "
-          f"(target 2000x); 1024 cars {targets['dstp_1024_car_seconds_per_s']:,.0f} car-s/s (target 20 000)")
+          f"(target 2000x); 1024 cars {targets['dstp_1024_car_seconds_per_s']:,.0f} car-s/s one thread, "
+          f"{targets['dstp_threads_1024_car_seconds_per_s']:,.0f} with numba threads (target 20 000)")
     path = write_json(args.out, {"dt": DT, "stepping": rows, "convergence": conv, "targets": targets})
     print(f"wrote {path}")
 

@@ -229,3 +229,21 @@ def test_bad_simulate_inputs():
         simulate("dstp", PARAMS, lambda t: (0, 0))
     with pytest.raises(ValueError, match="initial_speed"):
         simulate("dstp", PARAMS, np.zeros((10, 2)), initial_speed=-3.0)
+
+
+def test_threaded_kernel_gives_the_serial_results_bit_for_bit():
+    from overtake_env.vehicle.dstp import dstp_step, dstp_step_parallel
+
+    rng = np.random.default_rng(4)
+    n = 300
+    x1 = np.zeros((n, 7))
+    x1[:, S.VX] = rng.uniform(0, 40, n)
+    x2 = x1.copy()
+    d1, d2 = np.empty_like(x1), np.empty_like(x1)
+    p = PARAMS.to_array()
+    for _ in range(50):
+        cmd = np.column_stack([rng.uniform(-0.5, 0.5, n), rng.uniform(-1, 1, n)])
+        dstp_step(x1, cmd, p, 0.01, 1, d1)
+        dstp_step_parallel(x2, cmd, p, 0.01, 1, d2)
+    np.testing.assert_array_equal(x1, x2)
+    np.testing.assert_array_equal(d1, d2)

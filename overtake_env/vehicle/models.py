@@ -9,6 +9,7 @@ compiled functions of each model's module; this class only names them.
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -19,8 +20,12 @@ from overtake_env.vehicle.params import VehicleParams
 
 __all__ = ["MODELS", "PARALLEL_MIN_BATCH", "VehicleModel", "get_model", "register_model"]
 
-#: Batches at least this large are stepped by the threaded kernel when the model has one.
-PARALLEL_MIN_BATCH = 256
+#: Batches at least this large are stepped by the threaded kernel when the model has one. Off by
+#: default (None): measured in the batched env on this 2-core machine, the threaded DSTP is 3.4x
+#: faster on an idle machine but 17x slower when another process holds a core (its threads wait for
+#: the busy one at every one of the ten parallel regions of a step). Opt in with the environment
+#: variable OVERTAKE_ENV_PARALLEL_MIN_BATCH=256 on a machine with cores to spare.
+PARALLEL_MIN_BATCH: int | None = int(os.environ.get("OVERTAKE_ENV_PARALLEL_MIN_BATCH", "0")) or None
 
 
 @dataclass(frozen=True)
@@ -58,12 +63,15 @@ class VehicleModel:
         """Number of integration steps per control interval ``dt``."""
         return max(1, int(np.ceil(dt / self.max_step - 1e-9)))
 
+    def _threaded(self, states: np.ndarray) -> bool:
+        return (self.parallel_step_fn is not None and PARALLEL_MIN_BATCH is not None
+                and states.shape[0] >= PARALLEL_MIN_BATCH)
+
     def step_many(self, states: np.ndarray, commands: np.ndarray, p: np.ndarray, dt: float, n: int,
                   deriv: np.ndarray, substeps: int | None = None) -> None:
         """``n`` control intervals of ``dt`` with the same commands, in one compiled call."""
         nsub = int(substeps or self.substeps(dt))
-        if self.repeat_fn is None or (self.parallel_step_fn is not None
-                                      and states.shape[0] >= PARALLEL_MIN_BATCH):
+        if self.repeat_fn is None or self._threaded(states):
             for _ in range(n):
                 self.step(states, commands, p, dt, nsub, deriv)
         else:
@@ -74,9 +82,7 @@ class VehicleModel:
         """Advance ``states`` (N, n_states) in place by ``dt`` under ``commands`` (N, 2); returns deriv."""
         if deriv is None:
             deriv = np.empty_like(states)
-        fn = self.step_fn
-        if self.parallel_step_fn is not None and states.shape[0] >= PARALLEL_MIN_BATCH:
-            fn = self.parallel_step_fn
+        fn = self.parallel_step_fn if self._threaded(states) else self.step_fn
         fn(states, commands, p, float(dt), int(substeps or self.substeps(dt)), deriv)
         return deriv
 
