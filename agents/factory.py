@@ -69,6 +69,8 @@ class PolicyKwargs:
     net_arch: tuple[int, ...] = spec([64, 64], lo=1, hi=4096, doc="hidden layer sizes")
     activation: Literal["tanh", "relu"] = spec("tanh", doc="activation of the hidden layers")
     ortho_init: bool = spec(True, doc="orthogonal initialisation (PPO only)")
+    log_std_init: float | None = spec(None, lo=-5.0, hi=2.0,
+                                      doc="initial log std of the Gaussian policy (PPO, SAC; null: SB3's)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -143,6 +145,10 @@ def _validate(cfg: TrainConfig, source: str) -> None:
             raise ConfigError(f"not an argument of {algo_cls.__name__}{_suggest(key, allowed)}",
                               source=source, key=f"algo_kwargs.{key}", value=cfg.algo_kwargs[key],
                               expected="one of " + ", ".join(allowed))
+    if cfg.policy_kwargs.log_std_init is not None and cfg.algo not in ("ppo", "sac"):
+        raise ConfigError("only for the Gaussian policies of PPO and SAC", source=source,
+                          key="policy_kwargs.log_std_init", value=cfg.policy_kwargs.log_std_init,
+                          expected="null for " + cfg.algo)
     if cfg.action_noise is not None and cfg.algo not in ("sac", "td3"):
         raise ConfigError("action noise is for the off-policy continuous algorithms", source=source,
                           key="action_noise", value=cfg.action_noise, expected="null for " + cfg.algo)
@@ -320,6 +326,8 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
     }
     if cfg.algo == "ppo":
         policy_kwargs["ortho_init"] = pk.ortho_init
+    if pk.log_std_init is not None:
+        policy_kwargs["log_std_init"] = pk.log_std_init
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.algo_kwargs.items()}
     if cfg.action_noise is not None:
         from stable_baselines3.common.noise import NormalActionNoise
