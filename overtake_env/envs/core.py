@@ -182,14 +182,16 @@ class OvertakeSim:
             if seed is not None:
                 self.rngs[e] = np.random.default_rng(seed)
             rng = self.rngs[e]
+            if getattr(self, "_upos", None) is not None:
+                self._upos[e] = self.UNIFORM_BLOCK  # numbers of the old episode are not used
             lo, hi = cfg.episode.initial_speed
             v0 = float(rng.uniform(lo, hi))
             s0 = cfg.traffic.range_behind + 50.0
             d0 = float(self.road.lane_center(self.road.home_lane))
-            X, Y, th = self.road.to_global(np.array([s0]), np.array([d0]))
-            row = self.model.initial_state(self.params, np.array([v0]), th)
-            row[0, 0] = X[0]
-            row[0, 1] = Y[0]
+            X, Y, th = kern.to_global_point(s0, d0, self.seg)
+            row = self.model.initial_state(self.params, np.array([v0]), np.array([th]))
+            row[0, 0] = X
+            row[0, 1] = Y
             self.x[e] = row[0]
             self.deriv[e] = 0.0
             new_rows.append(init_traffic(self.road, cfg.traffic, rng, ego_s=s0, ego_speed=v0, n_envs=1,
@@ -334,6 +336,27 @@ class OvertakeSim:
             self.restore(skipped, snap)
         return res
 
+    #: Policy steps of traffic random numbers drawn at once per environment of a batch.
+    UNIFORM_BLOCK = 64
+
+    def _batched_uniforms(self, shape: tuple[int, ...], skip: np.ndarray | None) -> np.ndarray:
+        """(n_traffic, E, spawns, 7) uniforms for one policy step, each environment from its own
+        generator. Drawn in blocks of ``UNIFORM_BLOCK`` steps: a generator fills an array in order,
+        so a block holds exactly the numbers that step-by-step draws would give."""
+        E, B = self.E, self.UNIFORM_BLOCK
+        buf = getattr(self, "_ubuf", None)
+        if buf is None or buf.shape[2:] != shape:
+            self._ubuf = buf = np.empty((E, B, *shape))
+            self._upos = np.full(E, B, dtype=np.int64)
+        take = np.ones(E, dtype=bool) if skip is None else ~np.asarray(skip, dtype=bool)
+        for e in np.flatnonzero(take & (self._upos >= B)):
+            self.rngs[e].random(out=buf[e])
+            self._upos[e] = 0
+        pos = np.minimum(self._upos, B - 1)
+        out = buf[np.arange(E), pos]  # (E, n_traffic, spawns, 7)
+        self._upos += take
+        return np.ascontiguousarray(out.swapaxes(0, 1))
+
     def _step(self, actions: np.ndarray | None, skip: np.ndarray | None) -> StepResult:
         cfg = self.cfg
         tr = self.traffic
@@ -350,8 +373,7 @@ class OvertakeSim:
         if self.E == 1 and skip is None:
             uniforms = self.rngs[0].random(shape)[:, None]
         else:
-            uniforms = np.stack([np.zeros(shape) if skip is not None and skip[e] else rng.random(shape)
-                                 for e, rng in enumerate(self.rngs)], axis=1)
+            uniforms = self._batched_uniforms(shape, skip)
         for k in range(n_traffic):
             if self.discrete:
                 self._controller_commands()

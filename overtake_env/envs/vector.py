@@ -32,6 +32,8 @@ from overtake_env.traffic import COLLISION_KINDS
 
 __all__ = ["BatchedEpisodes", "OvertakeVectorEnv", "vector_infos"]
 
+_KIND_NAMES = np.array(COLLISION_KINDS, dtype=object)
+
 
 class BatchedEpisodes:
     """Per-sub-environment seeding shared by the vector env and the SB3 adapter.
@@ -65,7 +67,7 @@ def vector_infos(sim: OvertakeSim, terms: np.ndarray) -> dict[str, Any]:
         "overtakes": sim.overtakes.copy(),
         "returns_home": sim.returns_home.copy(),
         "collision": sim.collided_with >= 0,
-        "collision_kind": np.array([COLLISION_KINDS[k] for k in sim.collision_kind], dtype=object),
+        "collision_kind": _KIND_NAMES[sim.collision_kind],
         "offroad": sim.offroad.copy(),
         "lost_control": sim.lost_control.copy(),
         "time_in_oncoming": sim.time_oncoming.copy(),

@@ -200,22 +200,32 @@ def equilibrium_speed(gap: np.ndarray | float, v0: np.ndarray | float, delta: np
     return _speed_vec(gap, v0, delta, T, cfg.min_gap)
 
 
-def _draw_vehicle(rng: np.random.Generator, cfg: TrafficConfig, n: int, oncoming: bool
-                  ) -> tuple[np.ndarray, ...]:
-    """Class, length, width, v0, δ, T of n new vehicles (same draws as the compiled spawn)."""
-    u = rng.random((n, 5))
-    frac = cfg.oncoming_truck_fraction if oncoming else cfg.truck_fraction
-    truck = u[:, 0] < frac
-    car_v = cfg.oncoming_car_desired_speed if oncoming else cfg.car_desired_speed
-    lo = np.where(truck, cfg.truck_desired_speed[0], car_v[0])
-    hi = np.where(truck, cfg.truck_desired_speed[1], car_v[1])
-    v0 = lo + (hi - lo) * u[:, 1]
-    delta = cfg.delta[0] + (cfg.delta[1] - cfg.delta[0]) * u[:, 2]
-    T = cfg.time_headway[0] + (cfg.time_headway[1] - cfg.time_headway[0]) * u[:, 3]
-    cls = np.where(truck, TRUCK, CAR).astype(np.int64)
-    length = np.where(truck, cfg.truck_size[0], cfg.car_size[0])
-    width = np.where(truck, cfg.truck_size[1], cfg.car_size[1])
-    return cls, length, width, v0, delta, T, u[:, 4]
+@njit(cache=True)
+def _vehicle_from_uniforms(u, oncoming, c):
+    """Class, length, width, v0, δ, T and jitter of a new vehicle from 5 uniforms (``u``); ``c`` is
+    :func:`_init_constants` (same draws as the compiled spawn)."""
+    frac = c[1] if oncoming else c[0]
+    truck = u[0] < frac
+    if truck:
+        lo, hi = c[4], c[5]
+    elif oncoming:
+        lo, hi = c[6], c[7]
+    else:
+        lo, hi = c[2], c[3]
+    v0 = lo + (hi - lo) * u[1]
+    delta = c[8] + (c[9] - c[8]) * u[2]
+    T = c[10] + (c[11] - c[10]) * u[3]
+    if truck:
+        return TRUCK, c[14], c[15], v0, delta, T, u[4]
+    return CAR, c[12], c[13], v0, delta, T, u[4]
+
+
+def _init_constants(cfg: TrafficConfig) -> np.ndarray:
+    """Traffic constants read by :func:`_init_kernel`."""
+    return np.array([cfg.truck_fraction, cfg.oncoming_truck_fraction, *cfg.car_desired_speed,
+                     *cfg.truck_desired_speed, *cfg.oncoming_car_desired_speed, *cfg.delta,
+                     *cfg.time_headway, *cfg.car_size, *cfg.truck_size, cfg.min_gap, cfg.range_behind,
+                     cfg.range_ahead, cfg.spawn_margin], dtype=np.float64)
 
 
 def _lane_counts(road: Road, cfg: TrafficConfig, n_vehicles: int | None) -> np.ndarray:
@@ -255,11 +265,11 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator, ego_s
         proportion to the densities.
     """
     E = int(n_envs)
-    ego_s = np.broadcast_to(np.asarray(ego_s, dtype=np.float64), (E,))
-    ego_v = np.broadcast_to(np.asarray(ego_speed, dtype=np.float64), (E,))
+    ego_s = np.ascontiguousarray(np.broadcast_to(np.asarray(ego_s, dtype=np.float64), (E,)))
+    ego_v = np.ascontiguousarray(np.broadcast_to(np.asarray(ego_speed, dtype=np.float64), (E,)))
     if ego_d is None:
         ego_d = road.lane_centers[road.home_lane]
-    ego_d = np.broadcast_to(np.asarray(ego_d, dtype=np.float64), (E,))
+    ego_d = np.ascontiguousarray(np.broadcast_to(np.asarray(ego_d, dtype=np.float64), (E,)))
     counts = _lane_counts(road, cfg, n_vehicles)
     N = int(counts.sum())
     f = {name: np.zeros((E, N)) for name in ("s", "d", "speed", "lane_change_from", "d_dot",
@@ -269,70 +279,103 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator, ego_s
     for name in ("direction", "lane", "target_lane", "vehicle_class", "spawn_end"):
         f[name] = np.zeros((E, N), dtype=np.int64)
     f["active"] = np.zeros((E, N), dtype=bool)
-    s0 = cfg.min_gap
-    lo_s = -cfg.range_behind + cfg.spawn_margin
-    hi_s = cfg.range_ahead - cfg.spawn_margin
+    # Five uniforms per vehicle, lane after lane, environment after environment.
+    uniforms = rng.random((E, N, 5))
+    _init_kernel(uniforms, counts, np.ascontiguousarray(road.lane_centers, dtype=np.float64),
+                 np.ascontiguousarray(road.lane_directions), float(road.lane_width), ego_s, ego_d, ego_v,
+                 float(ego_length), _init_constants(cfg), f["s"], f["d"], f["lane_change_from"], f["speed"],
+                 f["direction"], f["lane"], f["target_lane"], f["vehicle_class"], f["length"], f["width"],
+                 f["desired_speed"], f["delta"], f["time_headway"], f["active"], f["spawn_end"])
+    return TrafficState(**f)
+
+
+@njit(cache=True)
+def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length, c,
+                 s_out, d_out, lcf_out, v_out, dir_out, lane_out, target_out, cls_out, len_out, wid_out,
+                 v0_out, delta_out, T_out, active_out, spawn_out):
+    """Placement of :func:`init_traffic`, per environment and lane (see its docstring)."""
+    E = U.shape[0]
+    n_lanes = counts.shape[0]
+    s0 = c[16]
+    lo_s = -c[17] + c[19]
+    hi_s = c[18] - c[19]
+    T_hi = c[11]
     for e in range(E):
         start = 0
-        for k in range(road.n_lanes):
-            n = int(counts[k])
+        for k in range(n_lanes):
+            n = counts[k]
             if n == 0:
                 continue
-            idx = np.arange(start, start + n)
-            start += n
-            dl = int(road.lane_directions[k])
-            cls, length, width, v0, delta, T, jit = _draw_vehicle(rng, cfg, n, oncoming=dl < 0)
+            dl = lane_dirs[k]
             spacing = (hi_s - lo_s) / n
-            rel = lo_s + (np.arange(n) + 0.5 + 0.6 * (jit - 0.5)) * spacing
-            s = ego_s[e] + rel
-            ego_here = (dl > 0 and abs(ego_d[e] - road.lane_centers[k])
-                        < 0.5 * road.lane_width)
+            ego_here = dl > 0 and abs(ego_d[e] - lane_centers[k]) < 0.5 * lane_width
+            s = np.empty(n)
+            v0 = np.empty(n)
+            delta = np.empty(n)
+            T = np.empty(n)
+            length = np.empty(n)
+            for m in range(n):
+                cls, L, W, v0m, dm, Tm, jit = _vehicle_from_uniforms(U[e, start + m], dl < 0, c)
+                s[m] = ego_s[e] + lo_s + (m + 0.5 + 0.6 * (jit - 0.5)) * spacing
+                v0[m] = v0m
+                delta[m] = dm
+                T[m] = Tm
+                length[m] = L
+                j = start + m
+                cls_out[e, j] = cls
+                len_out[e, j] = L
+                wid_out[e, j] = W
+                v0_out[e, j] = v0m
+                delta_out[e, j] = dm
+                T_out[e, j] = Tm
+                s_out[e, j] = s[m]
+                d_out[e, j] = lane_centers[k]
+                lcf_out[e, j] = lane_centers[k]
+                dir_out[e, j] = dl
+                lane_out[e, j] = k
+                target_out[e, j] = k
             # Front of the lane first (in its direction of travel).
-            order = np.argsort(-dl * s, kind="stable")
-            speed = np.zeros(n)
-            active = np.zeros(n, dtype=bool)
-            lead_s, lead_L, lead_v = math.nan, 0.0, 0.0
+            order = np.argsort(-dl * s, kind="mergesort")
+            has_lead = False
+            lead_s = 0.0
+            lead_L = 0.0
+            lead_v = 0.0
             for m in order:
-                cand = []
-                if not math.isnan(lead_s):
-                    cand.append((lead_s, lead_L, lead_v))
-                if ego_here and dl * (ego_s[e] - s[m]) > 0:
-                    cand.append((ego_s[e], ego_length, ego_v[e]))
+                # The nearest of the leader and (in the ego's lane, ahead of m) the ego.
+                have = False
+                ls = 0.0
+                lL = 0.0
+                lv = 0.0
+                if has_lead:
+                    have, ls, lL, lv = True, lead_s, lead_L, lead_v
+                ego_ahead = ego_here and dl * (ego_s[e] - s[m]) > 0
+                if ego_ahead and (not have or abs(ego_s[e] - s[m]) < abs(ls - s[m])):
+                    have, ls, lL, lv = True, ego_s[e], ego_length, ego_v[e]
                 vm = v0[m]
                 ok = True
-                if cand:
-                    ls, lL, lv = min(cand, key=lambda c: abs(c[0] - s[m]))
+                if have:
                     gap = abs(ls - s[m]) - 0.5 * (lL + length[m])
                     if gap < s0:
                         ok = False
                     else:
-                        v_e = equilibrium_speed_scalar(float(gap), float(v0[m]), float(delta[m]),
-                                                       float(T[m]), cfg.min_gap)
+                        v_e = equilibrium_speed_scalar(gap, v0[m], delta[m], T[m], s0)
                         vm = min(v0[m], v_e, max(lv, 0.0))
                 if ok and ego_here and dl * (s[m] - ego_s[e]) > 0:
                     gap_ego = abs(s[m] - ego_s[e]) - 0.5 * (ego_length + length[m])
-                    if gap_ego < s0 + ego_v[e] * cfg.time_headway[1]:
+                    if gap_ego < s0 + ego_v[e] * T_hi:
                         ok = False
+                j = start + m
                 if ok:
-                    speed[m] = vm
-                    active[m] = True
+                    v_out[e, j] = vm
+                    active_out[e, j] = True
+                    spawn_out[e, j] = 0
+                    has_lead = True
                     lead_s, lead_L, lead_v = s[m], length[m], vm
-            f["s"][e, idx] = s
-            f["d"][e, idx] = road.lane_centers[k]
-            f["lane_change_from"][e, idx] = road.lane_centers[k]
-            f["speed"][e, idx] = speed
-            f["direction"][e, idx] = dl
-            f["lane"][e, idx] = k
-            f["target_lane"][e, idx] = k
-            f["vehicle_class"][e, idx] = cls
-            f["length"][e, idx] = length
-            f["width"][e, idx] = width
-            f["desired_speed"][e, idx] = v0
-            f["delta"][e, idx] = delta
-            f["time_headway"][e, idx] = T
-            f["active"][e, idx] = active
-            f["spawn_end"][e, idx] = np.where(active, 0, 1)
-    return TrafficState(**f)
+                else:
+                    v_out[e, j] = 0.0
+                    active_out[e, j] = False
+                    spawn_out[e, j] = 1
+            start += n
 
 
 def step_traffic(state: TrafficState, road: Road, cfg: TrafficConfig, ego: EgoState, dt: float,
