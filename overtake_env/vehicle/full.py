@@ -109,7 +109,7 @@ import math
 import numpy as np
 from numba import njit
 
-from overtake_env.vehicle.models import VehicleModel, register_model
+from overtake_env.vehicle.models import VehicleModel, body_signals, register_model
 from overtake_env.vehicle.params import GRAVITY, P, VehicleParams
 from overtake_env.vehicle.powertrain import brake_torque_total, motor_torque, steer_rate
 from overtake_env.vehicle.tyres import pacejka89_lateral, pacejka89_longitudinal
@@ -548,21 +548,8 @@ def full_signals(states: np.ndarray, deriv: np.ndarray, params: VehicleParams
     lead = states.shape[:-1]
     flat = np.ascontiguousarray(states.reshape(-1, N_STATES))
     wq = wheel_quantities(flat, params.to_array()).reshape(*lead, N_WQ, 4)
-    u = states[..., S.VX]
-    v = states[..., S.VY]
-    r = states[..., S.YAW_RATE]
     return {
-        "x": states[..., S.X],
-        "y": states[..., S.Y],
-        "yaw": states[..., S.YAW],
-        "vx": u,
-        "vy": v,
-        "speed": np.hypot(u, v),
-        "yaw_rate": r,
-        "sideslip": np.arctan2(v, np.maximum(u, 1e-9)),
-        "lateral_accel": deriv[..., S.VY] + r * u,
-        "longitudinal_accel": deriv[..., S.VX] - r * v,
-        "steer": states[..., S.STEER],
+        **body_signals(states, deriv, S.STEER, coupled=True),
         "roll": states[..., S.ROLL],
         "roll_rate": states[..., S.ROLL_RATE],
         "wheel_speed": states[..., _OMEGA:_OMEGA + 4],

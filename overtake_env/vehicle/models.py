@@ -18,7 +18,7 @@ import numpy as np
 from overtake_env.vehicle import dstp
 from overtake_env.vehicle.params import VehicleParams
 
-__all__ = ["MODELS", "PARALLEL_MIN_BATCH", "VehicleModel", "get_model", "register_model"]
+__all__ = ["MODELS", "PARALLEL_MIN_BATCH", "VehicleModel", "body_signals", "get_model", "register_model"]
 
 #: Batches at least this large are stepped by the threaded kernel when the model has one. Off by
 #: default (None): measured in the batched env on this 2-core machine, the threaded DSTP is 3.4x
@@ -94,24 +94,35 @@ def _dstp_initial(params: VehicleParams, speed: np.ndarray, yaw: np.ndarray) -> 
     return x
 
 
-def _dstp_signals(states: np.ndarray, deriv: np.ndarray, params: VehicleParams) -> dict[str, np.ndarray]:
-    S = dstp.S
-    V = states[..., S.VX]
-    v = states[..., S.VY]
-    r = states[..., S.YAW_RATE]
+def body_signals(states: np.ndarray, deriv: np.ndarray, steer_index: int, coupled: bool
+                 ) -> dict[str, np.ndarray]:
+    """Signals every model shares, from the common layout of its first six states (X, Y, ψ, u, v, r).
+
+    :param states: (..., n_states) states; ``deriv`` their derivatives.
+    :param steer_index: column of the road-wheel angle δ.
+    :param coupled: the longitudinal acceleration is u̇ − r v (full model); False: the DSTP's
+        decoupled m V̇ = F_x, for which a_x = V̇.
+    """
+    u = states[..., 3]
+    v = states[..., 4]
+    r = states[..., 5]
     return {
-        "x": states[..., S.X],
-        "y": states[..., S.Y],
-        "yaw": states[..., S.YAW],
-        "vx": V,
+        "x": states[..., 0],
+        "y": states[..., 1],
+        "yaw": states[..., 2],
+        "vx": u,
         "vy": v,
-        "speed": np.hypot(V, v),
+        "speed": np.hypot(u, v),
         "yaw_rate": r,
-        "sideslip": np.arctan2(v, np.maximum(V, 1e-9)),
-        "lateral_accel": deriv[..., S.VY] + r * V,
-        "longitudinal_accel": deriv[..., S.VX],
-        "steer": states[..., S.STEER],
+        "sideslip": np.arctan2(v, np.maximum(u, 1e-9)),
+        "lateral_accel": deriv[..., 4] + r * u,
+        "longitudinal_accel": deriv[..., 3] - r * v if coupled else deriv[..., 3],
+        "steer": states[..., steer_index],
     }
+
+
+def _dstp_signals(states: np.ndarray, deriv: np.ndarray, params: VehicleParams) -> dict[str, np.ndarray]:
+    return body_signals(states, deriv, dstp.S.STEER, coupled=False)
 
 
 MODELS: dict[str, VehicleModel] = {
