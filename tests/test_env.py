@@ -223,7 +223,6 @@ def test_random_actions_never_give_nan_full_model(env_id):
     random_steps(env_id, 500, seed=13, model="full")
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("env_id", IDS)
 def test_1e5_random_steps_dstp_and_1e4_full_model(env_id):
     random_steps(env_id, 50_000, seed=21)  # 10⁵ over the two scenarios
