@@ -1,7 +1,7 @@
 # overtake_env: `make run` sets up and runs the main job; `make test` sets up and runs the tests.
 PY := .venv/bin/python
 
-.PHONY: setup run test test-slow test-all lint bench validate clean
+.PHONY: setup run test test-slow test-all lint bench bench-learning validate clean
 
 setup:
 	@bash scripts/setup.sh
@@ -26,8 +26,16 @@ test-all: setup
 lint: setup
 	$(PY) -m ruff check .
 
-bench: setup  ## every benchmark, tables printed and JSON in benchmarks/results/
+bench: setup  ## the speed benchmarks, tables printed and JSON in benchmarks/results/
 	$(PY) benchmarks/vehicle.py
+	$(PY) benchmarks/traffic.py
+	$(PY) benchmarks/env.py
+
+bench-learning: setup  ## trains PPO for a fixed budget and evaluates it beside the baseline (long)
+	$(PY) benchmarks/learning.py
+
+validate: setup  ## DSTP vs full model on the ISO manoeuvres: docs/validation/report.md
+	$(PY) -m overtake_env.validate --out docs/validation
 
 clean:
 	rm -rf runs .pytest_cache .ruff_cache
