@@ -1,0 +1,687 @@
+"""Sensitivity sweeps: agents trained over a grid of config values (and seeds) with Ray Tune.
+
+    python -m agents.sweep --config configs/sweep/default.yaml            # local, this machine's cores
+    python -m agents.sweep --config smoke                                  # 2 x 2 x 1 grid, tiny budgets
+    python -m agents.sweep --config default --resume                       # finish an interrupted sweep
+    python -m agents.sweep --config default --address ray://head:10001     # on an existing Ray cluster
+    python -m agents.sweep --config default --set seeds=[0,1,2] --set train_overrides.total_timesteps=1e5
+
+A *cell* is one combination of the grid values and one seed. Every cell is trained with the training
+code of ``train.py`` (``train.train``) on the train config ``train_config`` plus ``train_overrides``
+plus the cell's grid values and ``seed``, then its final model is evaluated with
+``agents.evaluate.evaluate_agent`` on the same held-out episodes ``eval_seed .. eval_seed +
+eval_episodes − 1`` as every other cell (the same traffic for every cell).
+
+Order of work (the driver):
+
+1. the sweep config is validated (:class:`SweepConfig`, errors name file, key and value); then the
+   resolved train config of EVERY cell is validated (``agents.factory.resolve_train_config``) before
+   anything is launched. A cell whose config is invalid (``K_overtake: "abc"``, a misspelt grid key)
+   gets ``status = invalid`` with the message, and the rest of the grid still runs;
+2. the valid cells without a finished result are run as one Ray Tune experiment: a ``grid_search``
+   over the cell ids, ``tune.with_resources(trainable, {"cpu": cpus_per_trial})``, failed trials
+   retried up to ``max_failures`` times (``tune.FailureConfig``). Locally by default
+   (``ray.init(num_cpus=os.cpu_count())``, nothing to start by hand); ``--address`` joins an existing
+   cluster (the repository is shipped as the job's ``working_dir``; the nodes need the dependencies);
+3. every finished cell writes ``<sweep dir>/cells/<cell id>/result.json`` (written by the trial
+   and, should the trial run on a node without the shared folder, again by the driver from the
+   reported row). ``--resume`` skips the cells whose result has ``status = ok`` and re-runs the others
+   (interrupted, failed), so an interrupted sweep completes every cell exactly once. Each training
+   attempt is logged in ``cells/<cell id>/attempts.jsonl`` (``start`` / ``done`` / ``error``);
+4. a cell that still fails after its retries gets ``status = error`` with the exception's message;
+   it does not stop the other cells;
+5. the report (``<sweep dir>/report/`` or ``--report-dir``): ``table.csv`` / ``table.parquet``
+   (one row per cell and seed: the swept values, seed, every metric of ``agents.evaluate`` — the
+   mean over the evaluation episodes —, training steps, wall times, status, message),
+   ``aggregate.csv`` / ``.parquet`` (per combination of grid values: mean over the seeds and the
+   95 % Student-t interval ``mean ± t(0.975, n − 1) · sd / √n`` over the ``n`` seeds), and the
+   figures of :mod:`agents.sweep_plots`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib.util
+import itertools
+import json
+import math
+import os
+import re
+import sys
+import time
+import traceback
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from overtake_env.config import ConfigError, build, config_to_dict, find_config, load_yaml, spec
+
+__all__ = ["METRIC_COLUMNS", "Cell", "SweepConfig", "aggregate", "load_sweep_config", "main", "make_cells",
+           "run_cell", "run_sweep", "t_quantile"]
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Per-episode metrics of ``agents.evaluate`` (kept in sync by importing lazily; listed for the config check).
+METRIC_COLUMNS = ("success", "collision", "collision_rear_end", "collision_head_on", "collision_side",
+                  "offroad", "lost_control", "overtakes", "returns_home", "passes_per_km", "went_back",
+                  "pass_time", "time_in_oncoming", "time_out_of_home", "mean_speed", "peak_lateral_accel",
+                  "peak_jerk", "min_ttc", "return", "distance", "duration", "steps")
+#: Per-cell columns besides the metrics.
+RUN_COLUMNS = ("training_steps", "train_wall_s", "eval_wall_s", "wall_s", "steps_per_s", "eval_episodes",
+               "went_back_n", "attempts")
+#: Test hook: cells whose id contains one of these comma-separated strings raise in their trial.
+FAIL_ENV = "OVERTAKE_SWEEP_FAIL_CELLS"
+DEFAULT_METRICS = ("success", "went_back", "collision", "time_in_oncoming", "offroad", "passes_per_km",
+                   "mean_speed", "return")
+
+
+# ------------------------------------------------------------------------------------------- config
+@dataclass(frozen=True, kw_only=True)
+class SweepConfig:
+    """Everything ``python -m agents.sweep`` reads (``configs/sweep/<name>.yaml``)."""
+
+    train_config: str = spec("ppo_rural", doc="train config: a name under configs/train/ or a YAML path")
+    grid: dict = spec({"env_config.reward.K_overtake": [0.5, 2.0, 5.0],
+                       "env_config.reward.K_goback": [0.0, 1.0, 3.0]},
+                      doc="dotted train-config key -> list of values; the cells are their product")
+    seeds: tuple[int, ...] = spec([0, 1], lo=0, hi=2**31 - 1,
+                                  doc="training seeds (train key `seed`) per cell")
+    train_overrides: dict = spec({}, doc="dotted train-config key -> value, applied to every cell")
+    eval_episodes: int = spec(50, lo=1, hi=100_000, doc="held-out evaluation episodes per cell")
+    eval_seed: int = spec(2_000_000, lo=0, hi=2**31 - 1,
+                          doc="first evaluation seed (held out from training 0.. and train.py's 1000000..)")
+    eval_model: Literal["final", "best"] = spec(
+        "final", doc="evaluate model.zip (final) or best_model.zip (best on train.py's periodic evaluation)")
+    max_failures: int = spec(1, lo=0, hi=100, doc="retries of a failed trial before it is reported as error")
+    cpus_per_trial: float = spec(1.0, lo=0.0, hi=1024, lo_open=True, doc="Ray CPUs reserved per cell")
+    metrics: tuple[str, ...] = spec(list(DEFAULT_METRICS), doc="metrics drawn in the figures")
+
+    def _check(self) -> None:
+        if not self.grid:
+            raise ConfigError("the grid is empty", key="grid", value=self.grid,
+                              expected="a mapping of dotted keys to non-empty lists")
+        for key, values in self.grid.items():
+            if not isinstance(key, str) or not key or any(not p for p in key.split(".")):
+                raise ConfigError("not a dotted config key", key="grid", value=key,
+                                  expected="e.g. env_config.reward.K_overtake")
+            if key == "seed":
+                raise ConfigError("seeds are swept by the `seeds` key", key=f"grid.{key}", value=values,
+                                  expected="a key other than seed")
+            if not isinstance(values, list | tuple) or not values:
+                raise ConfigError("grid values must be a non-empty list", key=f"grid.{key}", value=values,
+                                  expected="a list such as [0.5, 2.0, 5.0]")
+            if len({json.dumps(v, sort_keys=True, default=str) for v in values}) != len(values):
+                raise ConfigError("repeated grid value", key=f"grid.{key}", value=values,
+                                  expected="distinct values")
+        if not self.seeds or len(set(self.seeds)) != len(self.seeds):
+            raise ConfigError("seeds must be a non-empty list of distinct integers", key="seeds",
+                              value=self.seeds)
+        for m in self.metrics:
+            if m not in METRIC_COLUMNS + RUN_COLUMNS:
+                raise ConfigError("unknown metric", key="metrics", value=m,
+                                  expected="one of " + ", ".join(METRIC_COLUMNS + RUN_COLUMNS))
+
+
+def _flatten(data: Any, prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": [1]}}`` -> ``{"a.b": [1]}`` (lists are leaves)."""
+    if not isinstance(data, Mapping):
+        return {prefix: data}
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        full = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, Mapping) and value:
+            out.update(_flatten(value, full))
+        else:
+            out[full] = value
+    return out
+
+
+def _apply_sweep_overrides(data: Mapping[str, Any], items: Sequence[str]) -> dict[str, Any]:
+    """``--set`` on a sweep config: ``grid.<dotted key>=[...]`` and ``train_overrides.<dotted key>=v``
+    address one (dotted) entry of those mappings; any other ``key=value`` sets a top-level key."""
+    out = dict(data)
+    for item in items:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError("an override must read key=value", source="--set", key=key or item, value=item,
+                              expected="key=value, e.g. eval_episodes=20 or "
+                                       "grid.env_config.reward.K_goback=[0,1]")
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ""
+        except yaml.YAMLError:
+            value = raw
+        head, _, rest = key.partition(".")
+        if head in ("grid", "train_overrides") and rest:
+            sub = _flatten(out.get(head) or {}) if isinstance(out.get(head) or {}, Mapping) else {}
+            sub[rest] = value
+            out[head] = sub
+        elif rest:
+            raise ConfigError("only grid.<key> and train_overrides.<key> take a dotted key", source="--set",
+                              key=key, value=value, expected="a top-level sweep key")
+        else:
+            out[key] = value
+    return out
+
+
+def resolve_sweep_config(data: Mapping[str, Any], overrides: Sequence[str] | None = None,
+                         source: str = "<dict>") -> SweepConfig:
+    """Validate a sweep config mapping (plus ``--set`` items); nested ``grid`` / ``train_overrides``
+    mappings are flattened to dotted keys."""
+    data = dict(data)
+    if overrides:
+        data = _apply_sweep_overrides(data, overrides)
+        source = f"{source} + --set"
+    for key in ("grid", "train_overrides"):
+        if isinstance(data.get(key), Mapping):
+            data[key] = _flatten(data[key])
+    return build(SweepConfig, data, source=source)
+
+
+def load_sweep_config(path: str | os.PathLike[str], overrides: Sequence[str] | None = None
+                      ) -> tuple[SweepConfig, Path]:
+    """Read ``configs/sweep/<name>.yaml`` (a path or a bare name) and validate it."""
+    path = find_config("sweep", path)
+    return resolve_sweep_config(load_yaml(path), overrides, source=str(path)), path
+
+
+def _train_config_path(cfg: SweepConfig, sweep_source: Path | None) -> Path:
+    name = cfg.train_config
+    candidates = [Path(name)]
+    if sweep_source is not None and not Path(name).is_absolute():
+        candidates.append(sweep_source.parent / name)
+    candidates.append(ROOT / name)
+    for candidate in candidates:
+        if candidate.suffix in (".yaml", ".yml") and candidate.is_file():
+            return candidate.resolve()
+    try:
+        return find_config("train", name).resolve()
+    except ConfigError as err:
+        raise ConfigError(err.message, source=str(sweep_source or "<dict>"), key="train_config", value=name,
+                          expected=err.expected) from None
+
+
+# -------------------------------------------------------------------------------------------- cells
+@dataclass(frozen=True)
+class Cell:
+    """One combination of grid values and one seed.
+
+    :param cell_id: folder name, e.g. ``003_K_overtake=2_K_goback=1_seed=0``.
+    :param values: dotted grid key -> value.
+    :param seed: training seed.
+    :param overrides: ``key=value`` strings given to ``train.train`` (train_overrides, grid, seed).
+    :param status: ``pending`` or ``invalid`` (its resolved train config failed validation).
+    :param message: the validation error of an invalid cell.
+    """
+
+    cell_id: str
+    index: int
+    values: dict[str, Any]
+    seed: int
+    overrides: tuple[str, ...]
+    status: str = "pending"
+    message: str = ""
+
+
+def short_names(keys: Sequence[str]) -> dict[str, str]:
+    """Column name of each grid key: its last component, or the whole key when that is ambiguous."""
+    last = [k.split(".")[-1] for k in keys]
+    return {k: (s if last.count(s) == 1 and s not in METRIC_COLUMNS + RUN_COLUMNS + ("seed",) else k)
+            for k, s in zip(keys, last, strict=True)}
+
+
+def _fmt(value: Any) -> str:
+    text = f"{value:g}" if isinstance(value, float) else str(value)
+    return re.sub(r"[^A-Za-z0-9.+-]", "-", text)[:40]
+
+
+def make_cells(cfg: SweepConfig, train_path: Path) -> list[Cell]:
+    """The cells of ``cfg`` in grid order (last key fastest, seeds innermost), each with its resolved
+    train config validated; a cell that fails validation is returned with ``status = invalid``."""
+    from agents.factory import resolve_train_config
+
+    train_data = load_yaml(train_path)
+    keys = list(cfg.grid)
+    names = short_names(keys)
+    base = [f"{k}={json.dumps(v)}" for k, v in cfg.train_overrides.items()]
+    cells = []
+    combos = itertools.product(itertools.product(*cfg.grid.values()), cfg.seeds)
+    for index, (combo, seed) in enumerate(combos):
+        values = dict(zip(keys, combo, strict=True))
+        named = "_".join(f"{names[k]}={_fmt(v)}" for k, v in values.items())
+        cell_id = f"{index:03d}_{named}_seed={seed}"
+        overrides = (*base, "progress_bar=false", *(f"{k}={json.dumps(v)}" for k, v in values.items()),
+                     f"seed={seed}")
+        status, message = "pending", ""
+        try:
+            resolve_train_config(train_data, list(overrides), source=f"{train_path} (sweep cell {cell_id})")
+        except ConfigError as err:
+            status, message = "invalid", str(err)
+        cells.append(Cell(cell_id, index, values, int(seed), overrides, status, message))
+    return cells
+
+
+# ------------------------------------------------------------------------------------------- trials
+def _load_train_module() -> Any:
+    """``train.py`` of the repository root, imported from its path (it is not part of a package)."""
+    if "train" in sys.modules and hasattr(sys.modules["train"], "train"):
+        return sys.modules["train"]
+    path = ROOT / "train.py"
+    module_spec = importlib.util.spec_from_file_location("train", path)
+    if module_spec is None or module_spec.loader is None:
+        raise ImportError(f"cannot import {path}")
+    module = importlib.util.module_from_spec(module_spec)
+    sys.modules["train"] = module
+    module_spec.loader.exec_module(module)
+    return module
+
+
+def _log_attempt(cell_dir: Path, event: str, **extra: Any) -> None:
+    cell_dir.mkdir(parents=True, exist_ok=True)
+    with open(cell_dir / "attempts.jsonl", "a") as f:
+        f.write(json.dumps({"event": event, "time": time.time(), "pid": os.getpid(), **extra}) + "\n")
+
+
+def _write_json(path: Path, data: Mapping[str, Any]) -> None:
+    """Write atomically (a result either exists completely or not at all)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".tmp{os.getpid()}")
+    tmp.write_text(json.dumps(data, indent=2, default=str))
+    tmp.replace(path)
+
+
+def _base_row(cell: Cell, names: Mapping[str, str]) -> dict[str, Any]:
+    row: dict[str, Any] = {"cell_id": cell.cell_id}
+    row.update({names[k]: v for k, v in cell.values.items()})
+    row["seed"] = cell.seed
+    return row
+
+
+def run_cell(cell: Cell, *, train_path: Path, sweep_dir: Path, cfg: SweepConfig) -> dict[str, Any]:
+    """Train and evaluate one cell in this process; writes and returns its result row."""
+    import torch
+
+    torch.set_num_threads(1)
+    from agents.evaluate import evaluate_agent
+
+    names = short_names(list(cfg.grid))
+    cell_dir = sweep_dir / "cells" / cell.cell_id
+    attempts = 1
+    if (cell_dir / "attempts.jsonl").exists():
+        attempts += sum('"start"' in line for line in (cell_dir / "attempts.jsonl").read_text().splitlines())
+    _log_attempt(cell_dir, "start", attempt=attempts)
+    try:
+        for token in filter(None, os.environ.get(FAIL_ENV, "").split(",")):
+            if token in cell.cell_id:
+                raise RuntimeError(f"injected failure ({FAIL_ENV} contains {token!r})")
+        train_module = _load_train_module()
+        t0 = time.perf_counter()
+        run_dir = train_module.train(load_yaml(train_path), source=str(train_path),
+                                     overrides=list(cell.overrides), out=cell_dir, run_name="train",
+                                     verbose=0)
+        train_wall = time.perf_counter() - t0
+        train_metrics = json.loads((run_dir / "metrics.json").read_text())
+        model = run_dir / ("best_model.zip" if cfg.eval_model == "best" else "model.zip")
+        if not model.exists():
+            model = run_dir / "model.zip"
+        t1 = time.perf_counter()
+        evaluation = evaluate_agent(str(model), episodes=cfg.eval_episodes, seed=cfg.eval_seed,
+                                    out=cell_dir / "eval", plots=0, name=cell.cell_id, verbose=False)
+        eval_wall = time.perf_counter() - t1
+    except BaseException as err:
+        _log_attempt(cell_dir, "error", attempt=attempts, message=f"{type(err).__name__}: {err}")
+        raise
+    summary = evaluation["summary"]
+    row = _base_row(cell, names)
+    row.update({m: summary[m]["mean"] for m in METRIC_COLUMNS if m in summary})
+    row.update({"training_steps": int(train_metrics["trained_steps"]), "train_wall_s": train_wall,
+                "eval_wall_s": eval_wall, "wall_s": train_wall + eval_wall,
+                "steps_per_s": float(train_metrics["steps_per_s"]), "eval_episodes": cfg.eval_episodes,
+                "went_back_n": summary.get("went_back", {}).get("n", 0), "attempts": attempts,
+                "status": "ok", "message": ""})
+    _write_json(cell_dir / "result.json", row)
+    _log_attempt(cell_dir, "done", attempt=attempts)
+    return row
+
+
+def _trainable(config: dict[str, Any], *, cells: dict[str, dict[str, Any]], train_path: str, sweep_dir: str,
+               sweep_cfg: dict[str, Any]) -> None:
+    """Ray Tune function trainable: one cell (``config["cell"]`` is its id)."""
+    import torch
+    from ray import tune
+
+    torch.set_num_threads(1)
+    cfg = resolve_sweep_config(sweep_cfg)
+    cell = Cell(**cells[config["cell"]])
+    row = run_cell(cell, train_path=Path(train_path), sweep_dir=Path(sweep_dir), cfg=cfg)
+    numbers = {k: v for k, v in row.items() if isinstance(v, int | float) and not isinstance(v, bool)}
+    tune.report({**numbers, "row_json": json.dumps(row, default=str)})
+
+
+def _ray_init(address: str | None) -> None:
+    import ray
+
+    env_vars = {"PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+                "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    if os.environ.get(FAIL_ENV):
+        env_vars[FAIL_ENV] = os.environ[FAIL_ENV]
+    if address:
+        runtime_env = {"working_dir": str(ROOT),
+                       "env_vars": {k: v for k, v in env_vars.items() if k != "PYTHONPATH"},
+                       "excludes": [".git", ".venv", "runs", "docs", "*.zip", "*.mp4", "*.parquet"]}
+        ray.init(address=address, runtime_env=runtime_env, log_to_driver=True)
+    else:
+        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, runtime_env={"env_vars": env_vars},
+                 log_to_driver=True, configure_logging=True, logging_level="WARNING")
+
+
+def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train_path: Path, sweep_dir: Path,
+                  address: str | None, verbose: int) -> dict[str, dict[str, Any]]:
+    """Run ``todo`` as one Tune experiment; returns cell id -> error/interrupted rows for cells that did
+    not finish (finished cells have their result.json)."""
+    import ray
+    from ray import tune
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        _ray_init(address)
+    try:
+        cells = {c.cell_id: dataclasses.asdict(c) for c in todo}
+        trainable = tune.with_parameters(_trainable, cells=cells, train_path=str(train_path),
+                                         sweep_dir=str(sweep_dir.resolve()), sweep_cfg=config_to_dict(cfg))
+        trainable = tune.with_resources(trainable, {"cpu": cfg.cpus_per_trial})
+        tuner = tune.Tuner(
+            trainable,
+            param_space={"cell": tune.grid_search([c.cell_id for c in todo])},
+            tune_config=tune.TuneConfig(num_samples=1, reuse_actors=False),
+            run_config=tune.RunConfig(
+                name=f"tune_{time.strftime('%Y%m%d-%H%M%S')}",
+                storage_path=str((sweep_dir / "ray").resolve()),
+                failure_config=tune.FailureConfig(max_failures=cfg.max_failures), verbose=verbose,
+                log_to_file=True),
+        )
+        results = tuner.fit()
+        failed: dict[str, dict[str, Any]] = {}
+        for result in results:
+            cell_id = (result.config or {}).get("cell")
+            if cell_id is None:  # a trial that never started (the sweep was interrupted): "not run"
+                continue
+            result_file = sweep_dir / "cells" / cell_id / "result.json"
+            if result.error is None and result.metrics and "row_json" in result.metrics:
+                if not result_file.exists():  # the trial ran on a node without this folder
+                    _write_json(result_file, json.loads(result.metrics["row_json"]))
+                continue
+            if result_file.exists() and json.loads(result_file.read_text()).get("status") == "ok":
+                continue
+            message = "interrupted before it finished" if result.error is None else _error_text(result.error)
+            failed[cell_id] = {"status": "error" if result.error is not None else "interrupted",
+                               "message": message}
+        _record_failures(failed, todo, cfg, sweep_dir)
+        return failed
+    finally:
+        if started_here:
+            ray.shutdown()
+
+
+def _error_text(error: BaseException) -> str:
+    """The last meaningful line of a (possibly wrapped Ray) exception."""
+    text = str(error).strip()
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    for line in reversed(lines):
+        if re.match(r"^[A-Za-z_.]*(Error|Exception|Interrupt)\b", line):
+            return line[:500]
+    return (lines[-1] if lines else type(error).__name__)[:500]
+
+
+def _run_in_process(todo: Sequence[Cell], cfg: SweepConfig, train_path: Path, sweep_dir: Path
+                    ) -> dict[str, dict[str, Any]]:
+    """The same sweep without Ray, one cell after the other (``--no-ray``: debugging, no cluster)."""
+    failed = {}
+    for cell in todo:
+        last = None
+        for _ in range(cfg.max_failures + 1):
+            try:
+                run_cell(cell, train_path=train_path, sweep_dir=sweep_dir, cfg=cfg)
+                last = None
+                break
+            except Exception as err:
+                last = f"{type(err).__name__}: {err}"
+                traceback.print_exc()
+        if last is not None:
+            failed[cell.cell_id] = {"status": "error", "message": last}
+    _record_failures(failed, todo, cfg, sweep_dir)
+    return failed
+
+
+def _record_failures(failed: Mapping[str, Mapping[str, Any]], todo: Sequence[Cell], cfg: SweepConfig,
+                     sweep_dir: Path) -> None:
+    """result.json of the cells that did not finish (status error / interrupted; re-run by --resume)."""
+    names = short_names(list(cfg.grid))
+    for cell in todo:
+        if cell.cell_id in failed:
+            _write_json(sweep_dir / "cells" / cell.cell_id / "result.json",
+                        {**_base_row(cell, names), **failed[cell.cell_id]})
+
+
+# ------------------------------------------------------------------------------------------- report
+#: Two-sided 95 % quantiles t(0.975, df) of Student's t, df = 1 .. 30.
+_T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145,
+         2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048,
+         2.045, 2.042)
+
+
+def t_quantile(df: int) -> float:
+    """t(0.975, df): tabulated up to 30 degrees of freedom, then 1.96 + 2.4 / df (error < 0.002)."""
+    if df < 1:
+        return float("nan")
+    return _T975[df - 1] if df <= len(_T975) else 1.959964 + 2.4 / df
+
+
+def aggregate(table: Any, keys: Sequence[str], metrics: Sequence[str]) -> Any:
+    """Per combination of ``keys``: the number of seeds with status ok and, per metric, ``<m>_mean``,
+    ``<m>_lo``, ``<m>_hi`` — the mean over the seeds and its 95 % Student-t interval over them
+    (NaN bounds with a single seed; seeds where the metric is undefined are left out)."""
+    import numpy as np
+    import pandas as pd
+
+    ok = table[table["status"] == "ok"]
+    rows = []
+    for combo, group in table.groupby(list(keys), sort=False, dropna=False):
+        combo = combo if isinstance(combo, tuple) else (combo,)
+        good = ok.loc[ok.index.intersection(group.index)]
+        row: dict[str, Any] = dict(zip(keys, combo, strict=True))
+        row.update({"n_seeds": len(good), "n_failed": int((group["status"] != "ok").sum())})
+        for m in metrics:
+            values = (pd.to_numeric(good[m], errors="coerce").to_numpy(dtype=float) if m in good
+                      else np.array([]))
+            values = values[np.isfinite(values)]
+            n = values.size
+            mean = float(values.mean()) if n else float("nan")
+            half = t_quantile(n - 1) * float(values.std(ddof=1)) / math.sqrt(n) if n > 1 else float("nan")
+            row.update({f"{m}_mean": mean, f"{m}_lo": mean - half, f"{m}_hi": mean + half, f"{m}_n": n})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def build_table(cells: Sequence[Cell], cfg: SweepConfig, sweep_dir: Path,
+                failed: Mapping[str, Mapping[str, Any]] | None = None) -> Any:
+    """One row per cell (and seed): its result.json, or its status (invalid, error, ...) and message."""
+    import pandas as pd
+
+    names = short_names(list(cfg.grid))
+    failed = failed or {}
+    rows = []
+    for cell in cells:
+        result_file = sweep_dir / "cells" / cell.cell_id / "result.json"
+        row = _base_row(cell, names)
+        data = json.loads(result_file.read_text()) if result_file.exists() else None
+        if cell.status == "invalid":
+            row.update({"status": "invalid", "message": cell.message})
+        elif cell.cell_id in failed:
+            row.update(failed[cell.cell_id])
+        elif data is not None:
+            row.update(data)
+        else:
+            row.update({"status": "not run", "message": ""})
+        attempts_file = sweep_dir / "cells" / cell.cell_id / "attempts.jsonl"
+        if attempts_file.exists() and cell.status != "invalid":
+            row["attempts"] = sum('"start"' in ln for ln in attempts_file.read_text().splitlines())
+        rows.append(row)
+    columns = ["cell_id", *names.values(), "seed", *METRIC_COLUMNS, *RUN_COLUMNS, "status", "message"]
+    table = pd.DataFrame(rows)
+    for col in columns:
+        if col not in table:
+            table[col] = float("nan") if col not in ("status", "message") else ""
+    table = table[columns]
+    for key in names.values():  # mixed types (an invalid value) are written as text
+        if table[key].map(type).nunique() > 1:
+            table[key] = table[key].astype(str)
+    return table
+
+
+def write_report(table: Any, cfg: SweepConfig, report_dir: Path, plots: bool = True) -> dict[str, Path]:
+    """table.csv/.parquet, aggregate.csv/.parquet and the figures under ``report_dir``."""
+    report_dir.mkdir(parents=True, exist_ok=True)
+    keys = list(short_names(list(cfg.grid)).values())
+    table.to_csv(report_dir / "table.csv", index=False)
+    table.to_parquet(report_dir / "table.parquet", index=False)
+    metrics = [m for m in METRIC_COLUMNS + RUN_COLUMNS if m in table]
+    agg = aggregate(table, keys, metrics)
+    agg.to_csv(report_dir / "aggregate.csv", index=False, float_format="%.6g")
+    agg.to_parquet(report_dir / "aggregate.parquet", index=False)
+    out = {"table": report_dir / "table.csv", "aggregate": report_dir / "aggregate.csv"}
+    if plots and (agg["n_seeds"] > 0).any():
+        from agents.sweep_plots import plot_sweep
+
+        out.update(plot_sweep(agg, keys, list(cfg.metrics), report_dir / "figures"))
+    return out
+
+
+def format_summary(agg: Any, keys: Sequence[str], metrics: Sequence[str], n_seeds: int) -> str:
+    """Plain-text table: per cell, mean [95 % t-interval over seeds] of ``metrics``."""
+    head = [*keys, "n", *metrics]
+    lines = ["  ".join(f"{h:>22}" if i >= len(keys) + 1 else f"{h:>12}" for i, h in enumerate(head))]
+    for _, r in agg.iterrows():
+        cells = [f"{r[k]!s:>12}" for k in keys] + [f"{int(r['n_seeds']):>12}"]
+        for m in metrics:
+            mean, lo, hi = r.get(f"{m}_mean"), r.get(f"{m}_lo"), r.get(f"{m}_hi")
+            text = "–" if mean is None or not math.isfinite(mean) else (
+                f"{mean:.3g}" + (f" [{lo:.3g}, {hi:.3g}]" if math.isfinite(lo) else ""))
+            cells.append(f"{text:>22}")
+        lines.append("  ".join(cells))
+    return (f"mean over seeds [95 % Student-t interval over the {n_seeds} seed(s)]\n") + "\n".join(lines)
+
+
+# ------------------------------------------------------------------------------------------- driver
+def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path | None = None,
+              address: str | None = None, resume: bool = False, use_ray: bool = True,
+              report_dir: str | Path | None = None, plots: bool = True, verbose: int = 1) -> dict[str, Any]:
+    """Run (or resume) a sweep; see the module docstring.
+
+    :param cfg: the validated sweep config.
+    :param source: the sweep config file (relative ``train_config`` paths are looked up beside it).
+    :param out: the sweep folder (default ``runs/sweep/<config name>``).
+    :param address: a Ray cluster address (default: start Ray locally on this machine's cores).
+    :param resume: reuse an existing sweep folder, skipping the cells whose result is ok.
+    :param use_ray: False runs the cells one after the other in this process (no Ray).
+    :param report_dir: where the table, aggregate and figures go (default ``<sweep dir>/report``).
+    :param plots: draw the figures.
+    :param verbose: Ray Tune verbosity (0 silent, 1 status table, 2 + trial results).
+    :returns: ``{"sweep_dir", "table" (DataFrame), "aggregate" (DataFrame), "report" (paths), "counts"}``.
+    :raises ConfigError: for a bad train config reference, or an existing sweep folder without ``resume``.
+    """
+    train_path = _train_config_path(cfg, source)
+    default_dir = ROOT / "runs" / "sweep" / (source.stem if source else "sweep")
+    sweep_dir = Path(out) if out is not None else default_dir
+    t_start = time.perf_counter()
+    cells = make_cells(cfg, train_path)  # every cell validated before anything runs
+    invalid = [c for c in cells if c.status == "invalid"]
+    for cell in invalid:
+        print(f"[sweep] invalid cell {cell.cell_id}: {cell.message}", file=sys.stderr, flush=True)
+    if (sweep_dir / "cells").exists() and any((sweep_dir / "cells").iterdir()) and not resume:
+        raise ConfigError("the sweep folder already holds results; pass --resume to finish it or --out to "
+                          "start a new one", source=str(sweep_dir))
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    (sweep_dir / "sweep.yaml").write_text(
+        f"# resolved sweep config (source: {source}; train config: {train_path})\n"
+        + yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
+    done = set()
+    for cell in cells:
+        result_file = sweep_dir / "cells" / cell.cell_id / "result.json"
+        if cell.status != "invalid" and result_file.exists() and \
+                json.loads(result_file.read_text()).get("status") == "ok":
+            done.add(cell.cell_id)
+    todo = [c for c in cells if c.status != "invalid" and c.cell_id not in done]
+    print(f"[sweep] {len(cells)} cells ({' x '.join(str(len(v)) for v in cfg.grid.values())} grid x "
+          f"{len(cfg.seeds)} seed(s)): {len(done)} already done, {len(invalid)} invalid, {len(todo)} to run "
+          f"-> {sweep_dir}", flush=True)
+    failed: dict[str, dict[str, Any]] = {}
+    if todo:
+        if use_ray:
+            failed = _run_with_ray(todo, cfg, train_path, sweep_dir, address, verbose)
+        else:
+            failed = _run_in_process(todo, cfg, train_path, sweep_dir)
+    table = build_table(cells, cfg, sweep_dir, failed)
+    report = write_report(table, cfg, Path(report_dir) if report_dir else sweep_dir / "report", plots=plots)
+    keys = list(short_names(list(cfg.grid)).values())
+    agg = aggregate(table, keys, [m for m in METRIC_COLUMNS + RUN_COLUMNS if m in table])
+    counts = table["status"].value_counts().to_dict()
+    shown = [m for m in ("success", "went_back", "collision", "time_in_oncoming") if m in table]
+    print("\n" + format_summary(agg, keys, shown, len(cfg.seeds)))
+    for _, r in table[table["status"] != "ok"].iterrows():
+        print(f"[sweep] {r['cell_id']}: {r['status']}: {r['message']}")
+    print(f"\n[sweep] {counts} in {time.perf_counter() - t_start:.0f} s; table {report['table']}, aggregate "
+          f"{report['aggregate']}" + (f", figures {report['aggregate'].parent / 'figures'}" if len(report) > 2
+                                      else ""), flush=True)
+    return {"sweep_dir": sweep_dir, "table": table, "aggregate": agg, "report": report, "counts": counts}
+
+
+def main(argv: list[str] | None = None) -> int:
+    doc_keys = "\n".join(f"  {f.name:<16} {f.metadata.get('doc', '')}"
+                         for f in dataclasses.fields(SweepConfig))
+    parser = argparse.ArgumentParser(
+        prog="python -m agents.sweep", formatter_class=argparse.RawDescriptionHelpFormatter,
+        description=__doc__.split("\n\n")[0] + "\n\n" + __doc__.split("\n\n")[1]
+        + "\n\nKeys of a sweep config:\n" + doc_keys,
+        epilog="Outputs: <sweep dir>/cells/<cell>/ (train/ run dir, eval/, result.json, attempts.jsonl), "
+               "<sweep dir>/report/ (table.csv/.parquet, aggregate.csv/.parquet, figures/*.png), "
+               "<sweep dir>/ray/ (Ray Tune's experiment folders).\nExit status: 0 when every cell is ok, "
+               "1 when some are invalid/failed/not run, 2 on a configuration error.")
+    parser.add_argument("--config", default=None,
+                        help="sweep config: a YAML path or a name under configs/sweep/ (default: default)")
+    parser.add_argument("--smoke", action="store_true",
+                        help="shorthand for --config smoke (2 x 2 x 1, tiny budgets)")
+    parser.add_argument("--address", default=None,
+                        help="Ray cluster address (e.g. ray://head:10001 or auto); default: start Ray "
+                             "locally on this machine's cores")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the sweep in --out: skip cells whose result is ok, re-run the others")
+    parser.add_argument("--out", default=None, help="sweep folder (default runs/sweep/<config name>)")
+    parser.add_argument("--report-dir", default=None, help="folder of the table, aggregate and figures "
+                                                          "(default <sweep dir>/report)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a sweep key: eval_episodes=20, seeds=[0,1,2], "
+                             "grid.env_config.reward.K_goback=[0,2], train_overrides.total_timesteps=1e5")
+    parser.add_argument("--no-ray", action="store_true", help="run the cells one by one in this process")
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    parser.add_argument("--verbose", type=int, default=1, help="Ray Tune verbosity 0-2 (default 1)")
+    args = parser.parse_args(argv)
+    try:
+        cfg, source = load_sweep_config("smoke" if args.smoke else (args.config or "default"), args.overrides)
+        result = run_sweep(cfg, source=source, out=args.out, address=args.address, resume=args.resume,
+                           use_ray=not args.no_ray, report_dir=args.report_dir, plots=not args.no_plots,
+                           verbose=args.verbose)
+    except ConfigError as err:
+        print(f"agents.sweep: configuration error: {err}", file=sys.stderr)
+        return 2
+    return 0 if set(result["counts"]) == {"ok"} else 1
+
+
+if __name__ == "__main__":
+    # Run the imported module, not __main__: Ray pickles the trainable by reference to agents.sweep.
+    from agents.sweep import main as _main
+
+    sys.exit(_main())
