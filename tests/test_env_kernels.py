@@ -5,14 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from overtake_env.config import config_to_dict
 from overtake_env.envs import kernels
-from overtake_env.traffic import EgoState, Road, RoadConfig, ego_collision, init_traffic, load_scenario
+from overtake_env.traffic import EgoState, Road, ego_collision, init_traffic, load_road_config, load_scenario
 
 
 @pytest.fixture(scope="module")
 def curved_road() -> Road:
-    return Road(RoadConfig(segment_lengths=(300.0, 400.0, 300.0, 500.0),
-                           segment_curvatures=(0.0, 1 / 250.0, 0.0, -1 / 180.0)))
+    base = config_to_dict(load_scenario("rural")[0])
+    return Road(load_road_config({**base, "segment_lengths": [300.0, 400.0, 300.0, 500.0],
+                                  "segment_curvatures": [0.0, 1 / 250.0, 0.0, -1 / 180.0]}))
 
 
 def test_frenet_point_matches_road_to_frenet(curved_road):

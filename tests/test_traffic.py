@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from overtake_env.config import ConfigError, load_yaml
+from overtake_env.config import ConfigError, config_to_dict, load_yaml
 from overtake_env.traffic import (
     HEAD_ON,
     NO_COLLISION,
@@ -29,6 +29,11 @@ from overtake_env.traffic import (
 from overtake_env.traffic.kernels import idm_acceleration
 
 DT = 0.1  # [s]
+
+
+def road_config(**changes):
+    """The rural road config with some keys changed (validated like a file)."""
+    return load_road_config({**config_to_dict(load_scenario("rural")[0]), **changes})
 
 
 def _highway() -> tuple[Road, object]:
@@ -117,7 +122,7 @@ def test_free_road_vehicle_converges_to_desired_speed():
 def test_follower_settles_at_equilibrium_gap():
     """For Δv = 0, IDM's equilibrium gap is s_e(v) = (s0 + v T) / sqrt(1 − (v / v0)^δ)."""
     _, cfg = _highway()
-    road = Road(load_road_config({"lanes_forward": 1, "lanes_oncoming": 0}))  # no passing
+    road = Road(road_config(lanes_forward=1, lanes_oncoming=0))  # no passing
     rng = np.random.default_rng(0)
     v_lead, v0 = 20.0, 30.0
     st = _manual_state(road, cfg, rng, [dict(s=200.0, speed=v_lead, desired_speed=v_lead),
@@ -276,9 +281,8 @@ def test_ego_collision_kinds():
 # ---------------------------------------------------------------------------------------- road
 @pytest.mark.parametrize("kappa", [1.0 / 150.0, -1.0 / 150.0])
 def test_frenet_round_trip_on_a_curved_road(kappa):
-    road = Road(load_road_config({"segment_lengths": [200.0, 400.0, 300.0],
-                                  "segment_curvatures": [0.0, kappa, 0.0],
-                                  "origin": [10.0, -5.0, 0.3]}))
+    road = Road(road_config(segment_lengths=[200.0, 400.0, 300.0], segment_curvatures=[0.0, kappa, 0.0],
+                            origin=[10.0, -5.0, 0.3]))
     rng = np.random.default_rng(0)
     s = rng.uniform(-50.0, 950.0, 20000)
     d = rng.uniform(-road.half_width, road.half_width, s.size)
@@ -353,7 +357,8 @@ def test_scenario_files_load_and_tolerate_other_sections(tmp_path):
 ])
 def test_config_errors_name_the_key(section, mapping, key):
     loader = load_traffic_config if section == "traffic" else load_road_config
+    base = config_to_dict(load_scenario("rural")[0 if section == "road" else 1])
     with pytest.raises(ConfigError) as err:
-        loader(mapping, source="test.yaml")
+        loader({**base, **mapping}, source="test.yaml")
     assert err.value.key is not None and err.value.key.endswith(key.split(".")[-1])
     assert key.split(".")[-1] in str(err.value) and "test.yaml" in str(err.value)

@@ -27,62 +27,62 @@ class TrafficConfig:
     """Traffic of one scenario (SI units); IDM and MOBIL symbols of ``overtaking-task.md``."""
 
     # --- IDM, a = a_max [1 − (v / v0)^δ − (s* / s)²], s* = s0 + max(0, v T + v Δv / (2 sqrt(a_max b)))
-    max_acceleration: float = spec(3.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s²", doc="a_max")
-    comfortable_deceleration: float = spec(5.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s²", doc="b")
-    time_headway: tuple[float, ...] = spec([1.5, 1.5], length=2, lo=0.1, hi=5.0, unit="s",
+    max_acceleration: float = spec(lo=0.0, lo_open=True, hi=10.0, unit="m/s²", doc="a_max")
+    comfortable_deceleration: float = spec(lo=0.0, lo_open=True, hi=10.0, unit="m/s²", doc="b")
+    time_headway: tuple[float, ...] = spec(length=2, lo=0.1, hi=5.0, unit="s",
                                            doc="T, drawn uniformly in [lo, hi] per vehicle")
-    min_gap: float = spec(5.0, lo=0.0, hi=50.0, unit="m", doc="s0, bumper-to-bumper jam gap")
-    delta: tuple[float, ...] = spec([3.5, 4.5], length=2, lo=1.0, hi=10.0,
+    min_gap: float = spec(lo=0.0, hi=50.0, unit="m", doc="s0, bumper-to-bumper jam gap")
+    delta: tuple[float, ...] = spec(length=2, lo=1.0, hi=10.0,
                                     doc="δ, acceleration exponent drawn uniformly in [lo, hi]")
-    acceleration_limit: float = spec(6.0, lo=0.0, lo_open=True, hi=20.0, unit="m/s²",
+    acceleration_limit: float = spec(lo=0.0, lo_open=True, hi=20.0, unit="m/s²",
                                      doc="|a| clip of the IDM output")
     # --- MOBIL, (ã_c − a_c) + p [(ã_n − a_n) + (ã_o − a_o)] > Δa_th (± Δa_bias to the right / left)
-    politeness: float = spec(0.0, lo=0.0, hi=2.0, doc="p")
-    lane_change_threshold: float = spec(0.2, lo=0.0, hi=5.0, unit="m/s²", doc="Δa_th")
-    max_imposed_braking: float = spec(2.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s²",
+    politeness: float = spec(lo=0.0, hi=2.0, doc="p")
+    lane_change_threshold: float = spec(lo=0.0, hi=5.0, unit="m/s²", doc="Δa_th")
+    max_imposed_braking: float = spec(lo=0.0, lo_open=True, hi=10.0, unit="m/s²",
                                       doc="b_safe, braking MOBIL may impose on the new follower")
-    keep_right_bias: float = spec(0.0, lo=0.0, hi=5.0, unit="m/s²",
+    keep_right_bias: float = spec(lo=0.0, hi=5.0, unit="m/s²",
                                   doc="Δa_bias of the European (keep-right) MOBIL variant")
-    lane_change_duration: float = spec(3.0, lo=0.5, hi=10.0, unit="s",
+    lane_change_duration: float = spec(lo=0.5, hi=10.0, unit="s",
                                        doc="T_lc of the quintic (minimum-jerk) lateral profile")
-    lane_change_cooldown: float = spec(2.0, lo=0.0, hi=60.0, unit="s",
+    lane_change_cooldown: float = spec(lo=0.0, hi=60.0, unit="s",
                                        doc="minimum time from the end of a lane change to the next")
-    lane_change_min_gap: float = spec(1.0, lo=0.0, hi=50.0, unit="m",
+    lane_change_min_gap: float = spec(lo=0.0, hi=50.0, unit="m",
                                       doc="bumper gap to the new leader and follower required")
-    overtaking_in_oncoming_lane: bool = spec(False, doc="may traffic overtake through an "
+    overtaking_in_oncoming_lane: bool = spec(doc="may traffic overtake through an "
                                                         "oncoming lane (rural road)")
-    overtake_sight_distance: float = spec(400.0, lo=0.0, hi=2000.0, unit="m",
+    overtake_sight_distance: float = spec(lo=0.0, hi=2000.0, unit="m",
                                           doc="free oncoming lane needed ahead to start such a pass")
     # --- vehicle classes
-    car_size: tuple[float, ...] = spec([4.5, 1.8], length=2, lo=0.5, hi=30.0, unit="m",
+    car_size: tuple[float, ...] = spec(length=2, lo=0.5, hi=30.0, unit="m",
                                        doc="length, width of a car")
-    truck_size: tuple[float, ...] = spec([12.0, 2.5], length=2, lo=0.5, hi=30.0, unit="m",
+    truck_size: tuple[float, ...] = spec(length=2, lo=0.5, hi=30.0, unit="m",
                                          doc="length, width of a truck")
-    car_desired_speed: tuple[float, ...] = spec([20.0, 25.0], length=2, lo=0.5, hi=70.0,
+    car_desired_speed: tuple[float, ...] = spec(length=2, lo=0.5, hi=70.0,
                                                 unit="m/s", doc="v0 range of cars, same direction")
-    truck_desired_speed: tuple[float, ...] = spec([18.0, 22.0], length=2, lo=0.5, hi=70.0,
+    truck_desired_speed: tuple[float, ...] = spec(length=2, lo=0.5, hi=70.0,
                                                   unit="m/s", doc="v0 range of trucks")
-    oncoming_car_desired_speed: tuple[float, ...] = spec([22.0, 26.0], length=2, lo=0.5, hi=70.0,
+    oncoming_car_desired_speed: tuple[float, ...] = spec(length=2, lo=0.5, hi=70.0,
                                                          unit="m/s", doc="v0 range of oncoming cars")
-    truck_fraction: float = spec(0.2, lo=0.0, hi=1.0, doc="share of trucks, same direction")
-    oncoming_truck_fraction: float = spec(0.2, lo=0.0, hi=1.0, doc="share of trucks, oncoming")
+    truck_fraction: float = spec(lo=0.0, hi=1.0, doc="share of trucks, same direction")
+    oncoming_truck_fraction: float = spec(lo=0.0, hi=1.0, doc="share of trucks, oncoming")
     # --- density and recycling around the ego
-    density: float = spec(15.0, lo=0.0, hi=150.0, unit="veh/km/lane",
+    density: float = spec(lo=0.0, hi=150.0, unit="veh/km/lane",
                           doc="vehicles per km in each lane of the ego's direction")
-    oncoming_density: float = spec(10.0, lo=0.0, hi=150.0, unit="veh/km/lane",
+    oncoming_density: float = spec(lo=0.0, hi=150.0, unit="veh/km/lane",
                                    doc="vehicles per km in each oncoming lane")
-    range_behind: float = spec(250.0, lo=20.0, hi=5000.0, unit="m",
+    range_behind: float = spec(lo=20.0, hi=5000.0, unit="m",
                                doc="a vehicle more than this behind the ego is recycled ahead")
-    range_ahead: float = spec(400.0, lo=20.0, hi=5000.0, unit="m",
+    range_ahead: float = spec(lo=20.0, hi=5000.0, unit="m",
                               doc="a vehicle more than this ahead of the ego is recycled behind")
-    spawn_margin: float = spec(10.0, lo=0.0, unit="m",
+    spawn_margin: float = spec(lo=0.0, unit="m",
                                doc="recycled vehicles appear this far inside the range end")
-    spawn_jitter: float = spec(60.0, lo=0.0, unit="m",
+    spawn_jitter: float = spec(lo=0.0, unit="m",
                                doc="plus a uniform random extra distance toward the ego")
-    spawn_max_braking: float = spec(2.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s²",
+    spawn_max_braking: float = spec(lo=0.0, lo_open=True, hi=10.0, unit="m/s²",
                                     doc="a spawn may make no one (itself included) brake harder")
-    max_spawns_per_step: int = spec(2, lo=1, hi=16, doc="recycling attempts per env per step")
-    ego_lane_overlap: float = spec(0.25, lo=0.0, hi=2.0, unit="m",
+    max_spawns_per_step: int = spec(lo=1, hi=16, doc="recycling attempts per env per step")
+    ego_lane_overlap: float = spec(lo=0.0, hi=2.0, unit="m",
                                    doc="the ego counts in a lane it enters by more than this")
 
     # ------------------------------------------------------------------ derived
@@ -141,7 +141,8 @@ class TrafficConfig:
 def load_traffic_config(data: Mapping[str, Any] | None, source: str = "<dict>") -> TrafficConfig:
     """Build and validate the ``traffic:`` section of a scenario file.
 
-    :param data: the mapping under ``traffic:`` (``None`` gives the defaults).
+    :param data: the mapping under ``traffic:`` (every key is required: the values live in the
+        scenario files).
     :param source: the file it came from, named in errors.
     :raises ConfigError: naming the key, on unknown keys, wrong types, values out of range.
     """

@@ -33,17 +33,17 @@ __all__ = ["Road", "RoadConfig", "load_road_config"]
 class RoadConfig:
     """Geometry of one road (the ``road:`` section of ``configs/env/<scenario>.yaml``)."""
 
-    kind: Literal["rural", "highway"] = spec("rural", doc="scenario family (informative)")
-    lanes_forward: int = spec(1, lo=1, hi=4, doc="lanes in the ego's direction (0 = rightmost)")
-    lanes_oncoming: int = spec(1, lo=0, hi=2, doc="lanes of oncoming traffic (direction −1)")
-    lane_width: float = spec(3.5, lo=2.5, hi=5.0, unit="m", doc="w, width of every lane")
-    shoulder_width: float = spec(0.5, lo=0.0, hi=3.0, unit="m", doc="paved shoulder on each side")
-    speed_limit: float = spec(25.0, lo=0.0, lo_open=True, hi=70.0, unit="m/s", doc="v_lim")
-    segment_lengths: tuple[float, ...] = spec([5000.0], lo=0.0, lo_open=True, unit="m",
+    kind: Literal["rural", "highway"] = spec(doc="scenario family (informative)")
+    lanes_forward: int = spec(lo=1, hi=4, doc="lanes in the ego's direction (0 = rightmost)")
+    lanes_oncoming: int = spec(lo=0, hi=2, doc="lanes of oncoming traffic (direction −1)")
+    lane_width: float = spec(lo=2.5, hi=5.0, unit="m", doc="w, width of every lane")
+    shoulder_width: float = spec(lo=0.0, hi=3.0, unit="m", doc="paved shoulder on each side")
+    speed_limit: float = spec(lo=0.0, lo_open=True, hi=70.0, unit="m/s", doc="v_lim")
+    segment_lengths: tuple[float, ...] = spec(lo=0.0, lo_open=True, unit="m",
                                               doc="length of each reference-line segment")
-    segment_curvatures: tuple[float, ...] = spec([0.0], lo=-0.1, hi=0.1, unit="1/m",
+    segment_curvatures: tuple[float, ...] = spec(lo=-0.1, hi=0.1, unit="1/m",
                                                  doc="κ of each segment (0 straight, > 0 turns left)")
-    origin: tuple[float, ...] = spec([0.0, 0.0, 0.0], length=3,
+    origin: tuple[float, ...] = spec(length=3,
                                      doc="X [m], Y [m], heading [rad] of the line at s = 0")
 
     @property
@@ -74,7 +74,7 @@ class RoadConfig:
 def load_road_config(data: Mapping[str, Any] | None, source: str = "<dict>") -> RoadConfig:
     """Build and validate the ``road:`` section of a scenario file.
 
-    :param data: the mapping under ``road:`` (``None`` gives the defaults).
+    :param data: the mapping under ``road:`` (every key is required: the values live in the scenario files).
     :param source: the file it came from, named in errors.
     :raises ConfigError: on unknown keys, values out of range, inconsistent segments.
     """
