@@ -33,6 +33,27 @@ from agents.factory import load_train_config, make_model, make_vec_env, train_co
 EVAL_SEED = 3_000_000
 
 
+def _time_batched(venv) -> None:
+    """Accumulate the wall time of a batched VecEnv's ``step_wait``/``reset`` in ``venv.env_time``."""
+    venv.env_time, venv.env_steps = 0.0, 0
+    step_wait, reset = venv.step_wait, venv.reset
+
+    def timed_step_wait():
+        t0 = time.perf_counter()
+        out = step_wait()
+        venv.env_time += time.perf_counter() - t0
+        venv.env_steps += venv.num_envs
+        return out
+
+    def timed_reset():
+        t0 = time.perf_counter()
+        out = reset()
+        venv.env_time += time.perf_counter() - t0
+        return out
+
+    venv.step_wait, venv.reset = timed_step_wait, timed_reset
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -54,21 +75,25 @@ def main(argv: list[str] | None = None) -> int:
     run_dir = ROOT / "runs" / f"learning_{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir.mkdir(parents=True, exist_ok=True)
 
-    env = make_vec_env(cfg, timer=True)
+    batched = cfg.vec_env == "batched"
+    env = make_vec_env(cfg, timer=not batched)
+    if batched:  # one process steps all the envs: time its step/reset
+        _time_batched(env.venv)
     model = make_model(cfg, env, tensorboard_log=str(run_dir / "tb"))
     print(f"[learning] {cfg.algo.upper()} {args.config}: {args.timesteps} steps on {cfg.n_envs} "
           f"{cfg.vec_env} env(s) -> {run_dir}", flush=True)
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps, progress_bar=False, tb_log_name="tb")
     wall = time.perf_counter() - t0
-    env_times = env.get_attr("env_time")
-    env_steps = sum(env.get_attr("env_steps"))
+    env_times = [env.venv.env_time] if batched else env.get_attr("env_time")
+    env_steps = env.venv.env_steps if batched else sum(env.get_attr("env_steps"))
     env.close()
     model_path = run_dir / "model.zip"
     model.save(model_path)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(train_config_to_dict(cfg), sort_keys=False))
     steps = int(model.num_timesteps)
-    env_share = sum(env_times) / (wall * cfg.n_envs)
+    workers = 1 if batched else cfg.n_envs  # processes that step envs
+    env_share = sum(env_times) / (wall * workers)
     print(f"[learning] trained {steps} steps in {wall:.0f} s: {steps / wall:.0f} steps/s, "
           f"env share {env_share:.0%} of the workers' time", flush=True)
 
@@ -93,12 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{args.episodes} held-out episodes per agent (seeds {EVAL_SEED}..), training budget "
           f"{steps} steps\n")
     print(table(rows, cols))
-    print(f"\ntraining: {steps / wall:.0f} env steps/s over {cfg.n_envs} workers; {sum(env_times):.0f} s in "
-          f"the env summed over workers = {env_share:.0%} of the workers' time ({wall:.0f} s wall)")
+    print(f"\ntraining: {steps / wall:.0f} env steps/s, {cfg.n_envs} {cfg.vec_env} envs in {workers} "
+          f"process(es); {sum(env_times):.0f} s in the env summed over them = {env_share:.0%} of their time "
+          f"({wall:.0f} s wall)")
     path = write_json(args.out, {
         "config": args.config, "overrides": args.overrides, "timesteps": steps, "episodes": args.episodes,
         "eval_seed": EVAL_SEED, "n_envs": cfg.n_envs, "vec_env": cfg.vec_env, "train_wall_s": wall,
-        "steps_per_s": steps / wall, "env_time_s": env_times, "env_steps": env_steps,
+        "steps_per_s": steps / wall, "env_time_s": env_times, "env_processes": workers,
+        "env_steps": env_steps,
         "env_share": env_share, "run_dir": str(run_dir.relative_to(ROOT)), "table": rows, "agents": results})
     print(f"\n[learning] JSON: {path}")
     return 0
