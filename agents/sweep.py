@@ -4,7 +4,7 @@
     python -m agents.sweep --config smoke                                  # 2 x 2 x 1 grid, tiny budgets
     python -m agents.sweep --config default --resume                       # finish an interrupted sweep
     python -m agents.sweep --config default --address ray://head:10001     # on an existing Ray cluster
-    python -m agents.sweep --config default --set seeds=[0,1,2] --set train_overrides.total_timesteps=1e5
+    python -m agents.sweep --config default --set seeds=[0,1,2] --set train_overrides.total_timesteps=100000
 
 A *cell* is one combination of the grid values and one seed. Every cell is trained with the training
 code of ``train.py`` (``train.train``) on the train config ``train_config`` plus ``train_overrides``
@@ -374,7 +374,8 @@ def _ray_init(address: str | None) -> None:
                        "excludes": [".git", ".venv", "runs", "docs", "*.zip", "*.mp4", "*.parquet"]}
         ray.init(address=address, runtime_env=runtime_env, log_to_driver=True)
     else:
-        ray.init(num_cpus=os.cpu_count(), include_dashboard=False, runtime_env={"env_vars": env_vars},
+        ray.init(address="local", num_cpus=os.cpu_count(), include_dashboard=False,
+                 runtime_env={"env_vars": env_vars},
                  log_to_driver=True, configure_logging=True, logging_level="WARNING")
 
 
@@ -664,7 +665,7 @@ def main(argv: list[str] | None = None) -> int:
                                                           "(default <sweep dir>/report)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a sweep key: eval_episodes=20, seeds=[0,1,2], "
-                             "grid.env_config.reward.K_goback=[0,2], train_overrides.total_timesteps=1e5")
+                             "grid.env_config.reward.K_goback=[0,2], train_overrides.total_timesteps=100000")
     parser.add_argument("--no-ray", action="store_true", help="run the cells one by one in this process")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--verbose", type=int, default=1, help="Ray Tune verbosity 0-2 (default 1)")

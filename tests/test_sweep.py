@@ -1,0 +1,219 @@
+"""agents.sweep: the smoke grid end to end on Ray, kill and resume, invalid and failing cells, config errors.
+
+The Ray tests run ``python -m agents.sweep`` in a subprocess on the smoke config with budgets cut down
+further (512 steps, 5 s episodes, 2 evaluation episodes); each takes well under a minute on 2 cores.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from agents import sweep
+from overtake_env.config import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["--set", "train_overrides.total_timesteps=512", "--set", "train_overrides.algo_kwargs.n_steps=128",
+        "--set", "train_overrides.env_config.episode.duration=5.0", "--set", "eval_episodes=2",
+        "--verbose", "0", "--no-plots"]
+
+
+def run_cli(*args: str, env: dict[str, str] | None = None, timeout: float = 300
+            ) -> subprocess.CompletedProcess:
+    """``python -m agents.sweep *args`` from the repository root (no injected failures unless ``env``)."""
+    full_env = {k: v for k, v in os.environ.items() if k != sweep.FAIL_ENV}
+    full_env.update(env or {})
+    return subprocess.run([sys.executable, "-m", "agents.sweep", *args], cwd=ROOT, env=full_env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def attempts(cell_dir: Path) -> list[str]:
+    path = cell_dir / "attempts.jsonl"
+    return [json.loads(line)["event"] for line in path.read_text().splitlines()] if path.exists() else []
+
+
+def kill_session(sid: int) -> None:
+    """SIGKILL every process of session ``sid`` (Ray's workers have their own process groups)."""
+    for _ in range(3):
+        pids = []
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[3]) == sid:  # field 6 of /proc/<pid>/stat: the session id
+                pids.append(int(stat.parent.name))
+        if not pids:
+            return
+        for pid in pids:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        time.sleep(0.5)
+
+
+@pytest.fixture(scope="module")
+def smoke_sweep(tmp_path_factory) -> Path:
+    """The smoke grid (2 x 2 x 1), run once on a local Ray for the tests below."""
+    out = tmp_path_factory.mktemp("sweep") / "smoke"
+    proc = run_cli("--smoke", "--out", str(out), *TINY[:-1])  # with the figures
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return out
+
+
+# --------------------------------------------------------------------------------------- end to end
+def test_smoke_grid_writes_table_aggregate_and_figures(smoke_sweep):
+    table = pd.read_csv(smoke_sweep / "report" / "table.csv")
+    assert len(table) == 4
+    assert sorted(zip(table["K_overtake"], table["K_goback"], strict=True)) == [
+        (0.5, 0.0), (0.5, 3.0), (5.0, 0.0), (5.0, 3.0)]
+    expected = {"cell_id", "K_overtake", "K_goback", "seed", *sweep.METRIC_COLUMNS, "training_steps",
+                "train_wall_s", "eval_wall_s", "wall_s", "status", "message"}
+    assert expected <= set(table.columns)
+    assert (table["status"] == "ok").all()
+    assert (table["training_steps"] >= 512).all()
+    assert (table["eval_episodes"] == 2).all()
+    assert table[["success", "collision", "time_in_oncoming", "mean_speed", "return"]].notna().all().all()
+    parquet = pd.read_parquet(smoke_sweep / "report" / "table.parquet")
+    assert list(parquet.columns) == list(table.columns) and len(parquet) == 4
+    agg = pd.read_csv(smoke_sweep / "report" / "aggregate.csv")
+    assert len(agg) == 4 and (agg["n_seeds"] == 1).all()
+    assert {"success_mean", "success_lo", "success_hi", "went_back_mean", "time_in_oncoming_hi"} <= set(agg)
+    assert agg["success_lo"].isna().all()  # one seed: no interval over seeds
+    for name in ("vs_K_overtake.png", "vs_K_goback.png", "heatmaps.png"):
+        assert (smoke_sweep / "report" / "figures" / name).stat().st_size > 5000
+    for cell in (smoke_sweep / "cells").iterdir():
+        assert attempts(cell) == ["start", "done"]
+        assert (cell / "train" / "model.zip").is_file() and (cell / "eval" / "episodes.csv").is_file()
+
+
+def test_existing_sweep_folder_without_resume_is_refused(smoke_sweep):
+    proc = run_cli("--smoke", "--out", str(smoke_sweep), *TINY)
+    assert proc.returncode == 2
+    assert "--resume" in proc.stderr
+
+
+def test_resume_reruns_only_the_unfinished_cells(smoke_sweep):
+    """A sweep interrupted after two of four cells (simulated: their results removed) is resumed: the two
+    finished cells are not trained again, the two others are trained once more."""
+    cells = sorted((smoke_sweep / "cells").iterdir())
+    unfinished = {cells[1].name, cells[3].name}
+    for name in unfinished:
+        (smoke_sweep / "cells" / name / "result.json").unlink()
+    proc = run_cli("--smoke", "--out", str(smoke_sweep), "--resume", *TINY)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "2 already done, 0 invalid, 2 to run" in proc.stdout
+    for cell in cells:
+        expected = ["start", "done", "start", "done"] if cell.name in unfinished else ["start", "done"]
+        assert attempts(cell) == expected, cell.name
+    table = pd.read_csv(smoke_sweep / "report" / "table.csv")
+    assert len(table) == 4 and (table["status"] == "ok").all()
+    again = run_cli("--smoke", "--out", str(smoke_sweep), "--resume", *TINY)  # nothing left: no Ray at all
+    assert again.returncode == 0 and "4 already done" in again.stdout and "0 to run" in again.stdout
+
+
+@pytest.mark.slow
+def test_killed_sweep_resumes_and_trains_every_cell_exactly_once(tmp_path):
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-m", "agents.sweep", "--smoke", "--out", str(out), *TINY],
+                            cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.monotonic() + 240
+    try:
+        while not list(out.glob("cells/*/result.json")):
+            assert proc.poll() is None, "the sweep ended before the first result"
+            assert time.monotonic() < deadline, "no cell finished in time"
+            time.sleep(0.2)
+    finally:
+        kill_session(proc.pid)  # the driver and every Ray process it started (one session)
+        proc.wait(timeout=60)
+    finished = {p.parent.name for p in out.glob("cells/*/result.json")}
+    assert 1 <= len(finished) < 4
+    resumed = run_cli("--smoke", "--out", str(out), "--resume", *TINY)
+    assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
+    assert f"{len(finished)} already done" in resumed.stdout
+    cells = sorted((out / "cells").iterdir())
+    assert len(cells) == 4
+    for cell in cells:
+        events = attempts(cell)
+        assert events.count("done") == 1, (cell.name, events)  # trained to the end exactly once
+        if cell.name in finished:
+            assert events == ["start", "done"]  # not touched by the resume
+    table = pd.read_csv(out / "report" / "table.csv")
+    assert len(table) == 4 and (table["status"] == "ok").all()
+
+
+def test_invalid_cell_is_reported_before_training_and_a_failing_cell_does_not_stop_the_others(tmp_path):
+    out = tmp_path / "bad"
+    proc = run_cli("--smoke", "--out", str(out),
+                   "--set", "grid={env_config.reward.K_overtake: [0.5, abc, 5.0]}",
+                   "--set", "max_failures=1", *TINY, env={sweep.FAIL_ENV: "K_overtake=5"})
+    assert proc.returncode == 1, proc.stdout[-3000:] + proc.stderr[-3000:]
+    # the invalid cell is named, with key and value, before Ray starts anything
+    first_line = proc.stderr.splitlines()[0]
+    assert "invalid cell 001_K_overtake=abc_seed=0" in first_line
+    assert "env_config.reward.K_overtake = 'abc'" in first_line and "a number" in first_line
+    assert "1 invalid, 2 to run" in proc.stdout
+    assert not (out / "cells" / "001_K_overtake=abc_seed=0").exists()  # never trained
+    table = pd.read_csv(out / "report" / "table.csv").set_index("cell_id")
+    assert list(table.index) == ["000_K_overtake=0.5_seed=0", "001_K_overtake=abc_seed=0",
+                                 "002_K_overtake=5_seed=0"]
+    assert table.loc["000_K_overtake=0.5_seed=0", "status"] == "ok"
+    assert table.loc["001_K_overtake=abc_seed=0", "status"] == "invalid"
+    assert "K_overtake" in table.loc["001_K_overtake=abc_seed=0", "message"]
+    failing = table.loc["002_K_overtake=5_seed=0"]
+    assert failing["status"] == "error" and "injected failure" in failing["message"]
+    assert failing["attempts"] == 2  # retried once (max_failures = 1), then reported
+    assert attempts(out / "cells" / "002_K_overtake=5_seed=0") == ["start", "error", "start", "error"]
+
+
+# ------------------------------------------------------------------------------------ config, no Ray
+def test_sweep_config_errors_name_file_key_and_value(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("seedz: [0]\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml.*seedz.*did you mean 'seeds'"):
+        sweep.load_sweep_config(bad)
+    bad.write_text("grid: {env_config.reward.K_goback: 3}\n")
+    with pytest.raises(ConfigError, match=r"grid.env_config.reward.K_goback = 3.*non-empty list"):
+        sweep.load_sweep_config(bad)
+    bad.write_text("metrics: [succes]\n")
+    with pytest.raises(ConfigError, match=r"metrics = 'succes'.*unknown metric"):
+        sweep.load_sweep_config(bad)
+    bad.write_text("train_config: no_such_config\n")
+    cfg, path = sweep.load_sweep_config(bad)
+    with pytest.raises(ConfigError, match=r"train_config = 'no_such_config'"):
+        sweep.run_sweep(cfg, source=path, out=tmp_path / "never")
+    assert not (tmp_path / "never").exists()
+
+
+def test_cells_are_validated_up_front_and_overrides_nest(tmp_path):
+    cfg, _ = sweep.load_sweep_config("smoke", ["grid.env_config.reward.K_goback=[0, 1, 2]", "seeds=[3, 4]",
+                                               "grid.env_config.reward.K_overtak=[1]"])
+    assert cfg.grid["env_config.reward.K_goback"] == [0, 1, 2]
+    cells = sweep.make_cells(cfg, sweep._train_config_path(cfg, None))
+    assert len(cells) == 2 * 3 * 1 * 2
+    assert {c.seed for c in cells} == {3, 4}
+    assert all(c.status == "invalid" and "K_overtak" in c.message and "did you mean" in c.message
+               for c in cells)  # a misspelt grid key: every cell invalid, nothing trained
+
+
+def test_aggregate_uses_a_student_t_interval_over_seeds():
+    table = pd.DataFrame({"K_overtake": [1.0] * 3 + [2.0], "seed": [0, 1, 2, 0],
+                          "success": [0.2, 0.4, 0.6, 0.5], "status": ["ok", "ok", "ok", "ok"]})
+    agg = sweep.aggregate(table, ["K_overtake"], ["success"]).set_index("K_overtake")
+    half = 4.303 * 0.2 / math.sqrt(3)  # t(0.975, 2) * sd / sqrt(n)
+    assert agg.loc[1.0, "success_mean"] == pytest.approx(0.4)
+    assert agg.loc[1.0, "success_lo"] == pytest.approx(0.4 - half)
+    assert agg.loc[1.0, "success_hi"] == pytest.approx(0.4 + half)
+    assert math.isnan(agg.loc[2.0, "success_lo"]) and agg.loc[2.0, "n_seeds"] == 1
+    assert sweep.t_quantile(1) == pytest.approx(12.706)
+    assert sweep.t_quantile(100) == pytest.approx(1.984, abs=2e-3)
