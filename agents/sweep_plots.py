@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["LABELS", "plot_heatmaps", "plot_lines", "plot_sweep"]
+__all__ = ["LABELS", "RATES", "plot_heatmaps", "plot_lines", "plot_sweep"]
 
 #: Axis labels of the metrics.
 LABELS = {"success": "overtake success rate", "went_back": "go-back rate", "collision": "collision rate",
@@ -28,6 +28,9 @@ LABELS = {"success": "overtake success rate", "went_back": "go-back rate", "coll
           "peak_lateral_accel": "peak |a_y| [m/s²]", "peak_jerk": "peak jerk [m/s³]",
           "min_ttc": "min TTC [s]",
           "return": "episode return", "overtakes": "passes per episode"}
+#: Metrics that are rates in [0, 1]: drawn on a fixed 0..1 scale so that panels compare.
+RATES = ("success", "went_back", "collision", "collision_head_on", "collision_rear_end", "collision_side",
+         "offroad", "lost_control")
 DPI = 80
 
 
@@ -79,6 +82,8 @@ def plot_lines(agg: Any, x_key: str, keys: Sequence[str], metrics: Sequence[str]
             ax.errorbar(x, mean, yerr=err, marker="o", ms=4, capsize=3, lw=1.3, label=label)
         ax.set_xlabel(x_key)
         ax.set_ylabel(LABELS.get(metric, metric), fontsize=9)
+        if metric in RATES:
+            ax.set_ylim(-0.05, 1.05)
         if not numeric:
             ax.set_xticks(list(positions.values()), [str(x) for x in xs])
         ax.grid(alpha=0.3)
@@ -105,9 +110,10 @@ def plot_heatmaps(agg: Any, keys: Sequence[str], metrics: Sequence[str], path: P
         grid = np.full((len(ys), len(xs)), np.nan)
         for _, r in agg.iterrows():
             grid[ys.index(r[y_key]), xs.index(r[x_key])] = r[f"{metric}_mean"]
-        image = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto")
+        scale = {"vmin": 0.0, "vmax": 1.0} if metric in RATES else {}
+        image = ax.imshow(grid, origin="lower", cmap="viridis", aspect="auto", **scale)
         finite = grid[np.isfinite(grid)]
-        middle = (finite.min() + finite.max()) / 2 if finite.size else 0.0
+        middle = 0.5 if metric in RATES else (finite.min() + finite.max()) / 2 if finite.size else 0.0
         for (i, j), value in np.ndenumerate(grid):
             if math.isfinite(value):
                 ax.text(j, i, f"{value:.2g}", ha="center", va="center", fontsize=8,
