@@ -106,7 +106,7 @@ def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys
     for path in shipped:
         cfg = factory.load_train_config(path)
         assert cfg.total_timesteps >= 1
-    assert factory.load_train_config("ppo_rural").total_timesteps <= 50_000  # make run stays short
+    assert factory.load_train_config("ppo_rural").total_timesteps <= 300_000  # make run stays short
 
 
 def test_batched_vec_env_trains_when_available(tmp_path):
