@@ -71,7 +71,7 @@ METRIC_COLUMNS = ("success", "collision", "collision_rear_end", "collision_head_
                   "peak_jerk", "min_ttc", "return", "distance", "duration", "steps")
 #: Per-cell columns besides the metrics.
 RUN_COLUMNS = ("training_steps", "train_wall_s", "eval_wall_s", "wall_s", "steps_per_s", "eval_episodes",
-               "went_back_n", "attempts")
+               "went_back_n", "attempts", "train_return", "train_success", "train_collision")
 #: Test hook: cells whose id contains one of these comma-separated strings raise in their trial.
 FAIL_ENV = "OVERTAKE_SWEEP_FAIL_CELLS"
 DEFAULT_METRICS = ("success", "went_back", "collision", "time_in_oncoming", "offroad", "passes_per_km",
@@ -238,12 +238,12 @@ def _fmt(value: Any) -> str:
     return re.sub(r"[^A-Za-z0-9.+-]", "-", text)[:40]
 
 
-def make_cells(cfg: SweepConfig, train_path: Path) -> list[Cell]:
+def make_cells(cfg: SweepConfig, train_data: Mapping[str, Any], train_source: str = "<dict>") -> list[Cell]:
     """The cells of ``cfg`` in grid order (last key fastest, seeds innermost), each with its resolved
-    train config validated; a cell that fails validation is returned with ``status = invalid``."""
+    train config (``train_data`` + overrides) validated; a cell that fails validation is returned with
+    ``status = invalid``."""
     from agents.factory import resolve_train_config
 
-    train_data = load_yaml(train_path)
     keys = list(cfg.grid)
     names = short_names(keys)
     base = [f"{k}={json.dumps(v)}" for k, v in cfg.train_overrides.items()]
@@ -257,7 +257,7 @@ def make_cells(cfg: SweepConfig, train_path: Path) -> list[Cell]:
                      f"seed={seed}")
         status, message = "pending", ""
         try:
-            resolve_train_config(train_data, list(overrides), source=f"{train_path} (sweep cell {cell_id})")
+            resolve_train_config(train_data, list(overrides), source=f"{train_source} (sweep cell {cell_id})")
         except ConfigError as err:
             status, message = "invalid", str(err)
         cells.append(Cell(cell_id, index, values, int(seed), overrides, status, message))
@@ -300,8 +300,13 @@ def _base_row(cell: Cell, names: Mapping[str, str]) -> dict[str, Any]:
     return row
 
 
-def run_cell(cell: Cell, *, train_path: Path, sweep_dir: Path, cfg: SweepConfig) -> dict[str, Any]:
-    """Train and evaluate one cell in this process; writes and returns its result row."""
+def run_cell(cell: Cell, *, train_data: Mapping[str, Any], train_source: str, sweep_dir: Path,
+             cfg: SweepConfig) -> dict[str, Any]:
+    """Train and evaluate one cell in this process; writes and returns its result row.
+
+    :param train_data: the train config mapping (the sweep's snapshot, the same for every cell).
+    :param train_source: where it came from (named in errors and in the run's config.yaml).
+    """
     import torch
 
     torch.set_num_threads(1)
@@ -319,7 +324,7 @@ def run_cell(cell: Cell, *, train_path: Path, sweep_dir: Path, cfg: SweepConfig)
                 raise RuntimeError(f"injected failure ({FAIL_ENV} contains {token!r})")
         train_module = _load_train_module()
         t0 = time.perf_counter()
-        run_dir = train_module.train(load_yaml(train_path), source=str(train_path),
+        run_dir = train_module.train(dict(train_data), source=train_source,
                                      overrides=list(cell.overrides), out=cell_dir, run_name="train",
                                      verbose=0)
         train_wall = time.perf_counter() - t0
@@ -347,8 +352,8 @@ def run_cell(cell: Cell, *, train_path: Path, sweep_dir: Path, cfg: SweepConfig)
     return row
 
 
-def _trainable(config: dict[str, Any], *, cells: dict[str, dict[str, Any]], train_path: str, sweep_dir: str,
-               sweep_cfg: dict[str, Any]) -> None:
+def _trainable(config: dict[str, Any], *, cells: dict[str, dict[str, Any]], train_data: dict[str, Any],
+               train_source: str, sweep_dir: str, sweep_cfg: dict[str, Any]) -> None:
     """Ray Tune function trainable: one cell (``config["cell"]`` is its id)."""
     import torch
     from ray import tune
@@ -356,7 +361,7 @@ def _trainable(config: dict[str, Any], *, cells: dict[str, dict[str, Any]], trai
     torch.set_num_threads(1)
     cfg = resolve_sweep_config(sweep_cfg)
     cell = Cell(**cells[config["cell"]])
-    row = run_cell(cell, train_path=Path(train_path), sweep_dir=Path(sweep_dir), cfg=cfg)
+    row = run_cell(cell, train_data=train_data, train_source=train_source, sweep_dir=Path(sweep_dir), cfg=cfg)
     numbers = {k: v for k, v in row.items() if isinstance(v, int | float) and not isinstance(v, bool)}
     tune.report({**numbers, "row_json": json.dumps(row, default=str)})
 
@@ -379,7 +384,7 @@ def _ray_init(address: str | None) -> None:
                  log_to_driver=True, configure_logging=True, logging_level="WARNING")
 
 
-def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train_path: Path, sweep_dir: Path,
+def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str, Any], str], sweep_dir: Path,
                   address: str | None, verbose: int) -> dict[str, dict[str, Any]]:
     """Run ``todo`` as one Tune experiment; returns cell id -> error/interrupted rows for cells that did
     not finish (finished cells have their result.json)."""
@@ -391,7 +396,7 @@ def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train_path: Path, swee
         _ray_init(address)
     try:
         cells = {c.cell_id: dataclasses.asdict(c) for c in todo}
-        trainable = tune.with_parameters(_trainable, cells=cells, train_path=str(train_path),
+        trainable = tune.with_parameters(_trainable, cells=cells, train_data=train[0], train_source=train[1],
                                          sweep_dir=str(sweep_dir.resolve()), sweep_cfg=config_to_dict(cfg))
         trainable = tune.with_resources(trainable, {"cpu": cfg.cpus_per_trial})
         tuner = tune.Tuner(
@@ -437,7 +442,7 @@ def _error_text(error: BaseException) -> str:
     return (lines[-1] if lines else type(error).__name__)[:500]
 
 
-def _run_in_process(todo: Sequence[Cell], cfg: SweepConfig, train_path: Path, sweep_dir: Path
+def _run_in_process(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str, Any], str], sweep_dir: Path
                     ) -> dict[str, dict[str, Any]]:
     """The same sweep without Ray, one cell after the other (``--no-ray``: debugging, no cluster)."""
     failed = {}
@@ -445,7 +450,7 @@ def _run_in_process(todo: Sequence[Cell], cfg: SweepConfig, train_path: Path, sw
         last = None
         for _ in range(cfg.max_failures + 1):
             try:
-                run_cell(cell, train_path=train_path, sweep_dir=sweep_dir, cfg=cfg)
+                run_cell(cell, train_data=train[0], train_source=train[1], sweep_dir=sweep_dir, cfg=cfg)
                 last = None
                 break
             except Exception as err:
@@ -527,6 +532,7 @@ def build_table(cells: Sequence[Cell], cfg: SweepConfig, sweep_dir: Path,
             row.update(data)
         else:
             row.update({"status": "not run", "message": ""})
+        row.update(_training_window(sweep_dir / "cells" / cell.cell_id / "train" / "metrics.json"))
         attempts_file = sweep_dir / "cells" / cell.cell_id / "attempts.jsonl"
         if attempts_file.exists() and cell.status != "invalid":
             row["attempts"] = sum('"start"' in ln for ln in attempts_file.read_text().splitlines())
@@ -543,6 +549,23 @@ def build_table(cells: Sequence[Cell], cfg: SweepConfig, sweep_dir: Path,
     return table
 
 
+def _training_window(path: Path) -> dict[str, float]:
+    """Return, overtake success and collision rate of the last training episodes (train.py's metrics.json:
+    the stochastic policy at the end of training; rates as fractions)."""
+    if not path.exists():
+        return {}
+    window = json.loads(path.read_text()).get("train_window", {})
+
+    def number(text: Any) -> float:
+        try:
+            return float(str(text).rstrip("%")) / (100.0 if str(text).endswith("%") else 1.0)
+        except ValueError:
+            return float("nan")
+
+    return {"train_return": number(window.get("return")), "train_success": number(window.get("success")),
+            "train_collision": number(window.get("collision"))}
+
+
 def write_report(table: Any, cfg: SweepConfig, report_dir: Path, plots: bool = True) -> dict[str, Path]:
     """table.csv/.parquet, aggregate.csv/.parquet and the figures under ``report_dir``."""
     report_dir.mkdir(parents=True, exist_ok=True)
@@ -553,12 +576,36 @@ def write_report(table: Any, cfg: SweepConfig, report_dir: Path, plots: bool = T
     agg = aggregate(table, keys, metrics)
     agg.to_csv(report_dir / "aggregate.csv", index=False, float_format="%.6g")
     agg.to_parquet(report_dir / "aggregate.parquet", index=False)
+    shown = [m for m in MARKDOWN_METRICS if m in table]
+    (report_dir / "aggregate.md").write_text(format_markdown(agg, keys, shown, len(cfg.seeds)))
     out = {"table": report_dir / "table.csv", "aggregate": report_dir / "aggregate.csv"}
     if plots and (agg["n_seeds"] > 0).any():
         from agents.sweep_plots import plot_sweep
 
         out.update(plot_sweep(agg, keys, list(cfg.metrics), report_dir / "figures"))
     return out
+
+
+#: Columns of ``aggregate.md``.
+MARKDOWN_METRICS = ("success", "went_back", "collision", "offroad", "time_in_oncoming", "passes_per_km",
+                    "mean_speed", "return")
+
+
+def format_markdown(agg: Any, keys: Sequence[str], metrics: Sequence[str], n_seeds: int) -> str:
+    """Markdown table of the aggregate: per cell, ``mean [lo, hi]`` (95 % t-interval over the seeds)."""
+    lines = [f"Mean over the seeds [95 % Student-t interval over the {n_seeds} seed(s)]; n = seeds with "
+             "status ok.\n", "| " + " | ".join([*keys, "n", *metrics]) + " |",
+             "|" + "---|" * (len(keys) + 1 + len(metrics))]
+    for _, r in agg.iterrows():
+        cells = [str(r[k]) for k in keys] + [str(int(r["n_seeds"]))]
+        for m in metrics:
+            mean, lo, hi = r[f"{m}_mean"], r[f"{m}_lo"], r[f"{m}_hi"]
+            text = "–" if not math.isfinite(mean) else f"{mean:.2f}"
+            if math.isfinite(mean) and math.isfinite(lo):
+                text += f" [{lo:.2f}, {hi:.2f}]"
+            cells.append(text)
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def format_summary(agg: Any, keys: Sequence[str], metrics: Sequence[str], n_seeds: int) -> str:
@@ -577,6 +624,34 @@ def format_summary(agg: Any, keys: Sequence[str], metrics: Sequence[str], n_seed
 
 
 # ------------------------------------------------------------------------------------------- driver
+#: The train config as it was when the sweep started (in the sweep folder).
+SNAPSHOT = "train_config.yaml"
+
+
+def _snapshot(cfg: SweepConfig, train_path: Path, sweep_dir: Path, resume: bool
+              ) -> tuple[dict[str, Any], str]:
+    """The train config every cell trains from: read from ``train_path`` for a new sweep; on ``resume``,
+    the snapshot in the sweep folder (an edit of the train config file since then does not mix two
+    configs in one sweep). A resume with a different sweep config is refused."""
+    snapshot = sweep_dir / SNAPSHOT
+    if resume and (sweep_dir / "sweep.yaml").exists():
+        stored = yaml.safe_load((sweep_dir / "sweep.yaml").read_text()) or {}
+        current = yaml.safe_load(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
+        differ = sorted(k for k in set(stored) | set(current)
+                        if k not in ("metrics",) and stored.get(k) != current.get(k))
+        if differ:
+            raise ConfigError("--resume with a different sweep config than the one this sweep was started "
+                              "with (differing keys: " + ", ".join(differ) + "); use a new --out",
+                              source=str(sweep_dir / "sweep.yaml"))
+    if resume and snapshot.exists():
+        data = load_yaml(snapshot)
+        if load_yaml(train_path) != data:
+            print(f"[sweep] note: {train_path} changed since the sweep started; resuming from the snapshot "
+                  f"{snapshot}", file=sys.stderr, flush=True)
+        return data, f"{train_path} (snapshot {snapshot})"
+    return load_yaml(train_path), str(train_path)
+
+
 def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path | None = None,
               address: str | None = None, resume: bool = False, use_ray: bool = True,
               report_dir: str | Path | None = None, plots: bool = True, verbose: int = 1) -> dict[str, Any]:
@@ -598,17 +673,22 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     default_dir = ROOT / "runs" / "sweep" / (source.stem if source else "sweep")
     sweep_dir = Path(out) if out is not None else default_dir
     t_start = time.perf_counter()
-    cells = make_cells(cfg, train_path)  # every cell validated before anything runs
-    invalid = [c for c in cells if c.status == "invalid"]
-    for cell in invalid:
-        print(f"[sweep] invalid cell {cell.cell_id}: {cell.message}", file=sys.stderr, flush=True)
     if (sweep_dir / "cells").exists() and any((sweep_dir / "cells").iterdir()) and not resume:
         raise ConfigError("the sweep folder already holds results; pass --resume to finish it or --out to "
                           "start a new one", source=str(sweep_dir))
+    train_data, train_source = _snapshot(cfg, train_path, sweep_dir, resume)
+    cells = make_cells(cfg, train_data, train_source)  # every cell validated before anything runs
+    invalid = [c for c in cells if c.status == "invalid"]
+    for cell in invalid:
+        print(f"[sweep] invalid cell {cell.cell_id}: {cell.message}", file=sys.stderr, flush=True)
     sweep_dir.mkdir(parents=True, exist_ok=True)
     (sweep_dir / "sweep.yaml").write_text(
         f"# resolved sweep config (source: {source}; train config: {train_path})\n"
         + yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
+    if not (sweep_dir / SNAPSHOT).exists():
+        (sweep_dir / SNAPSHOT).write_text(f"# snapshot of {train_path} taken when the sweep started; every "
+                                          "cell (and --resume) trains from it\n"
+                                          + yaml.safe_dump(train_data, sort_keys=False))
     done = set()
     for cell in cells:
         result_file = sweep_dir / "cells" / cell.cell_id / "result.json"
@@ -622,9 +702,9 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     failed: dict[str, dict[str, Any]] = {}
     if todo:
         if use_ray:
-            failed = _run_with_ray(todo, cfg, train_path, sweep_dir, address, verbose)
+            failed = _run_with_ray(todo, cfg, (train_data, train_source), sweep_dir, address, verbose)
         else:
-            failed = _run_in_process(todo, cfg, train_path, sweep_dir)
+            failed = _run_in_process(todo, cfg, (train_data, train_source), sweep_dir)
     table = build_table(cells, cfg, sweep_dir, failed)
     report = write_report(table, cfg, Path(report_dir) if report_dir else sweep_dir / "report", plots=plots)
     keys = list(short_names(list(cfg.grid)).values())

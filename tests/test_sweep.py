@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 
 from agents import sweep
-from overtake_env.config import ConfigError
+from overtake_env.config import ConfigError, load_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--set", "train_overrides.total_timesteps=512", "--set", "train_overrides.algo_kwargs.n_steps=128",
@@ -121,6 +121,34 @@ def test_resume_reruns_only_the_unfinished_cells(smoke_sweep):
     assert again.returncode == 0 and "4 already done" in again.stdout and "0 to run" in again.stdout
 
 
+def test_resume_with_a_different_sweep_config_is_refused(smoke_sweep):
+    proc = run_cli("--smoke", "--out", str(smoke_sweep), "--resume", *TINY, "--set", "eval_episodes=3")
+    assert proc.returncode == 2
+    assert "different sweep config" in proc.stderr and "eval_episodes" in proc.stderr
+
+
+def test_cells_train_from_a_snapshot_of_the_train_config(tmp_path):
+    """An edit of the train config file after the sweep started does not reach a resumed cell."""
+    train_file = tmp_path / "train.yaml"
+    train_file.write_text((ROOT / "configs" / "train" / "ppo_rural.yaml").read_text())
+    data = {**load_yaml(ROOT / "configs" / "sweep" / "smoke.yaml"), "train_config": str(train_file),
+            "grid": {"env_config.reward.K_overtake": [1.0]}, "eval_episodes": 1}
+    cfg = sweep.resolve_sweep_config(data, ["train_overrides.total_timesteps=256",
+                                            "train_overrides.algo_kwargs.n_steps=128",
+                                            "train_overrides.env_config.episode.duration=3.0"])
+    out = tmp_path / "sweep"
+    first = sweep.run_sweep(cfg, out=out, use_ray=False, plots=False, verbose=0)
+    assert first["counts"] == {"ok": 1}
+    assert load_yaml(out / sweep.SNAPSHOT) == load_yaml(train_file)
+    cell = next((out / "cells").iterdir())
+    (cell / "result.json").unlink()
+    train_file.write_text(train_file.read_text().replace("algo: ppo", "algo: nonsense"))
+    again = sweep.run_sweep(cfg, out=out, resume=True, use_ray=False, plots=False, verbose=0)
+    assert again["counts"] == {"ok": 1}  # trained from the snapshot, not from the edited (broken) file
+    assert "algo: ppo" in (cell / "train" / "config.yaml").read_text()
+    assert attempts(cell) == ["start", "done", "start", "done"]
+
+
 @pytest.mark.slow
 def test_killed_sweep_resumes_and_trains_every_cell_exactly_once(tmp_path):
     out = tmp_path / "killed"
@@ -199,7 +227,7 @@ def test_cells_are_validated_up_front_and_overrides_nest(tmp_path):
     cfg, _ = sweep.load_sweep_config("smoke", ["grid.env_config.reward.K_goback=[0, 1, 2]", "seeds=[3, 4]",
                                                "grid.env_config.reward.K_overtak=[1]"])
     assert cfg.grid["env_config.reward.K_goback"] == [0, 1, 2]
-    cells = sweep.make_cells(cfg, sweep._train_config_path(cfg, None))
+    cells = sweep.make_cells(cfg, load_yaml(sweep._train_config_path(cfg, None)))
     assert len(cells) == 2 * 3 * 1 * 2
     assert {c.seed for c in cells} == {3, 4}
     assert all(c.status == "invalid" and "K_overtak" in c.message and "did you mean" in c.message
