@@ -175,8 +175,8 @@ class RuleBasedAgent(Agent):
                 continue
             d = ego["d"] + dd * oc.lateral_scale
             lane = int(np.clip(math.floor(d / self.lane_width + 0.5 * self.n_lanes), 0, self.n_lanes - 1))
-            v = ego["V"] + dv * oc.speed_scale
-            if abs(dv) > 0.999:  # Δv clipped at ±speed_scale: assume the fastest the config allows
+            v = ego["V"] + dv * oc.relative_speed_scale
+            if abs(dv) > 0.999:  # Δv clipped at ±relative_speed_scale: assume the fastest the config allows
                 v = -self.oncoming_max_speed if oncoming > 0.5 else (v if dv < 0 else self.v_des + 5.0)
             vehicles.append(_Vehicle(ds * oc.longitudinal_range, d, v, length * LENGTH_SCALE, lane,
                                      oncoming > 0.5))

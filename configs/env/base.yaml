@@ -26,12 +26,14 @@ action:
   heading_time_constant: 0.3      # [s]
   max_lateral_accel: 4.0          # [m/s²] steering cap of the lane controller
   speed_gain: 0.5                 # [1/(m/s)] pedal per m/s of speed error
+  max_brake_pedal: 0.4            # speed controller brakes at most -0.4 (≈ 5 m/s²; more spins the car in a lane change)
 
 observation:
   vehicles_count: 8               # K nearest vehicles
-  longitudinal_range: 200.0       # [m] |Δs| seen
+  longitudinal_range: 400.0       # [m] |Δs| seen (a pass needs ~300 m of free oncoming lane)
   lateral_scale: 10.0             # [m] Δd / scale
-  speed_scale: 30.0               # [m/s] speeds / scale
+  speed_scale: 30.0               # [m/s] ego speed / scale
+  relative_speed_scale: 60.0      # [m/s] Δv / scale (oncoming traffic closes at ~50 m/s)
 
 reward:
   K_overtake: 1.0                 # + per vehicle passed

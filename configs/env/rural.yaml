@@ -40,7 +40,7 @@ traffic:
   oncoming_truck_fraction: 0.2    # share of trucks oncoming [-]
   # Density and recycling around the ego
   density: 8.0                    # home lane [veh/km/lane]
-  oncoming_density: 8.0           # oncoming lane [veh/km/lane]
+  oncoming_density: 3.0           # oncoming lane [veh/km/lane]: a light rural road (~240 veh/h); at 8 the rule-based baseline finds a safe gap in 6.5 % of episodes, at 4 in 43 %, at 3 in 97 %
   range_behind: 250.0             # recycled ahead when further behind the ego [m]
   range_ahead: 400.0              # recycled behind when further ahead [m]
   spawn_margin: 10.0              # recycled vehicles appear this far inside the range end [m]

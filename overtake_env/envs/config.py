@@ -73,6 +73,9 @@ class ActionConfig:
                                     doc="steering of the lane controller is capped to this a_y")
     speed_gain: float = spec(lo=0.0, lo_open=True, hi=10.0, unit="1/(m/s)",
                              doc="pedal per m/s of speed error (speed controller)")
+    max_brake_pedal: float = spec(lo=0.0, lo_open=True, hi=1.0,
+                                  doc="the speed controller brakes at most this pedal (hard braking "
+                                      "while changing lanes unloads the rear axle and spins the car)")
 
     def _check(self) -> None:
         if len(self.target_speeds) < 2 or list(self.target_speeds) != sorted(self.target_speeds):
@@ -87,7 +90,9 @@ class ObservationConfig:
     vehicles_count: int = spec(lo=1, hi=32, doc="K, vehicles observed (nearest first)")
     longitudinal_range: float = spec(lo=10.0, hi=1000.0, unit="m", doc="|Δs| beyond it: not seen")
     lateral_scale: float = spec(lo=1.0, hi=50.0, unit="m", doc="Δd is divided by it")
-    speed_scale: float = spec(lo=1.0, hi=100.0, unit="m/s", doc="speeds are divided by it")
+    speed_scale: float = spec(lo=1.0, hi=100.0, unit="m/s", doc="the ego's speed is divided by it")
+    relative_speed_scale: float = spec(lo=1.0, hi=200.0, unit="m/s",
+                                       doc="Δv is divided by it (oncoming traffic closes at ~50 m/s)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -12,7 +12,8 @@ Lateral (cascaded, after highway-env's controller, with the physics of a real ca
     δ     = atan(L r_ref / V) (1 + K V²)                       kinematic + understeer compensation
     |δ|  ≤ a_y,max L (1 + K V²) / V²                           lateral acceleration cap
 
-Longitudinal: ``pedal = steady_pedal(V_target) + k_v (V_target − V)``, clipped to [−1, 1].
+Longitudinal: ``pedal = steady_pedal(V_target) + k_v (V_target − V)``, clipped to
+[−``max_brake_pedal``, 1]: braking harder while changing lanes unloads the rear axle and spins the car.
 """
 
 from __future__ import annotations
@@ -51,27 +52,27 @@ def lane_steering_scalar(d, d_target, heading_error, speed, curvature, L, K, max
 
 
 @njit(cache=True)
-def speed_pedal_scalar(speed, target, p, gain):
-    """Pedal ∈ [−1, 1] tracking ``target`` [m/s]: feed-forward plus ``gain`` × speed error."""
-    return min(max(steady_pedal_p(target, p) + gain * (target - speed), -1.0), 1.0)
+def speed_pedal_scalar(speed, target, p, gain, max_brake):
+    """Pedal ∈ [−max_brake, 1] tracking ``target`` [m/s]: feed-forward plus ``gain`` × speed error."""
+    return min(max(steady_pedal_p(target, p) + gain * (target - speed), -max_brake), 1.0)
 
 
 @njit(cache=True)
 def controller_kernel(x, fs, fd, fhe, d_target, v_target, seg, p, L, K, max_steer, c, commands):
     """Commands (E, 2) of the lane and speed controllers for every environment.
 
-    ``c`` holds (τ_lat, v_lat,max, τ_ψ, a_y,max, k_v) of :class:`ActionConfig`.
+    ``c`` holds (τ_lat, v_lat,max, τ_ψ, a_y,max, k_v, max brake pedal) of :class:`ActionConfig`.
     """
     for e in range(x.shape[0]):
         commands[e, 0] = lane_steering_scalar(fd[e], d_target[e], fhe[e], x[e, 3], curvature_at(fs[e], seg),
                                               L, K, max_steer, c[0], c[1], c[2], c[3])
-        commands[e, 1] = speed_pedal_scalar(x[e, 3], v_target[e], p, c[4])
+        commands[e, 1] = speed_pedal_scalar(x[e, 3], v_target[e], p, c[4], c[5])
 
 
 def controller_constants(cfg: ActionConfig) -> np.ndarray:
     """The vector ``c`` of :func:`controller_kernel`."""
     return np.array([cfg.lateral_time_constant, cfg.max_lateral_speed, cfg.heading_time_constant,
-                     cfg.max_lateral_accel, cfg.speed_gain])
+                     cfg.max_lateral_accel, cfg.speed_gain, cfg.max_brake_pedal])
 
 
 _lane_vec = np.vectorize(lane_steering_scalar, otypes=[np.float64])
@@ -87,11 +88,11 @@ def lane_steering(d, d_target, heading_error, speed, curvature, params: VehicleP
 
 
 def speed_pedal(speed, target, params: VehicleParams, cfg: ActionConfig) -> np.ndarray:
-    """:func:`speed_pedal_scalar` over arrays (broadcast), for agents; pedal ∈ [−1, 1]."""
+    """:func:`speed_pedal_scalar` over arrays (broadcast), for agents; pedal ∈ [−max_brake_pedal, 1]."""
     p = params.to_array()
     speed, target = np.broadcast_arrays(np.asarray(speed, dtype=np.float64),
                                         np.asarray(target, dtype=np.float64))
     out = np.empty(speed.shape)
     for i in np.ndindex(speed.shape):
-        out[i] = speed_pedal_scalar(float(speed[i]), float(target[i]), p, cfg.speed_gain)
+        out[i] = speed_pedal_scalar(float(speed[i]), float(target[i]), p, cfg.speed_gain, cfg.max_brake_pedal)
     return out

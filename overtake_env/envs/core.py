@@ -412,7 +412,8 @@ class OvertakeSim:
         kern.observe_kernel(self.x, self.steer_index, self.frenet_s, self.frenet_d, self.heading_error,
                          self.lane, self.ego.speed, self.ego.heading, tr.s, tr.d, tr.speed, tr.direction,
                          tr.length, tr.active, cfg.vehicles_count, cfg.longitudinal_range,
-                         cfg.lateral_scale, cfg.speed_scale, self.cfg.episode.max_sideslip,
+                         cfg.lateral_scale, cfg.speed_scale, cfg.relative_speed_scale,
+                         self.cfg.episode.max_sideslip,
                          self.params.max_steer, road.lane_width, road.n_lanes, road.half_width,
                          self.lane_centers, self._obs)
         return self._obs.astype(np.float32)

@@ -337,8 +337,8 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
 
 @njit(cache=True)
 def observe_kernel(x, steer_index, fs, fd, fhe, lane, ego_v, ego_psi, tr_s, tr_d, tr_speed, tr_dir,
-                   tr_len, tr_active, K, obs_range, lat_scale, speed_scale, max_beta, max_steer,
-                   lane_width, n_lanes, half_width, lane_centers, out):
+                   tr_len, tr_active, K, obs_range, lat_scale, speed_scale, rel_speed_scale, max_beta,
+                   max_steer, lane_width, n_lanes, half_width, lane_centers, out):
     """Fill ``out`` (E, 8 + 6 K) with the observation (see :class:`OvertakeEnv` for the features)."""
     E = x.shape[0]
     N = tr_s.shape[1]
@@ -375,7 +375,7 @@ def observe_kernel(x, steer_index, fs, fd, fhe, lane, ego_v, ego_psi, tr_s, tr_d
             row[base] = 1.0
             row[base + 1] = (tr_s[e, best] - fs[e]) / obs_range
             row[base + 2] = (tr_d[e, best] - fd[e]) / lat_scale
-            row[base + 3] = (tr_dir[e, best] * tr_speed[e, best] - v_along) / speed_scale
+            row[base + 3] = (tr_dir[e, best] * tr_speed[e, best] - v_along) / rel_speed_scale
             row[base + 4] = tr_len[e, best] / 15.0
             row[base + 5] = 1.0 if tr_dir[e, best] < 0 else 0.0
         for i in range(row.shape[0]):

@@ -79,9 +79,9 @@ class OvertakeEnv(gym.Env):
     | 6 | lane index (0 = home lane, rightmost) | / (n_lanes − 1) |
     | 7 | lateral position d on the road (left positive) | / half the paved width |
     | 8 + 6 i + 0 | vehicle i present (1) or empty row (0) | |
-    | 8 + 6 i + 1 | Δs, along the road, > 0 ahead | / ``longitudinal_range`` (200 m) |
+    | 8 + 6 i + 1 | Δs, along the road, > 0 ahead | / ``longitudinal_range`` (400 m) |
     | 8 + 6 i + 2 | Δd, across the road, > 0 left | / ``lateral_scale`` (10 m) |
-    | 8 + 6 i + 3 | Δv, relative speed along the road | / ``speed_scale`` |
+    | 8 + 6 i + 3 | Δv, relative speed along the road | / ``relative_speed_scale`` (60 m/s) |
     | 8 + 6 i + 4 | length (car 4.5 m, truck 12 m) | / 15 m |
     | 8 + 6 i + 5 | oncoming (1) or same direction (0) | |
 
