@@ -54,6 +54,17 @@ def test_each_algorithm_trains_saves_loads_and_evaluates(algo, tmp_path):
     assert result["summary"]["duration"]["mean"] <= 5.0 + 1e-6  # the run's env config was used
 
 
+def test_batched_vec_env_trains_through_the_sb3_adapter(tmp_path):
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    cfg_data = tiny_config("ppo", steps=256, n_envs=4, vec_env="batched")
+    venv = factory.make_vec_env(factory.resolve_train_config(cfg_data))
+    assert isinstance(venv.unwrapped, OvertakeSB3VecEnv) and venv.num_envs == 4
+    venv.close()
+    run = train.train(cfg_data, source="<test>", out=tmp_path, run_name="batched")
+    assert json.loads((run / "metrics.json").read_text())["num_timesteps"] >= 256
+
+
 def test_resume_continues_the_step_count(tmp_path):
     run = train.train(tiny_config("ppo", steps=128), source="<test>", out=tmp_path, run_name="r")
     checkpoint = run / "checkpoints" / "ppo_128_steps.zip"
@@ -72,13 +83,10 @@ def test_resume_continues_the_step_count(tmp_path):
     ({"env_config": {"episode": {"durashun": 3}}}, "env_config.episode.durashun"),
     ({"algo": "dqn"}, "env_config.action.type"),
     ({"n_envs": 0}, "n_envs"),
-    ({"vec_env": "batched"}, "vec_env"),
+    ({"vec_env": "ray"}, "vec_env"),
     ({"policy_kwargs": {"net_arch": [16, -3]}}, "policy_kwargs.net_arch[1]"),
 ])
 def test_bad_config_fails_with_config_error_before_training(change, key, tmp_path, monkeypatch):
-    if key == "vec_env" and factory._batched_available():
-        pytest.skip("the batched env exists now")
-
     def no_env(*args, **kwargs):
         raise AssertionError("an env was built before the config was validated")
 
