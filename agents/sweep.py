@@ -72,6 +72,9 @@ METRIC_COLUMNS = ("success", "collision", "collision_rear_end", "collision_head_
 #: Per-cell columns besides the metrics.
 RUN_COLUMNS = ("training_steps", "train_wall_s", "eval_wall_s", "wall_s", "steps_per_s", "eval_episodes",
                "went_back_n", "attempts", "train_return", "train_success", "train_collision")
+#: Columns that are rates in [0, 1] (their intervals are clipped to it).
+RATE_COLUMNS = ("success", "collision", "collision_rear_end", "collision_head_on", "collision_side",
+                "offroad", "lost_control", "went_back", "train_success", "train_collision")
 #: Test hook: cells whose id contains one of these comma-separated strings raise in their trial.
 FAIL_ENV = "OVERTAKE_SWEEP_FAIL_CELLS"
 DEFAULT_METRICS = ("success", "went_back", "collision", "time_in_oncoming", "offroad", "passes_per_km",
@@ -488,8 +491,9 @@ def t_quantile(df: int) -> float:
 
 def aggregate(table: Any, keys: Sequence[str], metrics: Sequence[str]) -> Any:
     """Per combination of ``keys``: the number of seeds with status ok and, per metric, ``<m>_mean``,
-    ``<m>_lo``, ``<m>_hi`` — the mean over the seeds and its 95 % Student-t interval over them
-    (NaN bounds with a single seed; seeds where the metric is undefined are left out)."""
+    ``<m>_lo``, ``<m>_hi``, ``<m>_n`` — the mean over the seeds and its 95 % Student-t interval over the
+    ``n`` seeds where the metric is defined (NaN bounds with a single seed; clipped to [0, 1] for the
+    rates of :data:`RATE_COLUMNS`)."""
     import numpy as np
     import pandas as pd
 
@@ -507,7 +511,10 @@ def aggregate(table: Any, keys: Sequence[str], metrics: Sequence[str]) -> Any:
             n = values.size
             mean = float(values.mean()) if n else float("nan")
             half = t_quantile(n - 1) * float(values.std(ddof=1)) / math.sqrt(n) if n > 1 else float("nan")
-            row.update({f"{m}_mean": mean, f"{m}_lo": mean - half, f"{m}_hi": mean + half, f"{m}_n": n})
+            lo, hi = mean - half, mean + half
+            if m in RATE_COLUMNS and n > 1:  # a rate's interval is clipped to [0, 1]
+                lo, hi = max(lo, 0.0), min(hi, 1.0)
+            row.update({f"{m}_mean": mean, f"{m}_lo": lo, f"{m}_hi": hi, f"{m}_n": n})
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -630,9 +637,10 @@ SNAPSHOT = "train_config.yaml"
 
 def _snapshot(cfg: SweepConfig, train_path: Path, sweep_dir: Path, resume: bool
               ) -> tuple[dict[str, Any], str]:
-    """The train config every cell trains from: read from ``train_path`` for a new sweep; on ``resume``,
-    the snapshot in the sweep folder (an edit of the train config file since then does not mix two
-    configs in one sweep). A resume with a different sweep config is refused."""
+    """The train config every cell trains from: for a new sweep, ``train_path`` with its env config
+    resolved completely (:func:`_freeze_env_config`); on ``resume``, the snapshot in the sweep folder
+    (an edit of the train or env config files since then does not mix two configs in one sweep). A
+    resume with a different sweep config is refused."""
     snapshot = sweep_dir / SNAPSHOT
     if resume and (sweep_dir / "sweep.yaml").exists():
         stored = yaml.safe_load((sweep_dir / "sweep.yaml").read_text()) or {}
@@ -645,11 +653,24 @@ def _snapshot(cfg: SweepConfig, train_path: Path, sweep_dir: Path, resume: bool
                               source=str(sweep_dir / "sweep.yaml"))
     if resume and snapshot.exists():
         data = load_yaml(snapshot)
-        if load_yaml(train_path) != data:
+        if _freeze_env_config(load_yaml(train_path)) != data:
             print(f"[sweep] note: {train_path} changed since the sweep started; resuming from the snapshot "
                   f"{snapshot}", file=sys.stderr, flush=True)
         return data, f"{train_path} (snapshot {snapshot})"
-    return load_yaml(train_path), str(train_path)
+    return _freeze_env_config(load_yaml(train_path)), str(train_path)
+
+
+def _freeze_env_config(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` with its ``env_config`` replaced by the complete env config it resolves to now (the
+    scenario files' values included), so that an edit of configs/env/*.yaml during the sweep does not
+    reach the later cells either. Left as is when it does not resolve (the cells report why)."""
+    from agents.factory import env_config_of, resolve_train_config
+
+    try:
+        full = config_to_dict(env_config_of(resolve_train_config(data)))
+    except ConfigError:
+        return data
+    return {**data, "env_config": full}
 
 
 def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path | None = None,
@@ -686,8 +707,9 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
         f"# resolved sweep config (source: {source}; train config: {train_path})\n"
         + yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
     if not (sweep_dir / SNAPSHOT).exists():
-        (sweep_dir / SNAPSHOT).write_text(f"# snapshot of {train_path} taken when the sweep started; every "
-                                          "cell (and --resume) trains from it\n"
+        (sweep_dir / SNAPSHOT).write_text(f"# snapshot of {train_path} taken when the sweep started, its "
+                                          "env_config resolved completely; every cell (and --resume) "
+                                          "trains from it\n"
                                           + yaml.safe_dump(train_data, sort_keys=False))
     done = set()
     for cell in cells:

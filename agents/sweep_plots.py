@@ -6,7 +6,10 @@ per combination of the grid keys):
 - ``vs_<key>.png`` for every grid key: one panel per metric, the metric against that key, one line
   per value of the other key(s); error bars are the 95 % Student-t interval over the seeds;
 - ``heatmaps.png`` when the grid has exactly two keys: one panel per metric, the mean over the seeds
-  on the grid (first key across, second key up), each square labelled with its value.
+  on the grid (first key across, second key up), each square labelled with its value ("–": the
+  metric is undefined there, e.g. the go-back rate of agents that never left the home lane).
+
+Rates are drawn on a fixed 0..1 scale.
 """
 
 from __future__ import annotations
@@ -80,6 +83,10 @@ def plot_lines(agg: Any, x_key: str, keys: Sequence[str], metrics: Sequence[str]
             err = [[m - low if math.isfinite(low) else 0.0 for m, low in zip(mean, lo, strict=True)],
                    [high - m if math.isfinite(high) else 0.0 for m, high in zip(mean, hi, strict=True)]]
             ax.errorbar(x, mean, yerr=err, marker="o", ms=4, capsize=3, lw=1.3, label=label)
+        if not ok[f"{metric}_mean"].notna().any():
+            ax.text(0.5, 0.5, "undefined in every cell", ha="center", va="center", transform=ax.transAxes,
+                    fontsize=8, color="0.4")
+            ax.set_xlim(min(positions.values()) - 0.05 * span, max(positions.values()) + 0.05 * span)
         ax.set_xlabel(x_key)
         ax.set_ylabel(LABELS.get(metric, metric), fontsize=9)
         if metric in RATES:
@@ -118,6 +125,8 @@ def plot_heatmaps(agg: Any, keys: Sequence[str], metrics: Sequence[str], path: P
             if math.isfinite(value):
                 ax.text(j, i, f"{value:.2g}", ha="center", va="center", fontsize=8,
                         color="k" if value > middle else "w")
+            else:
+                ax.text(j, i, "–", ha="center", va="center", fontsize=8, color="0.4")
         ax.set_xticks(range(len(xs)), [str(x) for x in xs])
         ax.set_yticks(range(len(ys)), [str(y) for y in ys])
         ax.set_xlabel(x_key)

@@ -139,7 +139,11 @@ def test_cells_train_from_a_snapshot_of_the_train_config(tmp_path):
     out = tmp_path / "sweep"
     first = sweep.run_sweep(cfg, out=out, use_ray=False, plots=False, verbose=0)
     assert first["counts"] == {"ok": 1}
-    assert load_yaml(out / sweep.SNAPSHOT) == load_yaml(train_file)
+    snapshot = load_yaml(out / sweep.SNAPSHOT)
+    original = load_yaml(train_file)
+    assert {k: v for k, v in snapshot.items() if k != "env_config"} == {
+        k: v for k, v in original.items() if k != "env_config"}
+    assert {"road", "traffic", "reward", "action"} <= set(snapshot["env_config"])  # the scenario, frozen
     cell = next((out / "cells").iterdir())
     (cell / "result.json").unlink()
     train_file.write_text(train_file.read_text().replace("algo: ppo", "algo: nonsense"))
@@ -236,12 +240,15 @@ def test_cells_are_validated_up_front_and_overrides_nest(tmp_path):
 
 def test_aggregate_uses_a_student_t_interval_over_seeds():
     table = pd.DataFrame({"K_overtake": [1.0] * 3 + [2.0], "seed": [0, 1, 2, 0],
-                          "success": [0.2, 0.4, 0.6, 0.5], "status": ["ok", "ok", "ok", "ok"]})
-    agg = sweep.aggregate(table, ["K_overtake"], ["success"]).set_index("K_overtake")
-    half = 4.303 * 0.2 / math.sqrt(3)  # t(0.975, 2) * sd / sqrt(n)
-    assert agg.loc[1.0, "success_mean"] == pytest.approx(0.4)
-    assert agg.loc[1.0, "success_lo"] == pytest.approx(0.4 - half)
-    assert agg.loc[1.0, "success_hi"] == pytest.approx(0.4 + half)
-    assert math.isnan(agg.loc[2.0, "success_lo"]) and agg.loc[2.0, "n_seeds"] == 1
+                          "mean_speed": [10.0, 12.0, 14.0, 15.0], "success": [0.0, 0.0, 0.3, 0.5],
+                          "status": ["ok", "ok", "ok", "ok"]})
+    agg = sweep.aggregate(table, ["K_overtake"], ["mean_speed", "success"]).set_index("K_overtake")
+    half = 4.303 * 2.0 / math.sqrt(3)  # t(0.975, 2) * sd / sqrt(n)
+    assert agg.loc[1.0, "mean_speed_mean"] == pytest.approx(12.0)
+    assert agg.loc[1.0, "mean_speed_lo"] == pytest.approx(12.0 - half)
+    assert agg.loc[1.0, "mean_speed_hi"] == pytest.approx(12.0 + half)
+    assert agg.loc[1.0, "success_lo"] == 0.0  # a rate's interval is clipped to [0, 1]
+    assert agg.loc[1.0, "success_hi"] == pytest.approx(0.1 + 4.303 * math.sqrt(0.03) / math.sqrt(3))
+    assert math.isnan(agg.loc[2.0, "mean_speed_lo"]) and agg.loc[2.0, "n_seeds"] == 1
     assert sweep.t_quantile(1) == pytest.approx(12.706)
     assert sweep.t_quantile(100) == pytest.approx(1.984, abs=2e-3)

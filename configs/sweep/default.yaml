@@ -1,13 +1,14 @@
 # The sensitivity study of overtaking-task.md: PPO agents trained over K_overtake x K_goback x seeds, every
 # cell evaluated on the same 100 held-out episodes (seeds 2000000..2000099).
-# 3 x 3 x 3 = 27 cells of 300k decisions: ~40 min on this 2-core machine (two cells at a time).
+# 3 x 3 x 3 = 27 cells of 300k decisions: ~15-25 min on this 2-core machine (two cells at a time, ~1 min each).
 # `python -m agents.sweep --config default [--resume] [--address ADDR]`; keys: `python -m agents.sweep --help`.
 #
 # Agent interface: the env's 5 discrete meta-actions (lane left/right, faster/slower, idle) decided at 1 Hz.
 # With the continuous [steer, pedal] action at 10 Hz (ppo_rural as is) the agents of a 1M-step budget never
 # complete a pass in training, so K_overtake and K_goback never enter the reward and every weight gives the
 # bit-identical agent of its seed (checked: docs/sweep/README.md); at 10 Hz the meta-actions have the same
-# problem (a random lane choice flips too fast to ever reach the oncoming lane).
+# problem (a random lane choice flips too fast to ever reach the oncoming lane). The train config and the
+# env scenario are snapshotted when the sweep starts (train_config.yaml in the sweep folder).
 train_config: ppo_rural
 grid:
   env_config.reward.K_overtake: [0.5, 2.0, 5.0]
