@@ -26,7 +26,7 @@ from overtake_env.envs.config import EnvConfig
 from overtake_env.envs.controllers import controller_constants, controller_kernel
 from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
 from overtake_env.traffic import kernels as traffic_kernels
-from overtake_env.traffic.simulation import _cfg_array
+from overtake_env.traffic.simulation import _cfg_array, traffic_size
 from overtake_env.vehicle import get_model, load_vehicle
 
 __all__ = ["EGO_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim", "StepResult",
@@ -177,30 +177,34 @@ class OvertakeSim:
         mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         idx = np.flatnonzero(mask)
         seeds = [None] * len(idx) if seeds is None else list(seeds)
-        new_rows: list[TrafficState] = []
-        for e, seed in zip(idx, seeds, strict=True):
+        N = traffic_size(self.road, cfg.traffic, cfg.traffic_vehicles)
+        speeds = np.empty(len(idx))
+        uniforms = np.empty((len(idx), N, 5))
+        s0 = cfg.traffic.range_behind + 50.0
+        d0 = float(self.road.lane_center(self.road.home_lane))
+        X, Y, th = kern.to_global_point(s0, d0, self.seg)
+        lo, hi = cfg.episode.initial_speed
+        for k, (e, seed) in enumerate(zip(idx, seeds, strict=True)):
             if seed is not None:
                 self.rngs[e] = np.random.default_rng(seed)
             rng = self.rngs[e]
             if getattr(self, "_upos", None) is not None:
                 self._upos[e] = self.UNIFORM_BLOCK  # numbers of the old episode are not used
-            lo, hi = cfg.episode.initial_speed
-            v0 = float(rng.uniform(lo, hi))
-            s0 = cfg.traffic.range_behind + 50.0
-            d0 = float(self.road.lane_center(self.road.home_lane))
-            X, Y, th = kern.to_global_point(s0, d0, self.seg)
-            row = self.model.initial_state(self.params, np.array([v0]), np.array([th]))
-            row[0, 0] = X
-            row[0, 1] = Y
-            self.x[e] = row[0]
-            self.deriv[e] = 0.0
-            new_rows.append(init_traffic(self.road, cfg.traffic, rng, ego_s=s0, ego_speed=v0, n_envs=1,
-                                         ego_d=d0, ego_length=self.params.length,
-                                         n_vehicles=cfg.traffic_vehicles))
-            self.t[e] = 0.0
-            self.start_s[e] = s0
-        if new_rows:
-            self._merge_traffic(idx, new_rows)
+            # Each environment draws from its own generator, in this order: start speed, traffic.
+            speeds[k] = rng.uniform(lo, hi)
+            rng.random(out=uniforms[k])
+        if len(idx):
+            rows = self.model.initial_state(self.params, speeds, np.full(len(idx), th))
+            rows[:, 0] = X
+            rows[:, 1] = Y
+            self.x[idx] = rows
+            self.deriv[idx] = 0.0
+            self.t[idx] = 0.0
+            self.start_s[idx] = s0
+            new = init_traffic(self.road, cfg.traffic, None, ego_s=s0, ego_speed=speeds, n_envs=len(idx),
+                               ego_d=d0, ego_length=self.params.length, n_vehicles=cfg.traffic_vehicles,
+                               uniforms=uniforms)
+            self._merge_traffic(idx, new)
         self._reset_episode_rows(idx)
         self._project()
         self.prev_lane[idx] = self.lane[idx]
@@ -212,23 +216,15 @@ class OvertakeSim:
         self.terms[idx] = 0.0
         return self.observe()
 
-    def _merge_traffic(self, idx: np.ndarray, rows: list[TrafficState]) -> None:
+    def _merge_traffic(self, idx: np.ndarray, new: TrafficState) -> None:
         fields = TrafficState.__dataclass_fields__
-        sizes = {r.n_vehicles for r in rows}
-        if self.traffic is not None and len(idx) < self.E:
-            sizes.add(self.traffic.n_vehicles)
-        if len(sizes) > 1:
-            raise ValueError("every environment of a batch needs the same number of vehicles: "
-                             "set traffic_vehicles in the config")
         if len(idx) == self.E:
-            self.traffic = TrafficState(**{f: np.ascontiguousarray(np.concatenate(
-                [getattr(r, f) for r in rows], axis=0)) for f in fields})
+            self.traffic = TrafficState(**{f: np.ascontiguousarray(getattr(new, f)) for f in fields})
         elif self.traffic is None:
             raise RuntimeError("the first reset must reset every environment")
         else:
-            for e, r in zip(idx, rows, strict=True):
-                for f in fields:
-                    getattr(self.traffic, f)[e] = getattr(r, f)[0]
+            for f in fields:
+                getattr(self.traffic, f)[idx] = getattr(new, f)
         N = self.traffic.n_vehicles
         if self.passing.shape != (self.E, N):
             self.passing = np.zeros((self.E, N), dtype=np.bool_)

@@ -228,6 +228,11 @@ def _init_constants(cfg: TrafficConfig) -> np.ndarray:
                      cfg.range_ahead, cfg.spawn_margin], dtype=np.float64)
 
 
+def traffic_size(road: Road, cfg: TrafficConfig, n_vehicles: int | None = None) -> int:
+    """N of :func:`init_traffic`: the vehicles of one environment."""
+    return int(_lane_counts(road, cfg, n_vehicles).sum())
+
+
 def _lane_counts(road: Road, cfg: TrafficConfig, n_vehicles: int | None) -> np.ndarray:
     counts = np.array([cfg.vehicles_per_lane(oncoming=bool(road.lane_directions[k] < 0))
                        for k in range(road.n_lanes)], dtype=np.int64)
@@ -241,9 +246,9 @@ def _lane_counts(road: Road, cfg: TrafficConfig, n_vehicles: int | None) -> np.n
     return out
 
 
-def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator, ego_s=0.0,
+def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator | None, ego_s=0.0,
                  ego_speed=20.0, n_envs: int = 1, ego_d=None, ego_length: float = 4.5,
-                 n_vehicles: int | None = None) -> TrafficState:
+                 n_vehicles: int | None = None, uniforms: np.ndarray | None = None) -> TrafficState:
     """Initial traffic around the ego, each vehicle at an IDM equilibrium gap behind its leader.
 
     Per lane, ``density × (range_behind + range_ahead)`` vehicles (oncoming lanes:
@@ -263,6 +268,8 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator, ego_s
     :param ego_length: ego body length [m].
     :param n_vehicles: N; by default from the densities. Given, it is split over the lanes in
         proportion to the densities.
+    :param uniforms: (E, N, 5) numbers in [0, 1) to use instead of drawing ``rng.random((E, N, 5))``
+        (a batch of environments with one generator each draws its own rows).
     """
     E = int(n_envs)
     ego_s = np.ascontiguousarray(np.broadcast_to(np.asarray(ego_s, dtype=np.float64), (E,)))
@@ -280,7 +287,12 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator, ego_s
         f[name] = np.zeros((E, N), dtype=np.int64)
     f["active"] = np.zeros((E, N), dtype=bool)
     # Five uniforms per vehicle, lane after lane, environment after environment.
-    uniforms = rng.random((E, N, 5))
+    if uniforms is None:
+        if rng is None:
+            raise ValueError("init_traffic needs `rng` or `uniforms`")
+        uniforms = rng.random((E, N, 5))
+    elif uniforms.shape != (E, N, 5):
+        raise ValueError(f"init_traffic: uniforms must have shape {(E, N, 5)}, got {uniforms.shape}")
     _init_kernel(uniforms, counts, np.ascontiguousarray(road.lane_centers, dtype=np.float64),
                  np.ascontiguousarray(road.lane_directions), float(road.lane_width), ego_s, ego_d, ego_v,
                  float(ego_length), _init_constants(cfg), f["s"], f["d"], f["lane_change_from"], f["speed"],
