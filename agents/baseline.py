@@ -168,7 +168,8 @@ class RuleBasedAgent(Agent):
         obs = np.asarray(obs, dtype=np.float64).reshape(-1)
         ego = {"V": obs[0] * oc.speed_scale, "heading_error": obs[4] * HEADING_SCALE,
                "lane": round(obs[6] * max(self.n_lanes - 1, 1)), "d": obs[7] * self.half_width}
-        rows = obs[EGO_FEATURES:].reshape(-1, VEHICLE_FEATURES)
+        rows = obs[EGO_FEATURES:EGO_FEATURES + VEHICLE_FEATURES * oc.vehicles_count]
+        rows = rows.reshape(-1, VEHICLE_FEATURES)  # lane features, if any, follow: not read
         vehicles = []
         for present, ds, dd, dv, length, oncoming in rows:
             if present < 0.5:

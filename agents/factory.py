@@ -27,6 +27,7 @@ from typing import Any, ClassVar, Literal
 import gymnasium as gym
 
 import overtake_env
+from agents.pretrain import PretrainConfig
 from overtake_env.config import ConfigError, apply_overrides, build, config_to_dict, load_yaml, spec
 from overtake_env.envs import EnvConfig, load_env_config
 
@@ -95,6 +96,7 @@ class TrainConfig:
                                       doc="std of Gaussian action noise (SAC/TD3), in action units")
     policy: str = spec("MlpPolicy", doc="SB3 policy class name")
     policy_kwargs: PolicyKwargs = spec(PolicyKwargs())
+    pretrain: PretrainConfig = spec(PretrainConfig())
     algo_kwargs: dict = spec({}, doc="keyword arguments of the SB3 constructor (learning_rate, ...)")
     device: str = spec("cpu", doc="torch device")
     progress_bar: bool = spec(True, doc="tqdm bar with live return and overtake success")
@@ -149,6 +151,10 @@ def _validate(cfg: TrainConfig, source: str) -> None:
         raise ConfigError("only for the Gaussian policies of PPO and SAC", source=source,
                           key="policy_kwargs.log_std_init", value=cfg.policy_kwargs.log_std_init,
                           expected="null for " + cfg.algo)
+    if cfg.pretrain.demo_steps and cfg.algo != "ppo":
+        raise ConfigError("behaviour cloning initialises PPO's actor-critic policy only", source=source,
+                          key="pretrain.demo_steps", value=cfg.pretrain.demo_steps,
+                          expected="0 for " + cfg.algo)
     if cfg.action_noise is not None and cfg.algo not in ("sac", "td3"):
         raise ConfigError("action noise is for the off-policy continuous algorithms", source=source,
                           key="action_noise", value=cfg.action_noise, expected="null for " + cfg.algo)

@@ -58,7 +58,7 @@ from typing import Any, Literal
 
 import yaml
 
-from overtake_env.config import ConfigError, build, config_to_dict, find_config, load_yaml, spec
+from overtake_env.config import ConfigError, build, config_to_dict, find_config, load_yaml, safe_load, spec
 
 __all__ = ["METRIC_COLUMNS", "Cell", "SweepConfig", "aggregate", "load_sweep_config", "main", "make_cells",
            "run_cell", "run_sweep", "t_quantile"]
@@ -154,7 +154,7 @@ def _apply_sweep_overrides(data: Mapping[str, Any], items: Sequence[str]) -> dic
                               expected="key=value, e.g. eval_episodes=20 or "
                                        "grid.env_config.reward.K_goback=[0,1]")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
+            value = safe_load(raw) if raw.strip() else ""
         except yaml.YAMLError:
             value = raw
         head, _, rest = key.partition(".")

@@ -20,6 +20,7 @@ import dataclasses
 import difflib
 import math
 import os
+import re
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -31,12 +32,14 @@ import yaml
 __all__ = [
     "CONFIG_DIR",
     "ConfigError",
+    "SafeLoader",
     "apply_overrides",
     "build",
     "config_to_dict",
     "find_config",
     "load_yaml",
     "parse_overrides",
+    "safe_load",
     "spec",
 ]
 
@@ -303,7 +306,7 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     except OSError as err:
         raise ConfigError(f"cannot read config file: {err.strerror}", source=str(path)) from None
     try:
-        data = yaml.safe_load(text)
+        data = safe_load(text)
     except yaml.YAMLError as err:
         raise ConfigError(f"invalid YAML: {err}", source=str(path)) from None
     if data is None:
@@ -334,6 +337,25 @@ def find_config(kind: str, name: str | os.PathLike[str]) -> Path:
                       expected="a path to a YAML file or one of " + ", ".join(known))
 
 
+class SafeLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that also reads ``1e-4`` as a float (YAML 1.2), not as the string '1e-4'.
+
+    PyYAML follows YAML 1.1, whose floats need a dot (``1.0e-4``); a learning rate written ``1e-4``
+    would otherwise reach SB3 as a string.
+    """
+
+
+SafeLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def safe_load(text: str) -> Any:
+    """``yaml.safe_load`` with :class:`SafeLoader` (floats such as ``1e-4`` included)."""
+    return yaml.load(text, Loader=SafeLoader)
+
+
 def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
     """Parse ``["reward.K_overtake=2", "vehicle_model=full"]`` into a nested dict.
 
@@ -350,7 +372,7 @@ def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
             raise ConfigError("an override must read key.sub=value", source="--set", key=key or item,
                               value=item, expected="key.sub=value")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
+            value = safe_load(raw) if raw.strip() else ""
         except yaml.YAMLError:
             value = raw
         _set_dotted(out, key.split("."), value)

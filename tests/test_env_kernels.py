@@ -75,3 +75,40 @@ def test_collision_kernel_matches_reference_ego_collision():
         assert done[0] == (j_ref[0] >= 0)
         hits += j_ref[0] >= 0
     assert 50 < hits < 290  # both outcomes well represented
+
+
+def test_lane_features_kernel_gaps_and_closing_rates():
+    """Hand-computed features: a truck ahead in the ego's lane, an oncoming car in the left lane."""
+    fs = np.array([100.0])
+    lane = np.array([0])
+    ego_v, ego_psi, ego_L = np.array([20.0]), np.array([0.0]), np.array([4.5])
+    #            truck ahead   oncoming car   car behind, far  inactive
+    tr_s = np.array([[130.0, 200.0, 100.0 - 450.0, 105.0]])
+    tr_speed = np.array([[15.0, 20.0, 25.0, 10.0]])
+    tr_dir = np.array([[1.0, -1.0, 1.0, 1.0]])
+    tr_lane = np.array([[0, 1, 0, 0]])
+    tr_len = np.array([[12.0, 4.5, 4.5, 4.5]])
+    tr_active = np.array([[True, True, True, False]])
+    out = np.full((1, 15), np.nan)
+    kernels.lane_features_kernel(fs, lane, ego_v, ego_psi, ego_L, tr_s, tr_speed, tr_dir, tr_lane, tr_lane,
+                                 tr_len, tr_active, 2, 400.0, 30.0, 2.0, out)
+    g_truck = 30.0 - 6.0 - 2.25
+    g_car = 100.0 - 2.25 - 2.25
+    expected = [1.0, g_truck / (g_truck + 30.0), 5.0 * 2.0 / g_truck, 1.0, 0.0,  # own lane (behind: too far)
+                1.0, g_car / (g_car + 30.0), 40.0 * 2.0 / g_car, 1.0, 0.0,    # left: the oncoming lane
+                0.0, 0.0, 0.0, 0.0, 0.0]                                     # right: no lane
+    np.testing.assert_allclose(out[0], expected, rtol=1e-12)
+
+
+def test_lane_features_alongside_is_negative_and_clipped():
+    """A vehicle overlapping the ego has a negative gap; a closing rate above ttc_scale / 1 s is clipped."""
+    out = np.zeros((1, 15))
+    kernels.lane_features_kernel(np.array([0.0]), np.array([1]), np.array([30.0]), np.array([0.0]),
+                                 np.array([4.5]), np.array([[3.0]]), np.array([[10.0]]), np.array([[1.0]]),
+                                 np.array([[0]]), np.array([[0]]), np.array([[12.0]]), np.array([[True]]),
+                                 2, 400.0, 30.0, 2.0, out)
+    right = out[0, 10:15]  # the ego is in lane 1: lane 0 is on its right
+    assert right[0] == 1.0
+    assert -1.0 < right[1] < 0.0
+    assert right[2] == 1.0  # (30 - 10) * 2 / max(g, 1) clipped
+    assert np.all(out[0, 5:10] == 0.0)  # no lane 2

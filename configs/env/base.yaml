@@ -34,6 +34,9 @@ observation:
   lateral_scale: 10.0             # [m] Δd / scale
   speed_scale: 30.0               # [m/s] ego speed / scale
   relative_speed_scale: 60.0      # [m/s] Δv / scale (oncoming traffic closes at ~50 m/s)
+  lane_features: true             # + 15 features: gaps and closing rates ahead / behind in the ego's, left, right lane
+  gap_scale: 30.0                 # [m] g₀ of the lane features' bumper gaps, g / (|g| + g₀)
+  ttc_scale: 2.0                  # [s] the lane features' closing rates, ttc_scale / TTC
 
 reward:
   K_overtake: 1.0                 # + per vehicle passed

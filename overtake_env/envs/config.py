@@ -93,6 +93,9 @@ class ObservationConfig:
     speed_scale: float = spec(lo=1.0, hi=100.0, unit="m/s", doc="the ego's speed is divided by it")
     relative_speed_scale: float = spec(lo=1.0, hi=200.0, unit="m/s",
                                        doc="Δv is divided by it (oncoming traffic closes at ~50 m/s)")
+    lane_features: bool = spec(doc="append gaps and closing rates in the ego's lane and its neighbours")
+    gap_scale: float = spec(lo=1.0, hi=500.0, unit="m", doc="g₀ of the lane features' gaps, g / (|g| + g₀)")
+    ttc_scale: float = spec(lo=0.1, hi=60.0, unit="s", doc="the lane features' closing rates are this / TTC")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -29,14 +29,17 @@ from overtake_env.traffic import kernels as traffic_kernels
 from overtake_env.traffic.simulation import _cfg_array, traffic_size
 from overtake_env.vehicle import get_model, load_vehicle
 
-__all__ = ["EGO_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim", "StepResult",
-           "reward_vector"]
+__all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
+           "StepResult", "observation_dim", "reward_vector"]
 
 #: Names of the ego features of the observation, in order.
 EGO_FEATURES = ("speed", "yaw_rate", "sideslip", "lane_offset", "heading_error", "steer", "lane",
                 "road_position")
 #: Names of the features of each observed vehicle, in order.
 VEHICLE_FEATURES = ("presence", "ds", "dd", "dv", "length", "oncoming")
+#: Names of the features of each lane described by ``observation.lane_features`` (the ego's lane,
+#: the one to its left, the one to its right, in that order).
+LANE_FEATURES = ("exists", "front_gap", "front_closing", "rear_gap", "rear_closing")
 #: Names of the reward terms reported in ``info["rewards"]``.
 REWARD_TERMS = ("overtake", "goback", "collision", "offroad", "lost_control", "speed", "oncoming",
                 "comfort")
@@ -50,6 +53,13 @@ RECYCLE_JUMP = 30.0  # [m] a vehicle whose s jumps by more than this in one traf
 # Discrete meta-actions (highway-env's order).
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 META_ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
+
+
+def observation_dim(cfg: EnvConfig) -> int:
+    """Length of the observation vector of a configuration."""
+    obs = cfg.observation
+    dim = len(EGO_FEATURES) + len(VEHICLE_FEATURES) * obs.vehicles_count
+    return dim + (kern.LANE_SLOTS * len(LANE_FEATURES) if obs.lane_features else 0)
 
 
 def reward_vector(cfg: EnvConfig, road: Road) -> np.ndarray:
@@ -111,7 +121,7 @@ class OvertakeSim:
         self.dt_traffic = 1.0 / config.simulation.traffic_frequency
         self.nsub = self.model.substeps(self.dt)
         self.K_understeer = self.params.understeer_gradient
-        self.obs_dim = len(EGO_FEATURES) + len(VEHICLE_FEATURES) * config.observation.vehicles_count
+        self.obs_dim = observation_dim(config)
         self.discrete = config.action.type == "discrete"
         self.traffic_cfg = _cfg_array(config.traffic)
         self.controller_c = controller_constants(config.action)
@@ -412,6 +422,13 @@ class OvertakeSim:
                          self.cfg.episode.max_sideslip,
                          self.params.max_steer, road.lane_width, road.n_lanes, road.half_width,
                          self.lane_centers, self._obs)
+        if cfg.lane_features:
+            base = len(EGO_FEATURES) + len(VEHICLE_FEATURES) * cfg.vehicles_count
+            kern.lane_features_kernel(self.frenet_s, self.lane, self.ego.speed, self.ego.heading,
+                                      self.ego.length, tr.s, tr.speed, tr.direction, tr.lane,
+                                      tr.target_lane, tr.length, tr.active, road.n_lanes,
+                                      cfg.longitudinal_range, cfg.gap_scale,
+                                      cfg.ttc_scale, self._obs[:, base:])
         return self._obs.astype(np.float32)
 
     # ------------------------------------------------------------------ info

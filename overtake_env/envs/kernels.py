@@ -414,3 +414,75 @@ def interval_kernel(x, deriv, seg, n_lanes, lane_width, ego_length, ego_width, f
                            excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                            collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
                            terms, rp, dt, half_width, lanes_forward, home_lane)
+
+
+#: Lanes described by the lane features, in order: the ego's lane, the one to its left, to its right.
+LANE_SLOTS = 3
+#: Features of each described lane, in order (see :class:`~overtake_env.envs.OvertakeEnv`).
+LANE_FEATURE_COUNT = 5
+
+
+@njit(cache=True)
+def lane_features_kernel(fs, lane, ego_v, ego_psi, ego_L, tr_s, tr_speed, tr_dir, tr_lane, tr_target,
+                         tr_len, tr_active, n_lanes, obs_range, gap_scale, ttc_scale, out):
+    """Fill ``out`` (E, 15) with the gap and closing-rate features of the ego's lane and its neighbours.
+
+    For the ego's lane ℓ, ℓ + 1 (left) and ℓ − 1 (right), five features each: the lane exists (1 / 0);
+    the bumper gap g to the nearest vehicle ahead as g / (|g| + g₀) (1: nothing within
+    ``obs_range``; < 0: overlapping, i.e. alongside); its closing rate as ``ttc_scale`` / TTC
+    = (V_ego − V_j) · ttc_scale / max(g, 1 m), where V are velocities along the road (oncoming vehicles
+    close at V_ego + V_j); the same two for the nearest vehicle behind (closing = V_j − V_ego). A
+    vehicle changing lanes counts in both lanes. Everything is clipped to [−1, 1].
+
+    :param gap_scale: g₀ [m]. :param ttc_scale: [s].
+    """
+    E = fs.shape[0]
+    N = tr_s.shape[1]
+    for e in range(E):
+        v_ego = ego_v[e] * math.cos(ego_psi[e])
+        half_ego = 0.5 * ego_L[e]
+        for slot in range(3):
+            lane_k = lane[e] + (0, 1, -1)[slot]
+            base = 5 * slot
+            if lane_k < 0 or lane_k >= n_lanes:
+                for i in range(5):
+                    out[e, base + i] = 0.0
+                continue
+            front_gap = np.inf
+            front_v = 0.0
+            rear_gap = np.inf
+            rear_v = 0.0
+            for j in range(N):
+                if not tr_active[e, j] or (tr_lane[e, j] != lane_k and tr_target[e, j] != lane_k):
+                    continue
+                ds = tr_s[e, j] - fs[e]
+                if abs(ds) > obs_range:
+                    continue
+                if ds >= 0.0:
+                    gap = ds - 0.5 * tr_len[e, j] - half_ego
+                    if gap < front_gap:
+                        front_gap = gap
+                        front_v = tr_dir[e, j] * tr_speed[e, j]
+                else:
+                    gap = -ds - 0.5 * tr_len[e, j] - half_ego
+                    if gap < rear_gap:
+                        rear_gap = gap
+                        rear_v = tr_dir[e, j] * tr_speed[e, j]
+            out[e, base] = 1.0
+            if math.isfinite(front_gap):
+                out[e, base + 1] = front_gap / (abs(front_gap) + gap_scale)
+                out[e, base + 2] = (v_ego - front_v) * ttc_scale / max(front_gap, 1.0)
+            else:
+                out[e, base + 1] = 1.0
+                out[e, base + 2] = 0.0
+            if math.isfinite(rear_gap):
+                out[e, base + 3] = rear_gap / (abs(rear_gap) + gap_scale)
+                out[e, base + 4] = (rear_v - v_ego) * ttc_scale / max(rear_gap, 1.0)
+            else:
+                out[e, base + 3] = 1.0
+                out[e, base + 4] = 0.0
+            for i in range(5):
+                value = out[e, base + i]
+                if not math.isfinite(value):
+                    value = 0.0
+                out[e, base + i] = min(max(value, -1.0), 1.0)

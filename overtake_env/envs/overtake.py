@@ -12,11 +12,10 @@ from gymnasium import spaces
 
 from overtake_env.envs.config import EnvConfig, load_env_config
 from overtake_env.envs.core import (
-    EGO_FEATURES,
     META_ACTIONS,
     REWARD_TERMS,
-    VEHICLE_FEATURES,
     OvertakeSim,
+    observation_dim,
 )
 
 __all__ = ["OvertakeEnv", "make_spaces"]
@@ -28,12 +27,12 @@ def make_spaces(cfg: EnvConfig) -> tuple[spaces.Space, spaces.Box]:
         action_space: spaces.Space = spaces.Discrete(len(META_ACTIONS))
     else:
         action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-    dim = len(EGO_FEATURES) + len(VEHICLE_FEATURES) * cfg.observation.vehicles_count
+    dim = observation_dim(cfg)
     return action_space, spaces.Box(-1.0, 1.0, shape=(dim,), dtype=np.float32)
 
 
 class OvertakeEnv(gym.Env):
-    """Overtaking slow traffic on a two-way rural road or a multi-lane highway, on vehicle dynamics.
+    r"""Overtaking slow traffic on a two-way rural road or a multi-lane highway, on vehicle dynamics.
 
     ## Description
 
@@ -65,7 +64,7 @@ class OvertakeEnv(gym.Env):
 
     ## Observation space
 
-    ``Box(-1, 1, (8 + 6 K,), float32)`` with K = ``observation.vehicles_count`` (8). Every feature is
+    ``Box(-1, 1, (8 + 6 K + 15,), float32)`` with K = ``observation.vehicles_count`` (8). Every feature is
     scaled and clipped to [−1, 1]:
 
     | index | feature | scaling |
@@ -86,6 +85,23 @@ class OvertakeEnv(gym.Env):
     | 8 + 6 i + 5 | oncoming (1) or same direction (0) | |
 
     Vehicles are the K nearest in |Δs| within ``longitudinal_range``, nearest first.
+
+    With ``observation.lane_features: true`` (the default) 15 features follow, 5 for each of the
+    ego's lane, the lane to its left and the lane to its right (in that order; all 0 where there is
+    no such lane), from the nearest vehicle ahead and behind in that lane within ``longitudinal_range``
+    (a vehicle changing lanes counts in both):
+
+    | index | feature | scaling |
+    |---|---|---|
+    | b + 5 l + 0 | the lane exists (1) or not (0) | |
+    | b + 5 l + 1 | bumper gap g to the one ahead (< 0: alongside) | g / (abs(g) + ``gap_scale``), 1: none |
+    | b + 5 l + 2 | its closing rate (V_ego − V_j along the road) / max(g, 1 m) | × ``ttc_scale`` (2 s) |
+    | b + 5 l + 3 | bumper gap to the vehicle behind | as above |
+    | b + 5 l + 4 | its closing rate (V_j − V_ego) / max(g, 1 m) | × ``ttc_scale`` |
+
+    with b = 8 + 6 K. The closing rates are inverse times-to-collision: 1 means TTC ≤ ``ttc_scale``.
+    They resolve what Δs / 400 m cannot (5 m and 20 m behind a truck differ by 0.04 there) and made
+    the difference between cloning the baseline with 27 % and with 95 % collisions (README).
 
     ## Rewards
 

@@ -1,0 +1,215 @@
+"""Behaviour cloning of the rule-based driver before reinforcement learning (``pretrain:`` of a config).
+
+PPO from a random initialisation does not discover an overtake on the rural road within 10⁶ steps (the
+learning benchmark measured 0 % success; see the README): a pass is a coordinated manoeuvre of several
+seconds whose reward comes only at its end, behind a −K_collision risk. The standard remedy is to start
+RL from a policy that already drives, cloned from demonstrations (e.g. Rajeswaran et al. 2018, "DAPG";
+Nair et al. 2018), and let RL improve on it with the env's reward:
+
+1. :func:`collect_demonstrations` drives :class:`~agents.baseline.RuleBasedAgent` for ``demo_steps`` env
+   steps on seeds ``demo_seed``, ``demo_seed + 1``, ... (disjoint from the training seeds 0.., the
+   periodic evaluations 1 000 000.. and the evaluation rollouts 2 000 000..). The executed action is
+   the baseline's plus Gaussian noise of std ``demo_noise``, the recorded label the clean one (DART,
+   Laskey et al. 2017): the demonstrations then cover the states the cloned policy drifts into.
+2. :func:`clone` fits the policy's mean action to the labels (mean squared error, Adam) for ``epochs``.
+3. :class:`ActorWarmup` freezes the actor (and its log std) for the first ``value_warmup`` RL steps, so
+   the critic learns the cloned policy's values before its advantages move the policy; an untrained
+   critic's advantages would otherwise undo much of the cloning in the first updates.
+
+Only PPO (a Gaussian or categorical SB3 policy with ``mlp_extractor.forward_actor`` and ``action_net``)
+is supported; discrete actions are cloned with cross-entropy.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from overtake_env.config import spec
+
+__all__ = ["ActorWarmup", "PretrainConfig", "clone", "collect_demonstrations", "pretrain"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PretrainConfig:
+    """Behaviour cloning of the rule-based baseline before RL (``demo_steps: 0`` turns it off)."""
+
+    demo_steps: int = spec(0, lo=0, hi=1e8, doc="env steps of baseline driving recorded (0: no cloning)")
+    demo_noise: float = spec(0.1, lo=0.0, hi=2.0, doc="std of the noise added to executed actions (DART)")
+    demo_seed: int = spec(500_000, lo=0, hi=2**31 - 1, doc="first episode seed of the demonstrations")
+    epochs: int = spec(30, lo=1, hi=10_000, doc="passes over the demonstrations")
+    batch_size: int = spec(256, lo=1, hi=1e6, doc="minibatch size of the cloning")
+    learning_rate: float = spec(1e-3, lo=0.0, lo_open=True, hi=1.0, doc="Adam step size of the cloning")
+    value_warmup: int = spec(100_000, lo=0, hi=1e10,
+                             doc="RL env steps with the actor frozen while the critic fits")
+
+
+def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, noise: float, seed: int,
+                           progress: bool = True) -> dict[str, np.ndarray]:
+    """Drive the rule-based baseline for ``steps`` env steps with noisy execution (see the module doc).
+
+    :return: ``obs`` (steps, obs_dim) float32, ``actions`` (steps, 2) float32 clean labels (continuous;
+        (steps,) int64 for meta-actions), ``episodes`` and ``successes`` (completed passes without a
+        collision) of the noisy demonstrations, and the wall time ``seconds``.
+    """
+    import gymnasium as gym
+
+    from agents.baseline import RuleBasedAgent
+
+    env = gym.make(env_id, config=env_config)
+    agent = RuleBasedAgent(env)
+    discrete = isinstance(env.action_space, gym.spaces.Discrete)
+    rng = np.random.default_rng(seed)
+    obs_dim = env.observation_space.shape[0]
+    obs_buf = np.empty((steps, obs_dim), dtype=np.float32)
+    act_buf = np.empty(steps, dtype=np.int64) if discrete else np.empty((steps, 2), dtype=np.float32)
+    bar = _bar(steps, "demonstrations", progress)
+    t0 = time.perf_counter()
+    episode_seed = seed
+    obs, _ = env.reset(seed=episode_seed)
+    agent.reset()
+    episodes = successes = 0
+    for i in range(steps):
+        label = agent.act(obs)
+        obs_buf[i] = obs
+        if discrete:
+            act_buf[i] = int(label)
+            executed = int(label) if rng.random() >= noise else int(rng.integers(env.action_space.n))
+        else:
+            act_buf[i] = np.clip(label, -1.0, 1.0)
+            executed = np.clip(act_buf[i] + rng.normal(0.0, noise, 2), -1.0, 1.0).astype(np.float32)
+        obs, _, terminated, truncated, info = env.step(executed)
+        if terminated or truncated:
+            episodes += 1
+            successes += int(info["overtakes"] > 0 and not info["collision"])
+            episode_seed += 1
+            obs, _ = env.reset(seed=episode_seed)
+            agent.reset()
+        if bar is not None and (i + 1) % 1000 == 0:
+            bar.update(1000)
+    if bar is not None:
+        bar.close()
+    env.close()
+    return {"obs": obs_buf, "actions": act_buf, "episodes": np.int64(episodes),
+            "successes": np.int64(successes), "seconds": np.float64(time.perf_counter() - t0)}
+
+
+def clone(model: Any, obs: np.ndarray, actions: np.ndarray, *, epochs: int, batch_size: int,
+          learning_rate: float, seed: int = 0, progress: bool = True) -> list[float]:
+    """Fit the actor of an SB3 PPO ``model`` to (obs, actions): MSE on the Gaussian mean, or
+    cross-entropy on the logits of meta-actions. Only the actor's layers change.
+
+    :return: the mean loss of every epoch.
+    """
+    import torch
+
+    policy = model.policy
+    if not (hasattr(policy, "mlp_extractor") and hasattr(policy, "action_net")):
+        raise TypeError(f"cannot clone into {type(policy).__name__}: an actor-critic policy is needed")
+    params = list(policy.pi_features_extractor.parameters()) + \
+        list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
+    opt = torch.optim.Adam(params, lr=learning_rate)
+    X = torch.as_tensor(obs, device=policy.device)
+    discrete = actions.ndim == 1
+    Y = torch.as_tensor(actions, device=policy.device)
+    gen = torch.Generator().manual_seed(seed)
+    n = len(X)
+    losses = []
+    bar = _bar(epochs, "cloning", progress)
+    policy.set_training_mode(True)
+    for _ in range(epochs):
+        perm = torch.randperm(n, generator=gen)
+        total = 0.0
+        for i in range(0, n, batch_size):
+            idx = perm[i:i + batch_size]
+            features = policy.extract_features(X[idx], policy.pi_features_extractor)
+            out = policy.action_net(policy.mlp_extractor.forward_actor(features))
+            if discrete:
+                loss = torch.nn.functional.cross_entropy(out, Y[idx])
+            else:
+                loss = ((out - Y[idx]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss) * len(idx)
+        losses.append(total / n)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{losses[-1]:.4f}")
+    if bar is not None:
+        bar.close()
+    policy.set_training_mode(False)
+    return losses
+
+
+def actor_parameters(model: Any) -> list[Any]:
+    """The parameters of the actor of an SB3 actor-critic policy (log std included)."""
+    policy = model.policy
+    params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
+    if getattr(policy, "share_features_extractor", True) is False:
+        params += list(policy.pi_features_extractor.parameters())
+    if hasattr(policy, "log_std"):  # Gaussian policies
+        params.append(policy.log_std)
+    return params
+
+
+def ActorWarmup(model: Any, steps: int) -> Any:
+    """SB3 callback freezing the actor until ``steps`` env steps have been trained (see the module doc)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _ActorWarmup(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.frozen = False
+
+        def _set(self, frozen: bool) -> None:
+            for p in actor_parameters(model):
+                p.requires_grad_(not frozen)
+            self.frozen = frozen
+
+        def _on_training_start(self) -> None:
+            if self.num_timesteps < steps:
+                self._set(True)
+
+        def _on_rollout_start(self) -> None:
+            if self.frozen and self.num_timesteps >= steps:
+                self._set(False)
+
+        def _on_training_end(self) -> None:
+            if self.frozen:
+                self._set(False)
+
+        def _on_step(self) -> bool:
+            return True
+
+    return _ActorWarmup()
+
+
+def pretrain(model: Any, cfg: PretrainConfig, env_id: str, env_config: dict[str, Any], *, seed: int = 0,
+             progress: bool = True) -> dict[str, Any]:
+    """Collect demonstrations and clone them into ``model`` (see the module doc).
+
+    :return: what happened, for the run's ``metrics.json``.
+    """
+    demos = collect_demonstrations(env_id, env_config, cfg.demo_steps, cfg.demo_noise, cfg.demo_seed,
+                                   progress=progress)
+    t0 = time.perf_counter()
+    losses = clone(model, demos["obs"], demos["actions"], epochs=cfg.epochs, batch_size=cfg.batch_size,
+                   learning_rate=cfg.learning_rate, seed=seed, progress=progress)
+    return {"demo_steps": cfg.demo_steps, "demo_episodes": int(demos["episodes"]),
+            "demo_success_rate": float(demos["successes"]) / max(int(demos["episodes"]), 1),
+            "demo_seconds": float(demos["seconds"]), "clone_seconds": time.perf_counter() - t0,
+            "clone_loss_first": losses[0], "clone_loss_last": losses[-1], "value_warmup": cfg.value_warmup}
+
+
+def _bar(total: int, desc: str, enabled: bool) -> Any:
+    if not enabled:
+        return None
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:  # pragma: no cover - tqdm comes with the train extra
+        return None
+    return tqdm(total=total, desc=desc, unit=" steps" if total > 10_000 else " it", leave=False)
