@@ -170,6 +170,23 @@ def train(cfg_data: dict[str, Any], *, source: str, overrides: list[str] | None 
         model = make_model(cfg, env, tensorboard_log=str(run_dir / "tb"), verbose=verbose)
 
     callbacks: list[Any] = [_live_stats_callback(cfg.total_timesteps, cfg.stats_window, cfg.progress_bar)]
+    pretrained: dict[str, Any] | None = None
+    if cfg.pretrain.demo_steps and resume is None:
+        from agents.pretrain import pretrain
+
+        print(f"[train] behaviour cloning: {cfg.pretrain.demo_steps} steps of the rule-based baseline "
+              f"(noise {cfg.pretrain.demo_noise}), {cfg.pretrain.epochs} epochs", flush=True)
+        pretrained = pretrain(model, cfg.pretrain, cfg.env_id, dict(cfg.env_config), seed=cfg.seed,
+                              progress=cfg.progress_bar)
+        pretrained["eval_after_cloning"] = evaluate_model(model, eval_env, cfg.eval_episodes, cfg.eval_seed)
+        ev = pretrained["eval_after_cloning"]
+        print(f"[train] cloned in {pretrained['demo_seconds'] + pretrained['clone_seconds']:.0f} s (loss "
+              f"{pretrained['clone_loss_last']:.4f}); held-out eval: success {ev['success_rate']:.0%}, "
+              f"collisions {ev['collision_rate']:.0%}", flush=True)
+    if cfg.pretrain.demo_steps and cfg.pretrain.value_warmup > int(model.num_timesteps):
+        from agents.pretrain import ActorWarmup
+
+        callbacks.append(ActorWarmup(model, cfg.pretrain.value_warmup))
     class HeldOutEval(EvalCallback):
         """EvalCallback that replays the same held-out seeds (eval_seed ..) at every evaluation."""
 
@@ -208,6 +225,8 @@ def train(cfg_data: dict[str, Any], *, source: str, overrides: list[str] | None 
         "train_episodes": live.episodes, "train_window": live.summary(),
         "final_eval": final_eval,
     }
+    if pretrained is not None:
+        metrics["pretrain"] = pretrained
     if (run_dir / "best_model.zip").exists():
         from agents.factory import ALGORITHMS
 
