@@ -159,28 +159,108 @@ def dstp_derivatives(states, inputs, p):
 
 
 @njit(cache=True)
-def _integrate(x, steer_cmd, pedal_cmd, p, dt, substeps, deriv, k):
-    """RK4 over one control interval for one vehicle; ``k`` is a (5, 7) scratch array."""
+def _rhs_scalar(psi, vx, v, r, delta, cos_d, rate, pedal, F_brake, p):
+    """:func:`_rhs` on scalars (same operations in the same order, so the same results bit for
+    bit), with cos δ and the pedal's brake force F_brake given; returns the derivative of
+    (X, Y, ψ, V, v, r) (δ̇ is ``rate``).
+
+    Everything that depends on the parameters alone is the same expression as in :func:`_rhs`;
+    with no array stores around it, the compiler hoists it out of the integration loops."""
+    m = p[P.MASS]
+    Jz = p[P.YAW_INERTIA]
+    a = p[P.CG_TO_FRONT]
+    b = p[P.CG_TO_REAR]
+    L = a + b
+    hg = p[P.CG_HEIGHT]
+    lam = p[P.ROAD_FRICTION]
+    mu_f = p[P.DSTP_MU_FRONT]
+    mu_r = p[P.DSTP_MU_REAR]
+    V = max(vx, 0.0)
+
+    F_aero = 0.5 * p[P.AIR_DENSITY] * p[P.DRAG_AREA] * V * V
+    F_roll = m * GRAVITY * (p[P.ROLLING_F0] + p[P.ROLLING_F2] * V * V)
+    F_drive = min(drive_force_dstp(pedal, V, p), lam * mu_f * m * GRAVITY * b / (L + lam * mu_f * hg))
+    vs = V / p[P.STANDSTILL_SPEED]
+    fade = 1.0 if vs > 20.0 else math.tanh(vs)
+    F_x = F_drive - (F_brake + F_roll) * fade - F_aero
+    a_x = F_x / m
+
+    dF_aero = F_aero * p[P.AERO_CENTRE_HEIGHT] / L
+    F_zf = max(m * (GRAVITY * b - a_x * hg) / L - dF_aero, 0.0)
+    F_zr = max(m * (GRAVITY * a + a_x * hg) / L + dF_aero, 0.0)
+
+    xb = min(V / p[P.LOW_SPEED_BLEND], 1.0)
+    w = xb * xb * (3.0 - 2.0 * xb)
+
+    vdot = 0.0
+    rdot = 0.0
+    if w > 0.0:
+        Vs = max(V, V_MIN_DYNAMIC)
+        beta = math.atan(v / Vs)
+        alpha_f = beta + a * r / Vs - delta
+        alpha_r = beta - b * r / Vs
+        F_yf = simplified_pacejka(alpha_f, lam * mu_f * F_zf, p[P.DSTP_P2], p[P.DSTP_P3_FRONT],
+                                  p[P.DSTP_P4])
+        F_yr = simplified_pacejka(alpha_r, lam * mu_r * F_zr, p[P.DSTP_P2], p[P.DSTP_P3_REAR],
+                                  p[P.DSTP_P4])
+        vdot = w * ((F_yf * cos_d + F_yr) / m - r * V)
+        rdot = w * ((a * F_yf * cos_d - b * F_yr) / Jz)
+    if w < 1.0:
+        tan_d = math.tan(delta)
+        dcurv = (a_x * tan_d + V * rate / (cos_d * cos_d)) / L
+        vdot += (1.0 - w) * (b * dcurv + (V * b * tan_d / L - v) / TAU_KINEMATIC)
+        rdot += (1.0 - w) * (dcurv + (V * tan_d / L - r) / TAU_KINEMATIC)
+
+    s, c = math.sin(psi), math.cos(psi)
+    return V * c - v * s, V * s + v * c, r, a_x, vdot, rdot
+
+
+@njit(cache=True)
+def _integrate_row(x, steer_cmd, pedal_cmd, p, dt, substeps, deriv, n):
+    """``n`` control intervals of RK4 for one vehicle (row ``x``), the state held in registers.
+
+    The same arithmetic as the textbook form (k1 .. k4 over all seven states, the steering angle
+    included); only repeated work is skipped: the brake force depends on the pedal alone, and the
+    two midpoint stages share the steering angle (x_δ + h/2 δ̇ both times), hence cos δ.
+    ``deriv`` receives k1 of the first substep of the last interval."""
     h = dt / substeps
-    rate = steer_rate(x[S.STEER], steer_cmd, dt, p)
+    hh = 0.5 * h
+    h6 = h / 6.0
     pedal = min(max(pedal_cmd, -1.0), 1.0)
-    k1, k2, k3, k4, tmp = k[0], k[1], k[2], k[3], k[4]
-    for sub in range(substeps):
-        _rhs(x, rate, pedal, p, k1)
-        if sub == 0:
-            deriv[:] = k1
-        for j in range(N_STATES):
-            tmp[j] = x[j] + 0.5 * h * k1[j]
-        _rhs(tmp, rate, pedal, p, k2)
-        for j in range(N_STATES):
-            tmp[j] = x[j] + 0.5 * h * k2[j]
-        _rhs(tmp, rate, pedal, p, k3)
-        for j in range(N_STATES):
-            tmp[j] = x[j] + h * k3[j]
-        _rhs(tmp, rate, pedal, p, k4)
-        for j in range(N_STATES):
-            x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-        x[S.VX] = max(x[S.VX], 0.0)
+    F_zf_st = p[P.MASS] * GRAVITY * p[P.CG_TO_REAR] / (p[P.CG_TO_FRONT] + p[P.CG_TO_REAR])
+    F_zr_st = p[P.MASS] * GRAVITY * p[P.CG_TO_FRONT] / (p[P.CG_TO_FRONT] + p[P.CG_TO_REAR])
+    F_brake = min(brake_torque_total(pedal, p) / p[P.WHEEL_RADIUS],
+                  p[P.ROAD_FRICTION] * (p[P.DSTP_MU_FRONT] * F_zf_st + p[P.DSTP_MU_REAR] * F_zr_st))
+    X, Y, psi, vx, vy, r, dl = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
+    d0 = d1 = d2 = d3 = d4 = d5 = 0.0
+    rate = 0.0
+    for _ in range(n):
+        rate = steer_rate(dl, steer_cmd, dt, p)
+        for sub in range(substeps):
+            c1 = math.cos(dl)
+            a0, a1, a2, a3, a4, a5 = _rhs_scalar(psi, vx, vy, r, dl, c1, rate, pedal, F_brake, p)
+            if sub == 0:
+                d0, d1, d2, d3, d4, d5 = a0, a1, a2, a3, a4, a5
+            dm = dl + hh * rate
+            cm = math.cos(dm)
+            b0, b1, b2, b3, b4, b5 = _rhs_scalar(psi + hh * a2, vx + hh * a3, vy + hh * a4, r + hh * a5,
+                                                 dm, cm, rate, pedal, F_brake, p)
+            c0, cc1, c2, c3, c4, c5 = _rhs_scalar(psi + hh * b2, vx + hh * b3, vy + hh * b4, r + hh * b5,
+                                                  dm, cm, rate, pedal, F_brake, p)
+            de = dl + h * rate
+            e0, e1, e2, e3, e4, e5 = _rhs_scalar(psi + h * c2, vx + h * c3, vy + h * c4, r + h * c5,
+                                                 de, math.cos(de), rate, pedal, F_brake, p)
+            X += h6 * (a0 + 2.0 * b0 + 2.0 * c0 + e0)
+            Y += h6 * (a1 + 2.0 * b1 + 2.0 * cc1 + e1)
+            psi += h6 * (a2 + 2.0 * b2 + 2.0 * c2 + e2)
+            vx += h6 * (a3 + 2.0 * b3 + 2.0 * c3 + e3)
+            vy += h6 * (a4 + 2.0 * b4 + 2.0 * c4 + e4)
+            r += h6 * (a5 + 2.0 * b5 + 2.0 * c5 + e5)
+            dl += h6 * (rate + 2.0 * rate + 2.0 * rate + rate)
+            vx = max(vx, 0.0)
+    x[0], x[1], x[2], x[3], x[4], x[5], x[6] = X, Y, psi, vx, vy, r, dl
+    if n > 0:
+        deriv[0], deriv[1], deriv[2], deriv[3], deriv[4], deriv[5], deriv[6] = d0, d1, d2, d3, d4, d5, rate
 
 
 @njit(cache=True)
@@ -202,22 +282,20 @@ def dstp_step(states, commands, p, dt, substeps, deriv):
     :param deriv: (N, 7) output: the derivative at the start of the interval with the applied inputs
         (from it, a_x = V̇ and a_y = v̇ + r V at the sample).
     """
-    k = np.empty((5, N_STATES))
     for i in range(states.shape[0]):
-        _integrate(states[i], commands[i, 0], commands[i, 1], p, dt, substeps, deriv[i], k)
+        _integrate_row(states[i], commands[i, 0], commands[i, 1], p, dt, substeps, deriv[i], 1)
 
 
 @njit(cache=True, parallel=True)
 def dstp_step_parallel(states, commands, p, dt, substeps, deriv):
     """:func:`dstp_step` with the vehicles shared among numba's threads (same results, bit for bit)."""
-    n = states.shape[0]
-    k = np.empty((n, 5, N_STATES))
-    for i in prange(n):
-        _integrate(states[i], commands[i, 0], commands[i, 1], p, dt, substeps, deriv[i], k[i])
+    for i in prange(states.shape[0]):
+        _integrate_row(states[i], commands[i, 0], commands[i, 1], p, dt, substeps, deriv[i], 1)
 
 
 @njit(cache=True)
 def dstp_repeat(states, commands, p, dt, substeps, deriv, n):
-    """``n`` consecutive :func:`dstp_step` intervals in one call (identical results)."""
-    for _ in range(n):
-        dstp_step(states, commands, p, dt, substeps, deriv)
+    """``n`` consecutive :func:`dstp_step` intervals in one call (identical results): each vehicle
+    runs its ``n`` intervals in turn, in registers."""
+    for i in range(states.shape[0]):
+        _integrate_row(states[i], commands[i, 0], commands[i, 1], p, dt, substeps, deriv[i], n)
