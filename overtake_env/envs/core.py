@@ -128,6 +128,7 @@ class OvertakeSim:
         self.ego = EgoState.make(0.0, 0.0, 0.0, 0.0, self.params.length, self.params.width, n_envs=E)
         self.terms = np.zeros((E, len(REWARD_TERMS)))
         self._obs = np.zeros((E, self.obs_dim))
+        self._all_rows = np.arange(E)
         self._alloc_episode_arrays()
 
     # ------------------------------------------------------------------ state
@@ -214,7 +215,7 @@ class OvertakeSim:
             self.target_speed[idx] = np.argmin(np.abs(self.target_speeds[None, :] - speed[:, None]), axis=1)
         self.commands[idx] = 0.0
         self.terms[idx] = 0.0
-        return self.observe()
+        return self.observe(idx)
 
     def _merge_traffic(self, idx: np.ndarray, new: TrafficState) -> None:
         fields = TrafficState.__dataclass_fields__
@@ -400,8 +401,12 @@ class OvertakeSim:
         return StepResult(self.observe(), reward, terminated, truncated, self.terms)
 
     # ------------------------------------------------------------------ observation
-    def observe(self) -> np.ndarray:
-        """(E, obs_dim) float32 in [-1, 1]; features documented in :class:`OvertakeEnv`."""
+    def observe(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """(E, obs_dim) float32 in [-1, 1]; features documented in :class:`OvertakeEnv`.
+
+        :param rows: environments whose state changed since the last call (all by default); the
+            other rows are those of the last call.
+        """
         cfg = self.cfg.observation
         tr = self.traffic
         road = self.road
@@ -411,7 +416,8 @@ class OvertakeSim:
                          cfg.lateral_scale, cfg.speed_scale, cfg.relative_speed_scale,
                          self.cfg.episode.max_sideslip,
                          self.params.max_steer, road.lane_width, road.n_lanes, road.half_width,
-                         self.lane_centers, self._obs)
+                         self.lane_centers, self._obs,
+                         self._all_rows if rows is None else np.asarray(rows, dtype=np.int64))
         return self._obs.astype(np.float32)
 
     # ------------------------------------------------------------------ info

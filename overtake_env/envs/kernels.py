@@ -224,8 +224,14 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
         # ---- collision: the nearest overlapping active vehicle
         hit = -1
         hit_dist = np.inf
+        reach_e = 0.5 * (L_e + W_e) + 1.0
         for j in range(N):
             if not tr_active[e, j]:
+                continue
+            # Farther apart than the half-diagonals plus 1 m: the rectangles are at least 0.7 m apart
+            # along one of the four test axes, so _overlap would say False (skipping it changes nothing).
+            reach = reach_e + 0.5 * (tr_len[e, j] + tr_wid[e, j])
+            if abs(tr_s[e, j] - s_e) > reach or abs(tr_d[e, j] - d_e) > reach:
                 continue
             psi_j = math.atan2(tr_ddot[e, j], tr_dir[e, j] * max(tr_speed[e, j], 0.1))
             if _overlap(s_e, d_e, psi_body, L_e, W_e, tr_s[e, j], tr_d[e, j], psi_j, tr_len[e, j],
@@ -338,12 +344,12 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
 @njit(cache=True)
 def observe_kernel(x, steer_index, fs, fd, fhe, lane, ego_v, ego_psi, tr_s, tr_d, tr_speed, tr_dir,
                    tr_len, tr_active, K, obs_range, lat_scale, speed_scale, rel_speed_scale, max_beta,
-                   max_steer, lane_width, n_lanes, half_width, lane_centers, out):
-    """Fill ``out`` (E, 8 + 6 K) with the observation (see :class:`OvertakeEnv` for the features)."""
-    E = x.shape[0]
+                   max_steer, lane_width, n_lanes, half_width, lane_centers, out, rows):
+    """Fill the ``rows`` of ``out`` (E, 8 + 6 K) with the observation (see :class:`OvertakeEnv` for
+    the features); the other rows are left as they are."""
     N = tr_s.shape[1]
     chosen = np.zeros(N, dtype=np.bool_)
-    for e in range(E):
+    for e in rows:
         u = x[e, 3]
         v = x[e, 4]
         row = out[e]

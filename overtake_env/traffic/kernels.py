@@ -1,8 +1,8 @@
 """Compiled traffic step (numba, ``cache=True``, no fastmath, no parallel: bit-reproducible).
 
 One call steps E environments of N vehicles each; loops over environments and vehicles live inside
-the kernel. Neighbours are found per lane by sorting the lane's occupants by s (``argsort``, stable)
-and bisecting (``searchsorted``): O(N log N) per environment and step, never all pairs.
+the kernel. Neighbours are found per lane by sorting the lane's occupants by s (a stable insertion
+sort: the lists are short) and searching the sorted list: never all pairs.
 
 The kernel reads the behaviour constants from the flat vector of
 :meth:`overtake_env.traffic.params.TrafficConfig.to_array`, indexed by the ``K_*`` constants below.
@@ -90,6 +90,22 @@ def _pair_acc(j: int, lead: int, ps: np.ndarray, pv: np.ndarray, pdir: np.ndarra
 
 
 @numba.njit(cache=True)
+def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
+    """Sort ``keys[:n]`` ascending in place, carrying ``idx`` along; stable (the order of a stable
+    argsort), and fast on the short lists of one lane."""
+    for m in range(1, n):
+        key = keys[m]
+        j = idx[m]
+        q = m - 1
+        while q >= 0 and keys[q] > key:
+            keys[q + 1] = keys[q]
+            idx[q + 1] = idx[q]
+            q -= 1
+        keys[q + 1] = key
+        idx[q + 1] = j
+
+
+@numba.njit(cache=True)
 def _quintic(tau: float) -> float:
     """Minimum-jerk profile 10τ³ − 15τ⁴ + 6τ⁵ from 0 to 1."""
     return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
@@ -127,7 +143,6 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
     ego = N
     members = np.empty((n_lanes, NP), dtype=np.int64)
     keys = np.empty((n_lanes, NP), dtype=np.float64)
-    tmp = np.empty(NP, dtype=np.float64)
     pos = np.empty((n_lanes, NP), dtype=np.int64)
     cnt = np.zeros(n_lanes, dtype=np.int64)
     ps = np.empty(NP)
@@ -186,14 +201,8 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
         for k in range(n_lanes):
             c = cnt[k]
             for m in range(c):
-                tmp[m] = ps[members[k, m]]
-            order = np.argsort(tmp[:c], kind="mergesort")
-            for m in range(c):
-                j = members[k, order[m]]
-                keys[k, m] = ps[j]
-                pos[k, m] = j
-            for m in range(c):
-                members[k, m] = pos[k, m]
+                keys[k, m] = ps[members[k, m]]
+            _insertion_sort(keys[k], members[k], c)
         # pos[k, j]: position of participant j in lane k's sorted list (−1 if absent)
         for k in range(n_lanes):
             for j in range(NP):
@@ -239,7 +248,9 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                 if lane_dir[k] != di and lane_dir[k0] == di and not allow_opposite:
                     continue
                 c = cnt[k]
-                ins = np.searchsorted(keys[k, :c], ps[i])
+                ins = 0  # np.searchsorted(keys[k, :c], ps[i]) (side "left")
+                while ins < c and keys[k, ins] < ps[i]:
+                    ins += 1
                 if di > 0:
                     lead = members[k, ins] if ins < c else -1
                     foll = members[k, ins - 1] if ins > 0 else -1
@@ -273,8 +284,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                     if a_n_new < -b_safe:
                         continue
                     if foll != ego:
-                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pv0,
-                                                       pdelta, pT, cfg)
+                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
                 incentive = a_new - a_c + p_pol * (gain_new + gain_old)
                 to_right = step == -di
                 threshold = th - bias if to_right else th + bias
@@ -372,12 +382,7 @@ def _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L,
         occ_s[n] = ego_s
         occ_j[n] = -2
         n += 1
-    order = np.argsort(occ_s[:n], kind="mergesort")
-    tmp_s = occ_s[:n].copy()
-    tmp_j = occ_j[:n].copy()
-    for m in range(n):
-        occ_s[m] = tmp_s[order[m]]
-        occ_j[m] = tmp_j[order[m]]
+    _insertion_sort(occ_s, occ_j, n)
     return n
 
 
