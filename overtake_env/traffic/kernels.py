@@ -106,6 +106,22 @@ def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
 
 
 @numba.njit(cache=True)
+def _insertion_sort_row(keys: np.ndarray, idx: np.ndarray, k: int, n: int) -> None:
+    """:func:`_insertion_sort` of row k of 2-D ``keys`` / ``idx`` (no array views: each costs
+    atomic reference counting in the compiled code)."""
+    for m in range(1, n):
+        key = keys[k, m]
+        j = idx[k, m]
+        q = m - 1
+        while q >= 0 and keys[k, q] > key:
+            keys[k, q + 1] = keys[k, q]
+            idx[k, q + 1] = idx[k, q]
+            q -= 1
+        keys[k, q + 1] = key
+        idx[k, q + 1] = j
+
+
+@numba.njit(cache=True)
 def _quintic(tau: float) -> float:
     """Minimum-jerk profile 10τ³ − 15τ⁴ + 6τ⁵ from 0 to 1."""
     return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
@@ -155,6 +171,8 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
     acc = np.empty(N)
     commit_lane = np.empty(N, dtype=np.int64)
     commit_idx = np.empty(N, dtype=np.int64)
+    occ_s = np.empty(N + 1)
+    occ_j = np.empty(N + 1, dtype=np.int64)
     p_pol = cfg[K_POLITENESS]
     th = cfg[K_LANE_CHANGE_THRESHOLD]
     b_safe = cfg[K_MAX_IMPOSED_BRAKING]
@@ -202,7 +220,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             c = cnt[k]
             for m in range(c):
                 keys[k, m] = ps[members[k, m]]
-            _insertion_sort(keys[k], members[k], c)
+            _insertion_sort_row(keys, members, k, c)
         # pos[k, j]: position of participant j in lane k's sorted list (−1 if absent)
         for k in range(n_lanes):
             for j in range(NP):
@@ -360,7 +378,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot,
                       cooldown, vehicle_class, length, width, desired_speed, delta, time_headway,
                       acceleration, active, spawn_end, ego_s[e], ego_d[e], pv[ego], ego_psi[e],
-                      ego_L[e], ego_W[e], lane_c, lane_dir, lane_w, cfg, uniforms[e, n_try])
+                      ego_L[e], ego_W[e], lane_c, lane_dir, lane_w, cfg, uniforms, n_try, occ_s, occ_j)
             n_try += 1
 
 
@@ -399,7 +417,9 @@ def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, le
     """
     s0 = cfg[K_MIN_GAP]
     max_brake = cfg[K_SPAWN_MAX_BRAKING]
-    ins = np.searchsorted(occ_s[:n], s_c)
+    ins = 0  # np.searchsorted(occ_s[:n], s_c) (side "left")
+    while ins < n and occ_s[ins] < s_c:
+        ins += 1
     up = occ_j[ins] if ins < n else -1
     dn = occ_j[ins - 1] if ins > 0 else -1
     lead = up if di > 0 else dn
@@ -457,18 +477,19 @@ def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, le
 def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
               vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
               active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, lane_c, lane_dir,
-              lane_w, cfg, u):  # pragma: no cover - compiled
+              lane_w, cfg, uniforms, n_try, occ_s, occ_j):  # pragma: no cover - compiled
     """Place the inactive vehicle (e, i) near the end ``spawn_end`` of the range, if admissible.
 
     Draws its class, v0, δ, T, a first lane (among the lanes of its direction) and a position in the
-    spawn zone [r_end − margin − jitter, r_end − margin] from the uniforms ``u``. In each lane of
+    spawn zone [r_end − margin − jitter, r_end − margin] from ``uniforms[e, n_try]``. In each lane of
     its direction, starting with the drawn one, it tries the drawn position, then the middle of the
     widest free stretch of the zone; the first admissible one (see :func:`_spawn_speed`) is taken.
     Otherwise the vehicle stays inactive and is retried at a later step.
 
+    ``occ_s`` and ``occ_j`` are scratch arrays of N + 1 elements.
+
     :return: whether the vehicle was placed.
     """
-    N = s.shape[1]
     n_lanes = lane_c.shape[0]
     di = direction[e, i]
     n_same = 0
@@ -478,7 +499,7 @@ def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_d
     if n_same == 0:
         return False
     oncoming = di < 0
-    truck = u[1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming else cfg[K_TRUCK_FRACTION])
+    truck = uniforms[e, n_try, 1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming else cfg[K_TRUCK_FRACTION])
     if truck:
         L = cfg[K_TRUCK_LENGTH]
         W = cfg[K_TRUCK_WIDTH]
@@ -490,19 +511,17 @@ def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_d
             lo, hi = cfg[K_ONCOMING_CAR_V0_LO], cfg[K_ONCOMING_CAR_V0_HI]
         else:
             lo, hi = cfg[K_CAR_V0_LO], cfg[K_CAR_V0_HI]
-    v0 = lo + (hi - lo) * u[2]
-    dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * u[3]
-    T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * u[4]
+    v0 = lo + (hi - lo) * uniforms[e, n_try, 2]
+    dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * uniforms[e, n_try, 3]
+    T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * uniforms[e, n_try, 4]
     end = spawn_end[e, i]
     r_end = cfg[K_RANGE_AHEAD] if end > 0 else cfg[K_RANGE_BEHIND]
     z_far = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN])
     z_near = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER])
     z_lo = min(z_far, z_near)
     z_hi = max(z_far, z_near)
-    s_jit = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * u[5])
-    occ_s = np.empty(N + 1)
-    occ_j = np.empty(N + 1, dtype=np.int64)
-    first = min(int(u[0] * n_same), n_same - 1)
+    s_jit = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * uniforms[e, n_try, 5])
+    first = min(int(uniforms[e, n_try, 0] * n_same), n_same - 1)
     for attempt in range(n_same):
         pick = (first + attempt) % n_same
         k = -1
