@@ -149,17 +149,19 @@ class OvertakeVectorEnv(VectorEnv):
             raise RuntimeError("call reset() before step()")
         actions = self._check_actions(actions)
         restart = self.prev_done.copy()
-        if restart.any():
+        any_restart = bool(restart.any())
+        if any_restart:
             idx = np.flatnonzero(restart)
-            first_obs = self.sim.reset(restart, seeds=self.episodes.episode_seeds(idx)).copy()
-        res = self.sim.step(actions, skip=restart if restart.any() else None)
+            first_obs = self.sim.reset(restart, seeds=self.episodes.episode_seeds(idx))  # a new array
+        res = self.sim.step(actions, skip=restart if any_restart else None)
         obs = res.observation
-        reward = res.reward.copy()
-        terminated = res.terminated.copy()
-        truncated = res.truncated.copy()
+        # reward, terminated and truncated are new arrays of this step; terms is a view of the sim's
+        reward = res.reward
+        terminated = res.terminated
+        truncated = res.truncated
         terms = res.terms.copy()
-        if restart.any():
-            obs[restart] = first_obs[restart].astype(np.float32)
+        if any_restart:
+            obs[restart] = first_obs[restart]
             reward[restart] = 0.0
             terminated[restart] = False
             truncated[restart] = False
