@@ -91,7 +91,7 @@ def test_lane_features_kernel_gaps_and_closing_rates():
     tr_active = np.array([[True, True, True, False]])
     out = np.full((1, 15), np.nan)
     kernels.lane_features_kernel(fs, lane, ego_v, ego_psi, ego_L, tr_s, tr_speed, tr_dir, tr_lane, tr_lane,
-                                 tr_len, tr_active, 2, 400.0, 30.0, 2.0, out)
+                                 tr_len, tr_active, 2, 400.0, 30.0, 2.0, out, np.array([0]))
     g_truck = 30.0 - 6.0 - 2.25
     g_car = 100.0 - 2.25 - 2.25
     expected = [1.0, g_truck / (g_truck + 30.0), 5.0 * 2.0 / g_truck, 1.0, 0.0,  # own lane (behind: too far)
@@ -106,7 +106,7 @@ def test_lane_features_alongside_is_negative_and_clipped():
     kernels.lane_features_kernel(np.array([0.0]), np.array([1]), np.array([30.0]), np.array([0.0]),
                                  np.array([4.5]), np.array([[3.0]]), np.array([[10.0]]), np.array([[1.0]]),
                                  np.array([[0]]), np.array([[0]]), np.array([[12.0]]), np.array([[True]]),
-                                 2, 400.0, 30.0, 2.0, out)
+                                 2, 400.0, 30.0, 2.0, out, np.array([0]))
     right = out[0, 10:15]  # the ego is in lane 1: lane 0 is on its right
     assert right[0] == 1.0
     assert -1.0 < right[1] < 0.0

@@ -1,8 +1,8 @@
 """Compiled traffic step (numba, ``cache=True``, no fastmath, no parallel: bit-reproducible).
 
 One call steps E environments of N vehicles each; loops over environments and vehicles live inside
-the kernel. Neighbours are found per lane by sorting the lane's occupants by s (``argsort``, stable)
-and bisecting (``searchsorted``): O(N log N) per environment and step, never all pairs.
+the kernel. Neighbours are found per lane by sorting the lane's occupants by s (a stable insertion
+sort: the lists are short) and searching the sorted list: never all pairs.
 
 The kernel reads the behaviour constants from the flat vector of
 :meth:`overtake_env.traffic.params.TrafficConfig.to_array`, indexed by the ``K_*`` constants below.
@@ -90,6 +90,38 @@ def _pair_acc(j: int, lead: int, ps: np.ndarray, pv: np.ndarray, pdir: np.ndarra
 
 
 @numba.njit(cache=True)
+def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
+    """Sort ``keys[:n]`` ascending in place, carrying ``idx`` along; stable (the order of a stable
+    argsort), and fast on the short lists of one lane."""
+    for m in range(1, n):
+        key = keys[m]
+        j = idx[m]
+        q = m - 1
+        while q >= 0 and keys[q] > key:
+            keys[q + 1] = keys[q]
+            idx[q + 1] = idx[q]
+            q -= 1
+        keys[q + 1] = key
+        idx[q + 1] = j
+
+
+@numba.njit(cache=True)
+def _insertion_sort_row(keys: np.ndarray, idx: np.ndarray, k: int, n: int) -> None:
+    """:func:`_insertion_sort` of row k of 2-D ``keys`` / ``idx`` (no array views: each costs
+    atomic reference counting in the compiled code)."""
+    for m in range(1, n):
+        key = keys[k, m]
+        j = idx[k, m]
+        q = m - 1
+        while q >= 0 and keys[k, q] > key:
+            keys[k, q + 1] = keys[k, q]
+            idx[k, q + 1] = idx[k, q]
+            q -= 1
+        keys[k, q + 1] = key
+        idx[k, q + 1] = j
+
+
+@numba.njit(cache=True)
 def _quintic(tau: float) -> float:
     """Minimum-jerk profile 10τ³ − 15τ⁴ + 6τ⁵ from 0 to 1."""
     return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
@@ -127,7 +159,6 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
     ego = N
     members = np.empty((n_lanes, NP), dtype=np.int64)
     keys = np.empty((n_lanes, NP), dtype=np.float64)
-    tmp = np.empty(NP, dtype=np.float64)
     pos = np.empty((n_lanes, NP), dtype=np.int64)
     cnt = np.zeros(n_lanes, dtype=np.int64)
     ps = np.empty(NP)
@@ -140,6 +171,8 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
     acc = np.empty(N)
     commit_lane = np.empty(N, dtype=np.int64)
     commit_idx = np.empty(N, dtype=np.int64)
+    occ_s = np.empty(N + 1)
+    occ_j = np.empty(N + 1, dtype=np.int64)
     p_pol = cfg[K_POLITENESS]
     th = cfg[K_LANE_CHANGE_THRESHOLD]
     b_safe = cfg[K_MAX_IMPOSED_BRAKING]
@@ -186,14 +219,8 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
         for k in range(n_lanes):
             c = cnt[k]
             for m in range(c):
-                tmp[m] = ps[members[k, m]]
-            order = np.argsort(tmp[:c], kind="mergesort")
-            for m in range(c):
-                j = members[k, order[m]]
-                keys[k, m] = ps[j]
-                pos[k, m] = j
-            for m in range(c):
-                members[k, m] = pos[k, m]
+                keys[k, m] = ps[members[k, m]]
+            _insertion_sort_row(keys, members, k, c)
         # pos[k, j]: position of participant j in lane k's sorted list (−1 if absent)
         for k in range(n_lanes):
             for j in range(NP):
@@ -239,7 +266,9 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                 if lane_dir[k] != di and lane_dir[k0] == di and not allow_opposite:
                     continue
                 c = cnt[k]
-                ins = np.searchsorted(keys[k, :c], ps[i])
+                ins = 0  # np.searchsorted(keys[k, :c], ps[i]) (side "left")
+                while ins < c and keys[k, ins] < ps[i]:
+                    ins += 1
                 if di > 0:
                     lead = members[k, ins] if ins < c else -1
                     foll = members[k, ins - 1] if ins > 0 else -1
@@ -273,8 +302,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                     if a_n_new < -b_safe:
                         continue
                     if foll != ego:
-                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pv0,
-                                                       pdelta, pT, cfg)
+                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
                 incentive = a_new - a_c + p_pol * (gain_new + gain_old)
                 to_right = step == -di
                 threshold = th - bias if to_right else th + bias
@@ -350,7 +378,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot,
                       cooldown, vehicle_class, length, width, desired_speed, delta, time_headway,
                       acceleration, active, spawn_end, ego_s[e], ego_d[e], pv[ego], ego_psi[e],
-                      ego_L[e], ego_W[e], lane_c, lane_dir, lane_w, cfg, uniforms[e, n_try])
+                      ego_L[e], ego_W[e], lane_c, lane_dir, lane_w, cfg, uniforms, n_try, occ_s, occ_j)
             n_try += 1
 
 
@@ -372,12 +400,7 @@ def _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L,
         occ_s[n] = ego_s
         occ_j[n] = -2
         n += 1
-    order = np.argsort(occ_s[:n], kind="mergesort")
-    tmp_s = occ_s[:n].copy()
-    tmp_j = occ_j[:n].copy()
-    for m in range(n):
-        occ_s[m] = tmp_s[order[m]]
-        occ_j[m] = tmp_j[order[m]]
+    _insertion_sort(occ_s, occ_j, n)
     return n
 
 
@@ -394,7 +417,9 @@ def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, le
     """
     s0 = cfg[K_MIN_GAP]
     max_brake = cfg[K_SPAWN_MAX_BRAKING]
-    ins = np.searchsorted(occ_s[:n], s_c)
+    ins = 0  # np.searchsorted(occ_s[:n], s_c) (side "left")
+    while ins < n and occ_s[ins] < s_c:
+        ins += 1
     up = occ_j[ins] if ins < n else -1
     dn = occ_j[ins - 1] if ins > 0 else -1
     lead = up if di > 0 else dn
@@ -452,18 +477,19 @@ def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, le
 def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
               vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
               active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, lane_c, lane_dir,
-              lane_w, cfg, u):  # pragma: no cover - compiled
+              lane_w, cfg, uniforms, n_try, occ_s, occ_j):  # pragma: no cover - compiled
     """Place the inactive vehicle (e, i) near the end ``spawn_end`` of the range, if admissible.
 
     Draws its class, v0, δ, T, a first lane (among the lanes of its direction) and a position in the
-    spawn zone [r_end − margin − jitter, r_end − margin] from the uniforms ``u``. In each lane of
+    spawn zone [r_end − margin − jitter, r_end − margin] from ``uniforms[e, n_try]``. In each lane of
     its direction, starting with the drawn one, it tries the drawn position, then the middle of the
     widest free stretch of the zone; the first admissible one (see :func:`_spawn_speed`) is taken.
     Otherwise the vehicle stays inactive and is retried at a later step.
 
+    ``occ_s`` and ``occ_j`` are scratch arrays of N + 1 elements.
+
     :return: whether the vehicle was placed.
     """
-    N = s.shape[1]
     n_lanes = lane_c.shape[0]
     di = direction[e, i]
     n_same = 0
@@ -473,7 +499,7 @@ def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_d
     if n_same == 0:
         return False
     oncoming = di < 0
-    truck = u[1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming else cfg[K_TRUCK_FRACTION])
+    truck = uniforms[e, n_try, 1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming else cfg[K_TRUCK_FRACTION])
     if truck:
         L = cfg[K_TRUCK_LENGTH]
         W = cfg[K_TRUCK_WIDTH]
@@ -485,19 +511,17 @@ def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_d
             lo, hi = cfg[K_ONCOMING_CAR_V0_LO], cfg[K_ONCOMING_CAR_V0_HI]
         else:
             lo, hi = cfg[K_CAR_V0_LO], cfg[K_CAR_V0_HI]
-    v0 = lo + (hi - lo) * u[2]
-    dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * u[3]
-    T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * u[4]
+    v0 = lo + (hi - lo) * uniforms[e, n_try, 2]
+    dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * uniforms[e, n_try, 3]
+    T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * uniforms[e, n_try, 4]
     end = spawn_end[e, i]
     r_end = cfg[K_RANGE_AHEAD] if end > 0 else cfg[K_RANGE_BEHIND]
     z_far = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN])
     z_near = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER])
     z_lo = min(z_far, z_near)
     z_hi = max(z_far, z_near)
-    s_jit = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * u[5])
-    occ_s = np.empty(N + 1)
-    occ_j = np.empty(N + 1, dtype=np.int64)
-    first = min(int(u[0] * n_same), n_same - 1)
+    s_jit = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * uniforms[e, n_try, 5])
+    first = min(int(uniforms[e, n_try, 0] * n_same), n_same - 1)
     for attempt in range(n_same):
         pick = (first + attempt) % n_same
         k = -1
