@@ -9,7 +9,8 @@ arguments) before anything is built; a bad key fails at once with a ``ConfigErro
 A run directory ``<out>/<config name>_<algo>_<time>/`` holds
 
 - ``config.yaml``: the resolved config (every key, defaults included),
-- ``model.zip``: the final model; ``best_model.zip``: the best on the held-out evaluation seeds,
+- ``model.zip``: the final model; ``best_model.zip``: the best on the held-out evaluation seeds;
+  ``cloned_model.zip``: the policy cloned from the baseline before RL (``pretrain.demo_steps`` > 0),
 - ``checkpoints/``: periodic checkpoints (resume from any with ``--resume``),
 - ``tb/``: TensorBoard logs (``tensorboard --logdir runs``), ``evaluations.npz``: periodic evaluations,
 - ``metrics.json``: steps, wall time, steps/s, the last training episodes' return and success, and
@@ -178,6 +179,7 @@ def train(cfg_data: dict[str, Any], *, source: str, overrides: list[str] | None 
               f"(noise {cfg.pretrain.demo_noise}), {cfg.pretrain.epochs} epochs", flush=True)
         pretrained = pretrain(model, cfg.pretrain, cfg.env_id, dict(cfg.env_config), seed=cfg.seed,
                               progress=cfg.progress_bar)
+        model.save(run_dir / "cloned_model.zip")
         pretrained["eval_after_cloning"] = evaluate_model(model, eval_env, cfg.eval_episodes, cfg.eval_seed)
         ev = pretrained["eval_after_cloning"]
         print(f"[train] cloned in {pretrained['demo_seconds'] + pretrained['clone_seconds']:.0f} s (loss "

@@ -12,6 +12,8 @@ Nair et al. 2018), and let RL improve on it with the env's reward:
    the baseline's plus Gaussian noise of std ``demo_noise``, the recorded label the clean one (DART,
    Laskey et al. 2017): the demonstrations then cover the states the cloned policy drifts into.
 2. :func:`clone` fits the policy's mean action to the labels (mean squared error, Adam) for ``epochs``.
+   Demonstrations are cached (``pretrain.cache``, under :func:`cache_dir`), keyed by everything that
+   changes them but not the reward weights, so the cells of a sweep record them once.
 3. :class:`ActorWarmup` freezes the actor (and its log std) for the first ``value_warmup`` RL steps, so
    the critic learns the cloned policy's values before its advantages move the policy; an untrained
    critic's advantages would otherwise undo much of the cloning in the first updates.
@@ -22,15 +24,20 @@ is supported; discrete actions are cloned with cross-entropy.
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from overtake_env.config import spec
 
-__all__ = ["ActorWarmup", "PretrainConfig", "clone", "collect_demonstrations", "pretrain"]
+__all__ = ["ActorWarmup", "PretrainConfig", "cache_dir", "clone", "collect_demonstrations", "demo_key",
+           "pretrain"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,6 +52,28 @@ class PretrainConfig:
     learning_rate: float = spec(1e-3, lo=0.0, lo_open=True, hi=1.0, doc="Adam step size of the cloning")
     value_warmup: int = spec(100_000, lo=0, hi=1e10,
                              doc="RL env steps with the actor frozen while the critic fits")
+    cache: bool = spec(True, doc="reuse demonstrations recorded before with the same env and settings")
+
+
+def cache_dir() -> Path:
+    """Where demonstrations are cached: ``$OVERTAKE_ENV_CACHE`` or ``~/.cache/overtake_env``."""
+    return Path(os.environ.get("OVERTAKE_ENV_CACHE") or Path.home() / ".cache" / "overtake_env") / "demos"
+
+
+def demo_key(env_id: str, env_config: dict[str, Any], steps: int, noise: float, seed: int) -> str:
+    """Cache key of a demonstration set: everything that changes it. The reward weights do not (the
+    baseline ignores the reward), so every cell of a K_overtake × K_goback sweep shares one set."""
+    import overtake_env
+    from agents import baseline
+    from overtake_env.config import config_to_dict
+    from overtake_env.envs import load_env_config
+
+    cfg = config_to_dict(load_env_config(overtake_env.ENV_IDS[env_id], env_config))
+    cfg.pop("reward", None)
+    source = Path(baseline.__file__).read_bytes() + Path(__file__).read_bytes()
+    blob = json.dumps([env_id, cfg, steps, noise, seed, overtake_env.__version__], sort_keys=True,
+                      default=str).encode() + source
+    return hashlib.sha1(blob).hexdigest()[:16]
 
 
 def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, noise: float, seed: int,
@@ -194,14 +223,30 @@ def pretrain(model: Any, cfg: PretrainConfig, env_id: str, env_config: dict[str,
 
     :return: what happened, for the run's ``metrics.json``.
     """
-    demos = collect_demonstrations(env_id, env_config, cfg.demo_steps, cfg.demo_noise, cfg.demo_seed,
-                                   progress=progress)
+    path = None
+    if cfg.cache:
+        key = demo_key(env_id, env_config, cfg.demo_steps, cfg.demo_noise, cfg.demo_seed)
+        path = cache_dir() / f"demos_{key}.npz"
+    if path is not None and path.is_file():
+        with np.load(path) as z:
+            demos = {k: z[k] for k in z.files}
+        cached = True
+    else:
+        demos = collect_demonstrations(env_id, env_config, cfg.demo_steps, cfg.demo_noise, cfg.demo_seed,
+                                       progress=progress)
+        cached = False
+        if path is not None:  # written whole, then renamed: parallel trials never read half a file
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+            np.savez(tmp, **demos)
+            os.replace(tmp, path)
     t0 = time.perf_counter()
     losses = clone(model, demos["obs"], demos["actions"], epochs=cfg.epochs, batch_size=cfg.batch_size,
                    learning_rate=cfg.learning_rate, seed=seed, progress=progress)
     return {"demo_steps": cfg.demo_steps, "demo_episodes": int(demos["episodes"]),
             "demo_success_rate": float(demos["successes"]) / max(int(demos["episodes"]), 1),
-            "demo_seconds": float(demos["seconds"]), "clone_seconds": time.perf_counter() - t0,
+            "demo_seconds": float(demos["seconds"]), "demo_cache": str(path) if path else None,
+            "demo_cached": cached, "clone_seconds": time.perf_counter() - t0,
             "clone_loss_first": losses[0], "clone_loss_last": losses[-1], "value_warmup": cfg.value_warmup}
 
 

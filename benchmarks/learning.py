@@ -3,6 +3,10 @@ evaluate it on held-out episodes beside the rule-based baseline and the random a
 
     python benchmarks/learning.py [--timesteps 200000] [--episodes 200] [--quick] [--config ppo_rural]
 
+With ``pretrain.demo_steps`` > 0 in the config (the default configs), the policy is first cloned from
+the rule-based baseline (:mod:`agents.pretrain`), and the table shows the cloned policy before RL, the
+policy after RL, and (unless ``--no-scratch``) PPO trained from scratch on the same budget.
+
 Prints a table of the overtake success, collision and go-back rates and the mean speed of each agent
 (95 % intervals in the JSON), the training throughput (env steps/s) and the share of the training
 wall time spent inside the environments: every worker's env is wrapped in a timer
@@ -28,6 +32,7 @@ from common import RESULTS, table, write_json  # noqa: E402
 
 from agents.evaluate import evaluate_agent  # noqa: E402
 from agents.factory import load_train_config, make_model, make_vec_env, train_config_to_dict  # noqa: E402
+from agents.pretrain import ActorWarmup, pretrain  # noqa: E402
 
 #: Held out from training (0..), the periodic evaluations (1e6..) and agents.evaluate's default (2e6..).
 EVAL_SEED = 3_000_000
@@ -54,36 +59,28 @@ def _time_batched(venv) -> None:
     venv.step_wait, venv.reset = timed_step_wait, timed_reset
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--config", default="ppo_rural", help="train config (default ppo_rural)")
-    parser.add_argument("--timesteps", type=int, default=200_000, help="training budget (default 200000)")
-    parser.add_argument("--episodes", type=int, default=200, help="held-out evaluation episodes per agent")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="train config override (e.g. env_config.reward.K_overtake=2); repeatable")
-    parser.add_argument("--quick", action="store_true", help="smoke run: 4096 steps, 5 episodes")
-    parser.add_argument("--out", default=str(RESULTS / "learning.json"), help="JSON output path")
-    args = parser.parse_args(argv)
-    if args.quick:
-        args.timesteps, args.episodes = 4096, 5
-    import torch
-
-    torch.set_num_threads(1)
-    overrides = [*args.overrides, f"total_timesteps={args.timesteps}", "progress_bar=false"]
-    cfg = load_train_config(args.config, overrides)
-    run_dir = ROOT / "runs" / f"learning_{time.strftime('%Y%m%d-%H%M%S')}"
+def train_one(cfg, run_dir: Path, timesteps: int) -> dict:
+    """Train ``cfg`` (behaviour cloning first if ``pretrain.demo_steps``) with the env timed."""
     run_dir.mkdir(parents=True, exist_ok=True)
-
     batched = cfg.vec_env == "batched"
     env = make_vec_env(cfg, timer=not batched)
     if batched:  # one process steps all the envs: time its step/reset
         _time_batched(env.venv)
     model = make_model(cfg, env, tensorboard_log=str(run_dir / "tb"))
-    print(f"[learning] {cfg.algo.upper()} {args.config}: {args.timesteps} steps on {cfg.n_envs} "
-          f"{cfg.vec_env} env(s) -> {run_dir}", flush=True)
+    callbacks, pre, cloned = [], None, None
+    if cfg.pretrain.demo_steps:
+        print(f"[learning] cloning {cfg.pretrain.demo_steps} steps of the baseline", flush=True)
+        pre = pretrain(model, cfg.pretrain, cfg.env_id, dict(cfg.env_config), seed=cfg.seed, progress=False)
+        cloned = run_dir / "cloned_model.zip"
+        model.save(cloned)
+        if cfg.pretrain.value_warmup:
+            callbacks.append(ActorWarmup(model, cfg.pretrain.value_warmup))
+    print(f"[learning] {cfg.algo.upper()}: {timesteps} steps on {cfg.n_envs} {cfg.vec_env} env(s) -> "
+          f"{run_dir}", flush=True)
+    if batched:
+        env.venv.env_time, env.venv.env_steps = 0.0, 0
     t0 = time.perf_counter()
-    model.learn(total_timesteps=args.timesteps, progress_bar=False, tb_log_name="tb")
+    model.learn(total_timesteps=timesteps, progress_bar=False, tb_log_name="tb", callback=callbacks or None)
     wall = time.perf_counter() - t0
     env_times = [env.venv.env_time] if batched else env.get_attr("env_time")
     env_steps = env.venv.env_steps if batched else sum(env.get_attr("env_steps"))
@@ -96,13 +93,57 @@ def main(argv: list[str] | None = None) -> int:
     env_share = sum(env_times) / (wall * workers)
     print(f"[learning] trained {steps} steps in {wall:.0f} s: {steps / wall:.0f} steps/s, "
           f"env share {env_share:.0%} of the workers' time", flush=True)
+    return {"model": model_path, "cloned": cloned, "steps": steps, "wall": wall, "env_times": env_times,
+            "env_steps": env_steps, "env_share": env_share, "workers": workers, "pretrain": pre}
 
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", default="ppo_rural", help="train config (default ppo_rural)")
+    parser.add_argument("--timesteps", type=int, default=200_000, help="training budget (default 200000)")
+    parser.add_argument("--episodes", type=int, default=200, help="held-out evaluation episodes per agent")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="train config override (e.g. env_config.reward.K_overtake=2); repeatable")
+    parser.add_argument("--quick", action="store_true",
+                        help="smoke run: 4096 RL steps, 2000 demonstration steps, 5 episodes")
+    parser.add_argument("--no-scratch", dest="scratch", action="store_false",
+                        help="skip the comparison run without behaviour cloning")
+    parser.add_argument("--out", default=str(RESULTS / "learning.json"), help="JSON output path")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.timesteps, args.episodes = 4096, 5
+        args.overrides = [*args.overrides, "pretrain.demo_steps=2000", "pretrain.epochs=2",
+                          "pretrain.value_warmup=1024"]
+    import torch
+
+    torch.set_num_threads(1)
+    overrides = [*args.overrides, f"total_timesteps={args.timesteps}", "progress_bar=false"]
+    cfg = load_train_config(args.config, overrides)
+    run_dir = ROOT / "runs" / f"learning_{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    trained = [train_one(cfg, run_dir / "ppo", args.timesteps)]
+    if args.scratch and cfg.pretrain.demo_steps:
+        scratch_cfg = load_train_config(args.config, [*overrides, "pretrain.demo_steps=0"])
+        trained.append(train_one(scratch_cfg, run_dir / "ppo_scratch", args.timesteps))
+
+    agents = []
+    for t in trained:
+        if t["cloned"] is not None:
+            agents.append((str(t["cloned"]), "cloned (BC only, 0 RL steps)"))
+        label = "ppo, BC + RL" if t["cloned"] is not None else "ppo from scratch"
+        agents.append((str(t["model"]), f"{label} ({t['steps'] // 1000}k RL steps)"))
+    agents += [("baseline", "baseline"), ("random", "random")]
+    main_run = trained[0]
+    steps, wall, env_share = main_run["steps"], main_run["wall"], main_run["env_share"]
+    workers = main_run["workers"]
     rows, results = [], {}
-    for spec, name in ((str(model_path), f"ppo ({steps // 1000}k steps)"), ("baseline", "baseline"),
-                       ("random", "random")):
+    for spec, name in agents:
         t1 = time.perf_counter()
         res = evaluate_agent(spec, episodes=args.episodes, seed=EVAL_SEED,
-                             out=run_dir / "eval" / name.split()[0], plots=1, name=name, verbose=False)
+                             out=run_dir / "eval" / name.split(" (")[0].replace(" ", "_").replace(",", ""),
+                             plots=1, name=name, verbose=False)
         summ = res["summary"]
         results[name] = {"summary": summ, "eval_wall_s": time.perf_counter() - t1}
         rows.append({"agent": name, "success": summ["success"]["mean"],
@@ -115,18 +156,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[learning] evaluated {name}", flush=True)
     cols = ["agent", "success", "success 95%", "collision", "collision 95%", "offroad", "go-back",
             "passes/km", "speed [m/s]", "return"]
-    print(f"\n{args.episodes} held-out episodes per agent (seeds {EVAL_SEED}..), training budget "
-          f"{steps} steps\n")
+    demos = f" after {cfg.pretrain.demo_steps} demonstration steps" if cfg.pretrain.demo_steps else ""
+    print(f"\n{args.episodes} held-out episodes per agent (seeds {EVAL_SEED}..), RL budget {steps} steps"
+          f"{demos}\n")
     print(table(rows, cols))
-    print(f"\ntraining: {steps / wall:.0f} env steps/s, {cfg.n_envs} {cfg.vec_env} envs in {workers} "
-          f"process(es); {sum(env_times):.0f} s in the env summed over them = {env_share:.0%} of their time "
-          f"({wall:.0f} s wall)")
+    print(f"\nRL training: {steps / wall:.0f} env steps/s, {cfg.n_envs} {cfg.vec_env} envs in {workers} "
+          f"process(es); {sum(main_run['env_times']):.0f} s in the env summed over them = {env_share:.0%} of "
+          f"their time ({wall:.0f} s wall)")
+    if main_run["pretrain"]:
+        pre = main_run["pretrain"]
+        print(f"behaviour cloning before it: {pre['demo_steps']} baseline steps in "
+              f"{pre['demo_seconds']:.0f} s, "
+              f"cloned in {pre['clone_seconds']:.0f} s (loss {pre['clone_loss_first']:.4f} -> "
+              f"{pre['clone_loss_last']:.4f})")
     path = write_json(args.out, {
         "config": args.config, "overrides": args.overrides, "timesteps": steps, "episodes": args.episodes,
         "eval_seed": EVAL_SEED, "n_envs": cfg.n_envs, "vec_env": cfg.vec_env, "train_wall_s": wall,
-        "steps_per_s": steps / wall, "env_time_s": env_times, "env_processes": workers,
-        "env_steps": env_steps,
-        "env_share": env_share, "run_dir": str(run_dir.relative_to(ROOT)), "table": rows, "agents": results})
+        "steps_per_s": steps / wall, "env_time_s": main_run["env_times"], "env_processes": workers,
+        "env_steps": main_run["env_steps"], "env_share": env_share, "pretrain": main_run["pretrain"],
+        "runs": [{k: (str(v) if isinstance(v, Path) else v) for k, v in t.items()} for t in trained],
+        "run_dir": str(run_dir.relative_to(ROOT)), "table": rows, "agents": results})
     print(f"\n[learning] JSON: {path}")
     return 0
 

@@ -65,6 +65,19 @@ def test_train_with_pretraining_records_it_and_freezes_the_actor_during_warmup(t
     assert info["demo_steps"] == 400 and info["clone_loss_last"] < info["clone_loss_first"]
     assert 0.0 <= info["eval_after_cloning"]["success_rate"] <= 1.0
     assert metrics["num_timesteps"] >= 128
+    assert (run / "cloned_model.zip").is_file() and not info["demo_cached"]
+    again = json.loads((train.train(data, source="<test>", out=tmp_path, run_name="bc2") / "metrics.json")
+                       .read_text())["pretrain"]
+    assert again["demo_cached"] and again["demo_cache"] == info["demo_cache"]
+    assert again["clone_loss_last"] == info["clone_loss_last"]  # same demonstrations, same cloning
+
+
+def test_demonstration_cache_key_ignores_the_reward_only():
+    key = pretrain.demo_key("overtake/Rural-v0", {}, 100, 0.1, 0)
+    assert pretrain.demo_key("overtake/Rural-v0", {"reward": {"K_overtake": 7.0}}, 100, 0.1, 0) == key
+    assert pretrain.demo_key("overtake/Rural-v0", {"traffic": {"oncoming_density": 5.0}}, 100, 0.1, 0) != key
+    assert pretrain.demo_key("overtake/Rural-v0", {}, 100, 0.2, 0) != key
+    assert pretrain.demo_key("overtake/Rural-v0", {}, 101, 0.1, 0) != key
 
 
 def test_warmup_callback_freezes_then_releases_the_actor():
