@@ -8,11 +8,12 @@ setup:
 
 run: setup  ## the main job: train the default PPO agent (short budget), evaluate it beside the baseline and random
 	$(PY) train.py --config configs/train/ppo_rural.yaml --name ppo_rural_default
-	$(PY) -m agents.evaluate --agent runs/ppo_rural_default/model.zip --agent baseline --agent random \
-		--episodes 20 --out runs/ppo_rural_default/eval
-	@echo "Outputs: runs/ppo_rural_default/ (config.yaml, model.zip, best_model.zip, checkpoints/, metrics.json, tb/ for tensorboard --logdir runs)"
+	$(PY) -m agents.evaluate --agent runs/ppo_rural_default/model.zip \
+		--agent runs/ppo_rural_default/cloned_model.zip --agent baseline --agent random \
+		--episodes 50 --out runs/ppo_rural_default/eval
+	@echo "Outputs: runs/ppo_rural_default/ (config.yaml, model.zip, best_model.zip, cloned_model.zip, checkpoints/, metrics.json, tb/ for tensorboard --logdir runs)"
 	@echo "         runs/ppo_rural_default/eval/ (comparison.md; <agent>/episodes.csv, summary.json, plots/*.png)"
-	@echo "Full-length training: $(PY) train.py --config configs/train/ppo_rural_long.yaml (1e6 steps)"
+	@echo "Full-length training: $(PY) train.py --config configs/train/ppo_rural_long.yaml (2e5 demonstration + 8e5 RL steps)"
 
 test: setup  ## the default test suite (slow tests excluded; `make test-slow` runs them)
 	$(PY) -m pytest -q -m "not slow"

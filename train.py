@@ -32,6 +32,7 @@ import yaml
 from agents.factory import (
     fields_doc,
     find_run_config,
+    held_out_eval_callback,
     load_train_config,
     make_model,
     make_vec_env,
@@ -142,7 +143,7 @@ def train(cfg_data: dict[str, Any], *, source: str, overrides: list[str] | None 
     cfg = resolve_train_config(cfg_data, overrides, source=source)  # raises before anything is built
 
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
@@ -189,19 +190,8 @@ def train(cfg_data: dict[str, Any], *, source: str, overrides: list[str] | None 
         from agents.pretrain import ActorWarmup
 
         callbacks.append(ActorWarmup(model, cfg.pretrain.value_warmup))
-    class HeldOutEval(EvalCallback):
-        """EvalCallback that replays the same held-out seeds (eval_seed ..) at every evaluation."""
-
-        def _on_step(self) -> bool:
-            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
-                self.eval_env.seed(cfg.eval_seed)
-            return super()._on_step()
-
     if cfg.eval_freq:
-        callbacks.append(HeldOutEval(eval_env, n_eval_episodes=cfg.eval_episodes,
-                                      eval_freq=max(cfg.eval_freq // cfg.n_envs, 1),
-                                      best_model_save_path=str(run_dir), log_path=str(run_dir),
-                                      deterministic=True, verbose=0))
+        callbacks.append(held_out_eval_callback(cfg, eval_env, run_dir))
     if cfg.checkpoint_freq:
         callbacks.append(CheckpointCallback(save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
                                             save_path=str(run_dir / "checkpoints"), name_prefix=cfg.algo))

@@ -234,6 +234,20 @@ def make_agent(spec: str, env: gym.Env, seed: int = 0) -> Agent:
     return SB3Agent.load(spec)
 
 
+def agent_label(spec: str) -> str:
+    """Name of an agent in tables and output folders: ``baseline``, ``random``, the run folder of a
+    ``model.zip`` (``runs/a/model.zip`` -> ``a``), or run folder and stem for other files
+    (``runs/a/cloned_model.zip`` -> ``a/cloned_model``, ``runs/a/best_model.zip`` -> ``a/best_model``)."""
+    if spec in ("baseline", "random"):
+        return spec
+    path = Path(spec)
+    if not path.parent.name:
+        return path.stem
+    if path.parent.name == "checkpoints" and path.parent.parent.name:
+        return f"{path.parent.parent.name}/{path.stem}"
+    return path.parent.name if path.name == "model.zip" else f"{path.parent.name}/{path.stem}"
+
+
 def agent_env(spec: str, env_id: str | None, overrides: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     """The env id and config an agent is evaluated on: a run's own env for a model, plus overrides."""
     base_id, base_cfg = "overtake/Rural-v0", {}
@@ -268,7 +282,7 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
         os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     env = gym.make(env_id, config=env_cfg, render_mode=render_mode)
     agent = make_agent(spec, env, seed=seed)
-    label = name or (spec if spec in ("baseline", "random") else Path(spec).parent.name or Path(spec).stem)
+    label = name or agent_label(spec)
     if video:
         from gymnasium.wrappers import RecordVideo
 
@@ -426,7 +440,7 @@ def main(argv: list[str] | None = None) -> int:
         out = Path(args.out)
         results, gaps = [], {}
         for spec in args.agent:
-            label = spec if spec in ("baseline", "random") else Path(spec).parent.name or Path(spec).stem
+            label = agent_label(spec)
             res = evaluate_agent(spec, episodes=args.episodes, seed=args.seed, env_id=args.env,
                                  overrides=overrides, out=out / label,
                                  video=Path(args.video) / label if args.video else None,

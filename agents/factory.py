@@ -32,8 +32,8 @@ from overtake_env.config import ConfigError, apply_overrides, build, config_to_d
 from overtake_env.envs import EnvConfig, load_env_config
 
 __all__ = ["ALGORITHMS", "EnvStepTimer", "EpisodeSeeds", "PolicyKwargs", "TrainConfig", "env_config_of",
-           "find_run_config", "load_train_config", "make_env", "make_model", "make_vec_env",
-           "resolve_train_config"]
+           "find_run_config", "held_out_eval_callback", "load_train_config", "make_env", "make_model",
+           "make_vec_env", "resolve_train_config"]
 
 
 class _Lazy(Mapping[str, Any]):
@@ -313,6 +313,22 @@ def make_vec_env(cfg: TrainConfig, *, n_envs: int | None = None, first_seed: int
     # SubprocVecEnv (forkserver): each worker builds its env with gymnasium.make and registers on its own
     venv = SubprocVecEnv(thunks) if kind == "subproc" and n > 1 else DummyVecEnv(thunks)
     return VecMonitor(venv, info_keywords=("overtakes", "collision", "returns_home"))
+
+
+def held_out_eval_callback(cfg: TrainConfig, eval_env: Any, run_dir: str | os.PathLike[str]) -> Any:
+    """SB3 ``EvalCallback`` every ``eval_freq`` steps on the held-out seeds ``eval_seed`` ..
+    ``eval_seed + eval_episodes − 1`` (the same episodes every time), keeping ``best_model.zip``."""
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    class HeldOutEval(EvalCallback):
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                self.eval_env.seed(cfg.eval_seed)
+            return super()._on_step()
+
+    return HeldOutEval(eval_env, n_eval_episodes=cfg.eval_episodes,
+                       eval_freq=max(cfg.eval_freq // cfg.n_envs, 1), best_model_save_path=str(run_dir),
+                       log_path=str(run_dir), deterministic=True, verbose=0)
 
 
 # --------------------------------------------------------------------------------------------- model

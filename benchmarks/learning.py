@@ -1,7 +1,7 @@
 """Learning benchmark: train the default PPO config on ``overtake/Rural-v0`` for a fixed budget, then
 evaluate it on held-out episodes beside the rule-based baseline and the random agent.
 
-    python benchmarks/learning.py [--timesteps 200000] [--episodes 200] [--quick] [--config ppo_rural]
+    python benchmarks/learning.py [--timesteps 800000] [--episodes 200] [--quick] [--config ppo_rural]
 
 With ``pretrain.demo_steps`` > 0 in the config (the default configs), the policy is first cloned from
 the rule-based baseline (:mod:`agents.pretrain`), and the table shows the cloned policy before RL, the
@@ -31,7 +31,13 @@ import yaml  # noqa: E402
 from common import RESULTS, table, write_json  # noqa: E402
 
 from agents.evaluate import evaluate_agent  # noqa: E402
-from agents.factory import load_train_config, make_model, make_vec_env, train_config_to_dict  # noqa: E402
+from agents.factory import (  # noqa: E402
+    held_out_eval_callback,
+    load_train_config,
+    make_model,
+    make_vec_env,
+    train_config_to_dict,
+)
 from agents.pretrain import ActorWarmup, pretrain  # noqa: E402
 
 #: Held out from training (0..), the periodic evaluations (1e6..) and agents.evaluate's default (2e6..).
@@ -67,7 +73,21 @@ def train_one(cfg, run_dir: Path, timesteps: int) -> dict:
     if batched:  # one process steps all the envs: time its step/reset
         _time_batched(env.venv)
     model = make_model(cfg, env, tensorboard_log=str(run_dir / "tb"))
+    eval_env = make_vec_env(cfg, n_envs=1, first_seed=cfg.eval_seed, cycle=cfg.eval_episodes, kind="dummy")
     callbacks, pre, cloned = [], None, None
+    validation = None
+    if cfg.eval_freq:  # validation on held-out seeds (cfg.eval_seed..), best model kept, as train.py does
+        validation = held_out_eval_callback(cfg, eval_env, run_dir)
+        validation.seconds, on_step = 0.0, validation._on_step
+
+        def timed_on_step() -> bool:  # validation time is left out of the training throughput
+            t0 = time.perf_counter()
+            out = on_step()
+            validation.seconds += time.perf_counter() - t0
+            return out
+
+        validation._on_step = timed_on_step
+        callbacks.append(validation)
     if cfg.pretrain.demo_steps:
         print(f"[learning] cloning {cfg.pretrain.demo_steps} steps of the baseline", flush=True)
         pre = pretrain(model, cfg.pretrain, cfg.env_id, dict(cfg.env_config), seed=cfg.seed, progress=False)
@@ -82,9 +102,13 @@ def train_one(cfg, run_dir: Path, timesteps: int) -> dict:
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps, progress_bar=False, tb_log_name="tb", callback=callbacks or None)
     wall = time.perf_counter() - t0
+    validation_s = validation.seconds if validation is not None else 0.0
+    wall -= validation_s
     env_times = [env.venv.env_time] if batched else env.get_attr("env_time")
     env_steps = env.venv.env_steps if batched else sum(env.get_attr("env_steps"))
     env.close()
+    eval_env.close()
+    best = run_dir / "best_model.zip"
     model_path = run_dir / "model.zip"
     model.save(model_path)
     (run_dir / "config.yaml").write_text(yaml.safe_dump(train_config_to_dict(cfg), sort_keys=False))
@@ -93,7 +117,8 @@ def train_one(cfg, run_dir: Path, timesteps: int) -> dict:
     env_share = sum(env_times) / (wall * workers)
     print(f"[learning] trained {steps} steps in {wall:.0f} s: {steps / wall:.0f} steps/s, "
           f"env share {env_share:.0%} of the workers' time", flush=True)
-    return {"model": model_path, "cloned": cloned, "steps": steps, "wall": wall, "env_times": env_times,
+    return {"model": model_path, "best": best if best.is_file() else None, "cloned": cloned, "steps": steps,
+            "wall": wall, "validation_s": validation_s, "env_times": env_times,
             "env_steps": env_steps, "env_share": env_share, "workers": workers, "pretrain": pre}
 
 
@@ -101,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", default="ppo_rural", help="train config (default ppo_rural)")
-    parser.add_argument("--timesteps", type=int, default=200_000, help="training budget (default 200000)")
+    parser.add_argument("--timesteps", type=int, default=800_000,
+                        help="RL budget (default 800000: with the 200000 demonstration steps, 10⁶ env steps)")
     parser.add_argument("--episodes", type=int, default=200, help="held-out evaluation episodes per agent")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="train config override (e.g. env_config.reward.K_overtake=2); repeatable")
@@ -134,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
             agents.append((str(t["cloned"]), "cloned (BC only, 0 RL steps)"))
         label = "ppo, BC + RL" if t["cloned"] is not None else "ppo from scratch"
         agents.append((str(t["model"]), f"{label} ({t['steps'] // 1000}k RL steps)"))
+        if t["best"] is not None:
+            agents.append((str(t["best"]), f"{label}, best on validation seeds"))
     agents += [("baseline", "baseline"), ("random", "random")]
     main_run = trained[0]
     steps, wall, env_share = main_run["steps"], main_run["wall"], main_run["env_share"]

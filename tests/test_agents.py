@@ -111,3 +111,14 @@ def test_evaluate_cli_writes_csv_summary_and_the_sim_to_sim_gap(tmp_path, capsys
     assert set(gap["mean_speed"]) >= {"dstp", "full", "full_minus_dstp", "ci95"}
     assert (out / "random" / "episodes.csv").is_file() and (out / "comparison.md").is_file()
     assert main(["--agent", "nope.zip", "--out", str(out)]) == 2
+
+
+def test_agent_labels_tell_the_models_of_one_run_apart():
+    from agents.evaluate import agent_label
+
+    assert agent_label("baseline") == "baseline"
+    assert agent_label("runs/a/model.zip") == "a"
+    assert agent_label("runs/a/cloned_model.zip") == "a/cloned_model"
+    assert agent_label("runs/a/best_model.zip") == "a/best_model"
+    assert agent_label("runs/a/checkpoints/ppo_1000_steps.zip") == "a/ppo_1000_steps"
+    assert agent_label("model.zip") == "model"

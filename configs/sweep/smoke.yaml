@@ -15,6 +15,9 @@ train_overrides:
   algo_kwargs.n_steps: 256
   algo_kwargs.batch_size: 64
   algo_kwargs.n_epochs: 1
+  pretrain.demo_steps: 1000              # a tiny cloning (the default config records 200k steps)
+  pretrain.epochs: 2
+  pretrain.value_warmup: 0
 eval_episodes: 3
 eval_seed: 2000000
 max_failures: 1

@@ -1,27 +1,39 @@
-# PPO on the rural road, full length (1e6 steps; ~3 min at ~6000 steps/s with the batched env on 2 cores).
+# PPO on the rural road, full length: 2e5 demonstration steps + 8e5 RL steps = 1e6 env steps (~5 min on 2 cores).
 # The short default is ppo_rural.yaml. Keys: `python train.py --help`.
+#
+# The policy starts from a clone of the rule-based baseline (pretrain:, agents/pretrain.py) and PPO then
+# trains it on the env's reward. From a random start PPO never completed a pass in 10^6 steps (0 % success,
+# README "Training"): a pass pays only at its end, after seconds of coordinated steering past oncoming traffic.
 algo: ppo
 env_id: overtake/Rural-v0
 env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
   reward:
     K_speed: 0.3                  # (base 0.1) with 0.1 PPO learnt to crawl at 4 m/s: speed was worth too little
-    K_collision: 30.0             # (base 10) with K_speed 0.5 and 10, it learnt to drive fast into the leader
-    K_overtake: 3.0               # (base 1)
-total_timesteps: 1000000        # [env steps] summed over the workers
+    K_collision: 100.0            # (base 10) 30 and 50 traded collisions (4-12 %) for more passes after cloning
+total_timesteps: 800000         # [env steps] of RL after the cloning, summed over the workers
 n_envs: 16                      # environments stepped together
 vec_env: batched                # batched | subproc (n_envs processes) | dummy; batched is ~5x faster here
 seed: 0                         # training episodes use seeds 0, 1, 2, ...
-eval_seed: 1000000              # held-out evaluation seeds 1000000 .. + eval_episodes - 1
-eval_freq: 100000               # [env steps] between evaluations (best model kept)
-eval_episodes: 20
-checkpoint_freq: 250000         # [env steps]
+eval_seed: 1000000              # held-out validation seeds 1000000 .. + eval_episodes - 1
+eval_freq: 100000               # [env steps] between validations (best model kept)
+eval_episodes: 50
+checkpoint_freq: 200000         # [env steps]
 normalize_reward: false
+pretrain:                       # behaviour cloning of the rule-based baseline before RL
+  demo_steps: 200000              # [env steps] of baseline driving (~75 s, cached for the next runs); 100k: 27 % collisions
+  demo_noise: 0.1                 # executed action = baseline + N(0, 0.1²), label = baseline (DART)
+  demo_seed: 500000               # demonstration episodes 500000.. (disjoint from training and evaluation seeds)
+  epochs: 30
+  batch_size: 256
+  learning_rate: 1.0e-3
+  value_warmup: 100000            # [env steps] the actor stays frozen while the critic learns its values
+  cache: true
 policy_kwargs:
   net_arch: [64, 64]
   activation: tanh
-  log_std_init: -1.0              # std 0.37: less random steering (with 0.0: 11 % off-road after 1e6 steps)
+  log_std_init: -2.0              # std 0.14, near the demonstrations' noise (with -1.0, K_collision 100: 0 % success)
 algo_kwargs:
-  learning_rate: 3.0e-4
+  learning_rate: 1.0e-4         # fine-tuning a cloned policy (3e-4 drifts away from it faster)
   n_steps: 256                  # per env: 4096 steps per update with 16 envs
   batch_size: 512
   n_epochs: 10
