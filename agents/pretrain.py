@@ -163,7 +163,7 @@ def clone(model: Any, obs: np.ndarray, actions: np.ndarray, *, epochs: int, batc
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += float(loss) * len(idx)
+            total += loss.item() * len(idx)
         losses.append(total / n)
         if bar is not None:
             bar.update(1)
