@@ -188,3 +188,16 @@ def test_import_is_light():
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"import overtake_env loaded {out.stdout.strip()}"
+
+
+def test_exponent_floats_parse_as_floats_in_overrides_and_files(tmp_path):
+    """PyYAML's YAML 1.1 reads ``1e-4`` as a string; the project's loader reads it as a float."""
+    from overtake_env.config import load_yaml, parse_overrides
+
+    assert parse_overrides(["a.b=1e-4", "c=-2E+3", "d=3", "e=1e", "f=abc"]) == {
+        "a": {"b": 1e-4}, "c": -2000.0, "d": 3, "e": "1e", "f": "abc"}
+    path = tmp_path / "x.yaml"
+    path.write_text("learning_rate: 1e-4\nn: 10\nname: 1e4x\n")
+    data = load_yaml(path)
+    assert data == {"learning_rate": 1e-4, "n": 10, "name": "1e4x"}
+    assert isinstance(data["learning_rate"], float)
