@@ -368,6 +368,9 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                 active[e, i] = False
                 spawn_end[e, i] = -1
         n_try = 0
+        es = ego_s[e]
+        ev = pv[ego]
+        eL = ego_L[e]
         first = min(int(uniforms[e, 0, N_SPAWN_UNIFORMS - 1] * N), N - 1)
         for m in range(N):
             if n_try >= uniforms.shape[1]:
@@ -375,14 +378,116 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             i = (first + m) % N  # random start: no pending vehicle waits for ever
             if active[e, i] or spawn_end[e, i] == 0:
                 continue
-            try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot,
-                      cooldown, vehicle_class, length, width, desired_speed, delta, time_headway,
-                      acceleration, active, spawn_end, ego_s[e], ego_d[e], pv[ego], ego_psi[e],
-                      ego_L[e], ego_W[e], lane_c, lane_dir, lane_w, cfg, uniforms, n_try, occ_s, occ_j)
+            # Place the inactive vehicle (e, i) near the end spawn_end of the range, if admissible
+            # (written out here rather than called: a call passing ~30 arrays costs more, in
+            # reference counting, than the placement itself). Draws its class, v0, δ, T, a first
+            # lane (among the lanes of its direction) and a position in the spawn zone
+            # [r_end − margin − jitter, r_end − margin] from uniforms[e, n_try]. In each lane of its
+            # direction, starting with the drawn one, it tries the drawn position, then the middle of
+            # the widest free stretch of the zone; the first admissible one (see _spawn_speed) is
+            # taken. Otherwise the vehicle stays inactive and is retried at a later step.
+            di = direction[e, i]
+            n_same = 0
+            for k in range(n_lanes):
+                if lane_dir[k] == di:
+                    n_same += 1
+            if n_same > 0:
+                oncoming = di < 0
+                truck = uniforms[e, n_try, 1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming
+                                                 else cfg[K_TRUCK_FRACTION])
+                if truck:
+                    L = cfg[K_TRUCK_LENGTH]
+                    W = cfg[K_TRUCK_WIDTH]
+                    lo, hi = cfg[K_TRUCK_V0_LO], cfg[K_TRUCK_V0_HI]
+                else:
+                    L = cfg[K_CAR_LENGTH]
+                    W = cfg[K_CAR_WIDTH]
+                    if oncoming:
+                        lo, hi = cfg[K_ONCOMING_CAR_V0_LO], cfg[K_ONCOMING_CAR_V0_HI]
+                    else:
+                        lo, hi = cfg[K_CAR_V0_LO], cfg[K_CAR_V0_HI]
+                v0 = lo + (hi - lo) * uniforms[e, n_try, 2]
+                dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * uniforms[e, n_try, 3]
+                T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * uniforms[e, n_try, 4]
+                end = spawn_end[e, i]
+                r_end = cfg[K_RANGE_AHEAD] if end > 0 else cfg[K_RANGE_BEHIND]
+                z_far = es + end * (r_end - cfg[K_SPAWN_MARGIN])
+                z_near = es + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER])
+                z_lo = min(z_far, z_near)
+                z_hi = max(z_far, z_near)
+                s_jit = es + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * uniforms[e, n_try, 5])
+                first_lane = min(int(uniforms[e, n_try, 0] * n_same), n_same - 1)
+                placed = False
+                for attempt in range(n_same):
+                    pick = (first_lane + attempt) % n_same
+                    k = -1
+                    for kk in range(n_lanes):
+                        if lane_dir[kk] == di:
+                            if pick == 0:
+                                k = kk
+                                break
+                            pick -= 1
+                    ego_here = _ego_lanes_overlap(ego_d[e], ego_psi[e], eL, ego_W[e], k, lane_c, lane_w, cfg)
+                    n = _lane_occupants(e, i, k, s, lane, target_lane, length, active, es, eL,
+                                        ego_here, occ_s, occ_j)
+                    # Middle of the widest free stretch of the zone (bumper to bumper).
+                    best_x = s_jit
+                    best_gap = -1e18
+                    for m2 in range(n + 1):
+                        a = -1e18
+                        if m2 > 0:
+                            jm = occ_j[m2 - 1]
+                            a = occ_s[m2 - 1] + 0.5 * (eL if jm == -2 else length[e, jm])
+                        b = 1e18
+                        if m2 < n:
+                            jm = occ_j[m2]
+                            b = occ_s[m2] - 0.5 * (eL if jm == -2 else length[e, jm])
+                        lo_x = max(a, z_lo)
+                        hi_x = min(b, z_hi)
+                        if hi_x < lo_x:
+                            continue
+                        if b >= 1e17:
+                            x = hi_x  # open toward +s: as far from the occupant below as the zone allows
+                        elif a <= -1e17:
+                            x = lo_x
+                        else:
+                            x = min(max(0.5 * (a + b), lo_x), hi_x)
+                        g = min(x - a, b - x)
+                        if g > best_gap:
+                            best_gap = g
+                            best_x = x
+                    for cand in range(2):
+                        s_c = s_jit if cand == 0 else best_x
+                        v_c = _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction,
+                                           length, desired_speed, delta, time_headway, es, ev, eL, cfg)
+                        if v_c < 0.0:
+                            continue
+                        s[e, i] = s_c
+                        d[e, i] = lane_c[k]
+                        v[e, i] = v_c
+                        lane[e, i] = k
+                        target_lane[e, i] = k
+                        lc_time[e, i] = -1.0
+                        lc_from[e, i] = lane_c[k]
+                        d_dot[e, i] = 0.0
+                        cooldown[e, i] = 0.0
+                        vehicle_class[e, i] = 1 if truck else 0
+                        length[e, i] = L
+                        width[e, i] = W
+                        desired_speed[e, i] = v0
+                        delta[e, i] = dlt
+                        time_headway[e, i] = T
+                        acceleration[e, i] = 0.0
+                        active[e, i] = True
+                        spawn_end[e, i] = 0
+                        placed = True
+                        break
+                    if placed:
+                        break
             n_try += 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L, ego_here,
                     occ_s, occ_j):  # pragma: no cover - compiled
     """Fill occ_s / occ_j with the occupants of lane k (ego as −2), sorted by s; return count."""
@@ -404,7 +509,7 @@ def _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L,
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, length,
                  desired_speed, delta, time_headway, ego_s, ego_v, ego_L, cfg
                  ):  # pragma: no cover - compiled
@@ -471,119 +576,3 @@ def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, le
         if idm_acceleration(vf, v0f, dlf, Tf, gap, v_c, True, cfg) < -max_brake:
             return -1.0
     return v_c
-
-
-@numba.njit(cache=True)
-def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
-              vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
-              active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, lane_c, lane_dir,
-              lane_w, cfg, uniforms, n_try, occ_s, occ_j):  # pragma: no cover - compiled
-    """Place the inactive vehicle (e, i) near the end ``spawn_end`` of the range, if admissible.
-
-    Draws its class, v0, δ, T, a first lane (among the lanes of its direction) and a position in the
-    spawn zone [r_end − margin − jitter, r_end − margin] from ``uniforms[e, n_try]``. In each lane of
-    its direction, starting with the drawn one, it tries the drawn position, then the middle of the
-    widest free stretch of the zone; the first admissible one (see :func:`_spawn_speed`) is taken.
-    Otherwise the vehicle stays inactive and is retried at a later step.
-
-    ``occ_s`` and ``occ_j`` are scratch arrays of N + 1 elements.
-
-    :return: whether the vehicle was placed.
-    """
-    n_lanes = lane_c.shape[0]
-    di = direction[e, i]
-    n_same = 0
-    for k in range(n_lanes):
-        if lane_dir[k] == di:
-            n_same += 1
-    if n_same == 0:
-        return False
-    oncoming = di < 0
-    truck = uniforms[e, n_try, 1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming else cfg[K_TRUCK_FRACTION])
-    if truck:
-        L = cfg[K_TRUCK_LENGTH]
-        W = cfg[K_TRUCK_WIDTH]
-        lo, hi = cfg[K_TRUCK_V0_LO], cfg[K_TRUCK_V0_HI]
-    else:
-        L = cfg[K_CAR_LENGTH]
-        W = cfg[K_CAR_WIDTH]
-        if oncoming:
-            lo, hi = cfg[K_ONCOMING_CAR_V0_LO], cfg[K_ONCOMING_CAR_V0_HI]
-        else:
-            lo, hi = cfg[K_CAR_V0_LO], cfg[K_CAR_V0_HI]
-    v0 = lo + (hi - lo) * uniforms[e, n_try, 2]
-    dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * uniforms[e, n_try, 3]
-    T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * uniforms[e, n_try, 4]
-    end = spawn_end[e, i]
-    r_end = cfg[K_RANGE_AHEAD] if end > 0 else cfg[K_RANGE_BEHIND]
-    z_far = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN])
-    z_near = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER])
-    z_lo = min(z_far, z_near)
-    z_hi = max(z_far, z_near)
-    s_jit = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * uniforms[e, n_try, 5])
-    first = min(int(uniforms[e, n_try, 0] * n_same), n_same - 1)
-    for attempt in range(n_same):
-        pick = (first + attempt) % n_same
-        k = -1
-        for kk in range(n_lanes):
-            if lane_dir[kk] == di:
-                if pick == 0:
-                    k = kk
-                    break
-                pick -= 1
-        ego_here = _ego_lanes_overlap(ego_d, ego_psi, ego_L, ego_W, k, lane_c, lane_w, cfg)
-        n = _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L,
-                            ego_here, occ_s, occ_j)
-        # Middle of the widest free stretch of the zone (bumper to bumper).
-        best_x = s_jit
-        best_gap = -1e18
-        for m in range(n + 1):
-            a = -1e18
-            if m > 0:
-                jm = occ_j[m - 1]
-                a = occ_s[m - 1] + 0.5 * (ego_L if jm == -2 else length[e, jm])
-            b = 1e18
-            if m < n:
-                jm = occ_j[m]
-                b = occ_s[m] - 0.5 * (ego_L if jm == -2 else length[e, jm])
-            lo_x = max(a, z_lo)
-            hi_x = min(b, z_hi)
-            if hi_x < lo_x:
-                continue
-            if b >= 1e17:
-                x = hi_x  # open toward +s: as far from the occupant below as the zone allows
-            elif a <= -1e17:
-                x = lo_x
-            else:
-                x = min(max(0.5 * (a + b), lo_x), hi_x)
-            g = min(x - a, b - x)
-            if g > best_gap:
-                best_gap = g
-                best_x = x
-        for cand in range(2):
-            s_c = s_jit if cand == 0 else best_x
-            v_c = _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction,
-                               length, desired_speed, delta, time_headway, ego_s, ego_v, ego_L,
-                               cfg)
-            if v_c < 0.0:
-                continue
-            s[e, i] = s_c
-            d[e, i] = lane_c[k]
-            v[e, i] = v_c
-            lane[e, i] = k
-            target_lane[e, i] = k
-            lc_time[e, i] = -1.0
-            lc_from[e, i] = lane_c[k]
-            d_dot[e, i] = 0.0
-            cooldown[e, i] = 0.0
-            vehicle_class[e, i] = 1 if truck else 0
-            length[e, i] = L
-            width[e, i] = W
-            desired_speed[e, i] = v0
-            delta[e, i] = dlt
-            time_headway[e, i] = T
-            acceleration[e, i] = 0.0
-            active[e, i] = True
-            spawn_end[e, i] = 0
-            return True
-    return False
