@@ -56,7 +56,27 @@ N_SPAWN_UNIFORMS = 7
 EGO_DELTA = 4.0  #: δ of the IDM stand-in used to judge how hard the ego would have to brake
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
+def idm_free_acceleration(v: float, v0: float, delta: float, cfg: np.ndarray) -> float:
+    """The free-road part of :func:`idm_acceleration`, a_max [1 − (v / v0)^δ] (not clipped)."""
+    return cfg[K_MAX_ACCELERATION] * (1.0 - (max(v, 0.0) / v0) ** delta)
+
+
+@numba.njit(cache=True, inline='always')
+def idm_from_free(a_free: float, v: float, T: float, gap: float, v_lead: float, has_lead: bool,
+                  cfg: np.ndarray) -> float:
+    """:func:`idm_acceleration` given its free-road part ``a_free`` (:func:`idm_free_acceleration`)."""
+    a = a_free
+    if has_lead:
+        a_max = cfg[K_MAX_ACCELERATION]
+        b = cfg[K_COMFORTABLE_DECELERATION]
+        s_star = cfg[K_MIN_GAP] + max(0.0, v * T + v * (v - v_lead) / (2.0 * math.sqrt(a_max * b)))
+        a -= a_max * (s_star / max(gap, 1e-3)) ** 2
+    lim = cfg[K_ACCELERATION_LIMIT]
+    return min(max(a, -lim), lim)
+
+
+@numba.njit(cache=True, inline='always')
 def idm_acceleration(v: float, v0: float, delta: float, T: float, gap: float, v_lead: float,
                      has_lead: bool, cfg: np.ndarray) -> float:
     """IDM: a = a_max [1 − (v / v0)^δ − (s* / s)²], s* = s0 + max(0, v T + v Δv / (2 sqrt(a_max b))).
@@ -67,29 +87,23 @@ def idm_acceleration(v: float, v0: float, delta: float, T: float, gap: float, v_
         toward us); Δv = v − v_lead.
     :return: acceleration [m/s²], clipped to ±``acceleration_limit``.
     """
-    a_max = cfg[K_MAX_ACCELERATION]
-    a = a_max * (1.0 - (max(v, 0.0) / v0) ** delta)
-    if has_lead:
-        b = cfg[K_COMFORTABLE_DECELERATION]
-        s_star = cfg[K_MIN_GAP] + max(0.0, v * T + v * (v - v_lead) / (2.0 * math.sqrt(a_max * b)))
-        a -= a_max * (s_star / max(gap, 1e-3)) ** 2
-    lim = cfg[K_ACCELERATION_LIMIT]
-    return min(max(a, -lim), lim)
+    return idm_from_free(idm_free_acceleration(v, v0, delta, cfg), v, T, gap, v_lead, has_lead, cfg)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _pair_acc(j: int, lead: int, ps: np.ndarray, pv: np.ndarray, pdir: np.ndarray,
-              plen: np.ndarray, pv0: np.ndarray, pdelta: np.ndarray, pT: np.ndarray,
-              cfg: np.ndarray) -> float:
-    """IDM acceleration of participant j behind participant ``lead`` (−1: free road)."""
+              plen: np.ndarray, pfree: np.ndarray, pT: np.ndarray, cfg: np.ndarray) -> float:
+    """IDM acceleration of participant j behind participant ``lead`` (−1: free road); ``pfree``
+    holds the participants' free-road terms (:func:`idm_free_acceleration`: one power each per
+    step, however many pairs a participant is judged in)."""
     if lead < 0:
-        return idm_acceleration(pv[j], pv0[j], pdelta[j], pT[j], 1e9, 0.0, False, cfg)
+        return idm_from_free(pfree[j], pv[j], pT[j], 1e9, 0.0, False, cfg)
     gap = abs(ps[lead] - ps[j]) - 0.5 * (plen[j] + plen[lead])
     v_lead = pdir[j] * pdir[lead] * pv[lead]
-    return idm_acceleration(pv[j], pv0[j], pdelta[j], pT[j], gap, v_lead, True, cfg)
+    return idm_from_free(pfree[j], pv[j], pT[j], gap, v_lead, True, cfg)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
     """Sort ``keys[:n]`` ascending in place, carrying ``idx`` along; stable (the order of a stable
     argsort), and fast on the short lists of one lane."""
@@ -105,7 +119,7 @@ def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
         idx[q + 1] = j
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _insertion_sort_row(keys: np.ndarray, idx: np.ndarray, k: int, n: int) -> None:
     """:func:`_insertion_sort` of row k of 2-D ``keys`` / ``idx`` (no array views: each costs
     atomic reference counting in the compiled code)."""
@@ -121,19 +135,19 @@ def _insertion_sort_row(keys: np.ndarray, idx: np.ndarray, k: int, n: int) -> No
         idx[k, q + 1] = j
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _quintic(tau: float) -> float:
     """Minimum-jerk profile 10τ³ − 15τ⁴ + 6τ⁵ from 0 to 1."""
     return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _quintic_rate(tau: float) -> float:
     """d/dτ of :func:`_quintic`: 30τ² − 60τ³ + 30τ⁴."""
     return 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _ego_lanes_overlap(ego_d: float, ego_psi: float, ego_L: float, ego_W: float, k: int,
                        lane_c: np.ndarray, lane_w: float, cfg: np.ndarray) -> bool:
     """Does the ego reach into lane k by more than ``ego_lane_overlap``?"""
@@ -168,6 +182,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
     pv0 = np.empty(NP)
     pdelta = np.empty(NP)
     pT = np.empty(NP)
+    pfree = np.empty(NP)
     acc = np.empty(N)
     commit_lane = np.empty(N, dtype=np.int64)
     commit_idx = np.empty(N, dtype=np.int64)
@@ -199,6 +214,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
         pv0[ego] = max(pv[ego], 1.0)
         pdelta[ego] = EGO_DELTA
         pT[ego] = cfg[K_T_LO]
+        pfree[ego] = idm_free_acceleration(pv[ego], pv0[ego], pdelta[ego], cfg)
         # ---------------------------------------------------------------- occupancy, sorted by s
         for k in range(n_lanes):
             cnt[k] = 0
@@ -232,6 +248,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             if not active[e, i]:
                 acc[i] = 0.0
                 continue
+            pfree[i] = idm_free_acceleration(pv[i], pv0[i], pdelta[i], cfg)  # for every pair below
             a_i = 1e9
             for rep in range(2):
                 k = lane[e, i] if rep == 0 else target_lane[e, i]
@@ -239,7 +256,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                     break
                 q = pos[k, i] + pdir[i]
                 lead = members[k, q] if 0 <= q < cnt[k] else -1
-                a_i = min(a_i, _pair_acc(i, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg))
+                a_i = min(a_i, _pair_acc(i, lead, ps, pv, pdir, plen, pfree, pT, cfg))
             acc[i] = a_i
         # ---------------------------------------------------------------- MOBIL
         n_commit = 0
@@ -254,8 +271,8 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             old_foll = members[k0, q] if 0 <= q < cnt[k0] else -1
             gain_old = 0.0
             if old_foll >= 0 and old_foll != ego and pdir[old_foll] == di:
-                gain_old = (_pair_acc(old_foll, old_lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
-                            - _pair_acc(old_foll, i, ps, pv, pdir, plen, pv0, pdelta, pT, cfg))
+                gain_old = (_pair_acc(old_foll, old_lead, ps, pv, pdir, plen, pfree, pT, cfg)
+                            - _pair_acc(old_foll, i, ps, pv, pdir, plen, pfree, pT, cfg))
             a_c = acc[i]
             best_k = -1
             best_margin = 0.0
@@ -293,16 +310,16 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                         q += di
                     if blocked:
                         continue
-                a_new = _pair_acc(i, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                a_new = _pair_acc(i, lead, ps, pv, pdir, plen, pfree, pT, cfg)
                 if a_new < -b_safe:
                     continue
                 gain_new = 0.0
                 if foll >= 0 and pdir[foll] == di:
-                    a_n_new = _pair_acc(foll, i, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                    a_n_new = _pair_acc(foll, i, ps, pv, pdir, plen, pfree, pT, cfg)
                     if a_n_new < -b_safe:
                         continue
                     if foll != ego:
-                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pfree, pT, cfg)
                 incentive = a_new - a_c + p_pol * (gain_new + gain_old)
                 to_right = step == -di
                 threshold = th - bias if to_right else th + bias
