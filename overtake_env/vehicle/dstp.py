@@ -158,7 +158,7 @@ def dstp_derivatives(states, inputs, p):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _rhs_scalar(psi, vx, v, r, delta, cos_d, rate, pedal, F_brake, p):
     """:func:`_rhs` on scalars (same operations in the same order, so the same results bit for
     bit), with cos δ and the pedal's brake force F_brake given; returns the derivative of
@@ -215,7 +215,7 @@ def _rhs_scalar(psi, vx, v, r, delta, cos_d, rate, pedal, F_brake, p):
     return V * c - v * s, V * s + v * c, r, a_x, vdot, rdot
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _integrate_row(x, steer_cmd, pedal_cmd, p, dt, substeps, deriv, n):
     """``n`` control intervals of RK4 for one vehicle (row ``x``), the state held in registers.
 

@@ -23,7 +23,7 @@ __all__ = ["brake_torque_total", "drive_force_dstp", "driving_resistance", "driv
 CUTOFF_BAND = 0.05  # share of motor_max_speed over which the torque tapers to 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def motor_torque(pedal, omega_em, p):
     """Motor torque T_em [N m] for ``pedal`` in [-1, 1] at motor speed ω_em [rad/s]."""
     pedal_pos = max(pedal, 0.0)
@@ -34,13 +34,13 @@ def motor_torque(pedal, omega_em, p):
     return pedal_pos * torque * cut
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def brake_torque_total(pedal, p):
     """Total brake torque C_b [N m] of the four wheels: pedal⁻ C_b,max."""
     return max(-pedal, 0.0) * p[P.BRAKE_MAX_TORQUE]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def drive_force_dstp(pedal, V, p):
     """DSTP traction force at the contact patch F_drive = η i_g T_em / R_0 [N], ω_em = i_g V / R_0."""
     R0 = p[P.WHEEL_RADIUS]
@@ -49,7 +49,7 @@ def drive_force_dstp(pedal, V, p):
     return p[P.DRIVELINE_EFFICIENCY] * ig * motor_torque(pedal, omega_em, p) / R0
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def steer_rate(delta, steer_cmd, interval, p):
     """Road-wheel steering rate δ̇ [rad/s] of the rate-limited, saturated actuator.
 

@@ -27,7 +27,7 @@ DEG_PER_RAD = 180.0 / np.pi
 EPS_D = 1e-3
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def simplified_pacejka(alpha, p1, p2, p3, p4):
     """Lateral axle force of the DSTP, simplified Pacejka (seed Eq. 2.12).
 
