@@ -32,7 +32,7 @@ __all__ = ["controller_kernel", "lane_steering", "lane_steering_scalar", "speed_
            "speed_pedal_scalar"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def lane_steering_scalar(d, d_target, heading_error, speed, curvature, L, K, max_steer, tau_lat,
                          v_lat_max, tau_psi, ay_max):
     """Road-wheel steering command δ [rad] toward the lateral offset ``d_target`` [m].
@@ -51,7 +51,7 @@ def lane_steering_scalar(d, d_target, heading_error, speed, curvature, L, K, max
     return min(max(delta, -cap), cap)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def speed_pedal_scalar(speed, target, p, gain, max_brake):
     """Pedal ∈ [−max_brake, 1] tracking ``target`` [m/s]: feed-forward plus ``gain`` × speed error."""
     return min(max(steady_pedal_p(target, p) + gain * (target - speed), -max_brake), 1.0)

@@ -37,13 +37,13 @@ T_OVERTAKE, T_GOBACK, T_COLLISION, T_OFFROAD, T_LOST, T_SPEED, T_ONCOMING, T_COM
  R_RECYCLE_JUMP, N_REWARD_PARAMS) = range(18)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _wrap(a):
     """Wrap to [−π, π) [rad] (the same arithmetic as the Road's)."""
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _segment(s, seg):
     n = seg.shape[1]
     i = 0
@@ -53,7 +53,7 @@ def _segment(s, seg):
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def to_global_point(s, d, seg):
     """Global (X, Y, θ) of the Frenet point (s, d) [m, m, rad]; the Road's ``to_global`` for one point."""
     n = seg.shape[1]
@@ -82,7 +82,7 @@ def to_global_point(s, d, seg):
     return xa + rest * c - d * sn, ya + rest * sn + d * c, _wrap(th)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def frenet_point(X, Y, yaw, seg):
     """(s, d, ψ − θ_road) of one global pose; the Road's ``to_frenet`` for one point."""
     n = seg.shape[1]
@@ -123,7 +123,7 @@ def frenet_point(X, Y, yaw, seg):
     return best_s, best_d, _wrap(yaw - theta)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def curvature_at(s, seg):
     """κ of the reference line at s [1/m] (0 on the straight extensions)."""
     i = _segment(s, seg)
@@ -133,7 +133,7 @@ def curvature_at(s, seg):
     return seg[2, i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def lane_of(d, n_lanes, lane_width):
     """Lane index of lateral offset d [m] (lanes numbered from the right, clipped)."""
     k = math.floor(d / lane_width + 0.5 * n_lanes)
@@ -164,7 +164,7 @@ def project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width,
         ego_W[e] = ego_width
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _overlap(s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2):
     """Separating-axis test of two oriented rectangles in the (s, d) plane (touching: separate)."""
     ds = s2 - s1
