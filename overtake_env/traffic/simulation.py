@@ -159,7 +159,7 @@ def _cfg_array(cfg: TrafficConfig) -> np.ndarray:
     return cfg.to_array()
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def equilibrium_gap_scalar(v, v0, delta, T, s0):
     """IDM equilibrium gap for Δv = 0: s_e(v) = (s0 + v T) / sqrt(1 − (v / v0)^δ) [m] (bumper to
     bumper; infinite for v ≥ v0)."""
@@ -169,17 +169,79 @@ def equilibrium_gap_scalar(v, v0, delta, T, s0):
     return np.inf
 
 
+#: Slack of the certain-outcome tests of :func:`equilibrium_speed_scalar` (≈ 90 units in the last
+#: place: more than the rounding error of :func:`equilibrium_gap_scalar` for δ ≤ 10).
+_SLACK = 1e-14
+
+
+@njit(cache=True, inline='always')
+def _surely_below(v, gap, v0, delta, T, s0):
+    """Is the computed :func:`equilibrium_gap_scalar` of every speed ≤ v certainly ≤ ``gap``?
+
+    The true s_e increases with v, and its computed value differs from it by less than the slack
+    (for δ ≤ 10 the power's relative error is below 12 units in the last place, so 1 − (v/v0)^δ is
+    off by less than 1e-14 absolute, the rest by a few units relative)."""
+    f = 1.0 - (v / v0) ** delta
+    return f > _SLACK and (s0 + v * T) * (1.0 + _SLACK) < gap * math.sqrt(f - _SLACK)
+
+
+@njit(cache=True, inline='always')
+def _surely_above(v, gap, v0, delta, T, s0):
+    """Is the computed :func:`equilibrium_gap_scalar` of every speed ≥ v certainly > ``gap``?"""
+    f = 1.0 - (v / v0) ** delta
+    return (s0 + v * T) * (1.0 - _SLACK) > gap * math.sqrt(max(f, 0.0) + _SLACK)
+
+
 @njit(cache=True)
 def equilibrium_speed_scalar(gap, v0, delta, T, s0):
     """Inverse of :func:`equilibrium_gap_scalar`: the speed v_e [m/s] at which ``gap`` [m] is the
-    IDM equilibrium gap (0 for gap ≤ s0), by bisection to 1e-9 relative."""
+    IDM equilibrium gap (0 for gap ≤ s0), by bisection to 1e-9 relative.
+
+    The result is that of 60 plain halvings of [0, v0] (keep the lower half where the computed
+    s_e(mid) ≤ gap), bit for bit, with far fewer evaluations of s_e: Newton's method on
+    gap² (1 − (v/v0)^δ) − (s0 + v T)² (concave and decreasing, so from v0 it approaches the root
+    from above) finds a bracket [a, b] a few hundred ulps wide around the root, outside which the
+    outcome of a halving is certain (:func:`_surely_below`, :func:`_surely_above`); only the mids
+    inside it are evaluated, and the halvings stop once they no longer change the interval (the
+    rest would repeat the same step). Without a certain bracket every mid is evaluated.
+    """
+    a = -1.0  # mids ≤ a: s_e(mid) ≤ gap for certain; mids ≥ b: s_e(mid) > gap for certain
+    b = np.inf
+    if gap > s0 and v0 > 0.0 and 1.0 <= delta <= 10.0 and T >= 0.0 and gap < 1e150:
+        g2 = gap * gap
+        r = v0
+        for _ in range(40):
+            p = (r / v0) ** delta
+            n = s0 + r * T
+            step = (g2 * (1.0 - p) - n * n) / (-g2 * delta * p / r - 2.0 * T * n)
+            r -= step
+            if not (abs(step) > 1e-9 * r):  # quadratic convergence: r is now exact to ~1e-18
+                break
+        for w in (4e-14, 1e-12):
+            a_c = r * (1.0 - w)
+            b_c = r * (1.0 + w)
+            if (a_c > 0.0 and b_c < v0 and _surely_below(a_c, gap, v0, delta, T, s0)
+                    and _surely_above(b_c, gap, v0, delta, T, s0)):
+                a = a_c
+                b = b_c
+                break
     lo = 0.0
     hi = v0
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if equilibrium_gap_scalar(mid, v0, delta, T, s0) <= gap:
+        if mid <= a:
+            below = True
+        elif mid >= b:
+            below = False
+        else:
+            below = equilibrium_gap_scalar(mid, v0, delta, T, s0) <= gap
+        if below:
+            if lo == mid:
+                break  # (lo, hi) unchanged: every further halving is this one again
             lo = mid
         else:
+            if hi == mid:
+                break
             hi = mid
     return lo
 
