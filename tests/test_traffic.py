@@ -362,3 +362,30 @@ def test_config_errors_name_the_key(section, mapping, key):
         loader({**base, **mapping}, source="test.yaml")
     assert err.value.key is not None and err.value.key.endswith(key.split(".")[-1])
     assert key.split(".")[-1] in str(err.value) and "test.yaml" in str(err.value)
+
+
+def test_equilibrium_speed_is_the_plain_bisection_bit_for_bit():
+    """The bracketed solver returns exactly what 60 plain halvings of [0, v0] return."""
+    from overtake_env.traffic.simulation import equilibrium_gap_scalar, equilibrium_speed_scalar
+
+    def plain(gap, v0, delta, T, s0):
+        lo, hi = 0.0, v0
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if equilibrium_gap_scalar(mid, v0, delta, T, s0) <= gap:
+                lo = mid
+            else:
+                hi = mid
+        return lo
+
+    rng = np.random.default_rng(7)
+    for _ in range(3000):
+        s0 = float(rng.choice([0.0, rng.uniform(0.5, 10.0)]))
+        gap = float(rng.choice([s0 * (1 + 10 ** rng.uniform(-15, -2)), s0 + rng.uniform(0, 200),
+                                10 ** rng.uniform(-2, 8), s0 * rng.uniform(0.5, 1.0)]))
+        v0 = float(rng.choice([rng.uniform(10, 45), 10 ** rng.uniform(-3, 3)]))
+        delta = float(rng.choice([float(rng.integers(1, 11)), rng.uniform(1.0, 10.0)]))
+        T = float(rng.choice([0.0, rng.uniform(0.1, 5.0)]))
+        want = plain(gap, v0, delta, T, s0)
+        got = equilibrium_speed_scalar(gap, v0, delta, T, s0)
+        assert np.float64(got).tobytes() == np.float64(want).tobytes(), (gap, v0, delta, T, s0)
