@@ -139,6 +139,7 @@ class OvertakeSim:
         self.terms = np.zeros((E, len(REWARD_TERMS)))
         self._obs = np.zeros((E, self.obs_dim))
         self._all_rows = np.arange(E)
+        self._no_skip = np.zeros(E, dtype=np.bool_)
         self._alloc_episode_arrays()
 
     # ------------------------------------------------------------------ state
@@ -270,7 +271,7 @@ class OvertakeSim:
         eg = self.ego
         kern.project_kernel(self.x, self.seg, self.road.n_lanes, self.road.lane_width, self.params.length,
                          self.params.width, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
-                         eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width)
+                         eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width, self._no_skip)
 
     def set_commands(self, e: int, steer: float, pedal: float) -> None:
         """Continuous action of environment ``e`` (already finite): clipped, scaled commands."""
@@ -327,6 +328,10 @@ class OvertakeSim:
         for a, saved in zip(self._rows(), snap, strict=True):
             a[idx] = saved
 
+    #: The per-environment arrays a step changes in the environments it skips (the kernels after
+    #: the vehicle model leave those alone): put back afterwards.
+    _SKIP_RESTORE = ("x", "deriv", "commands", "target_lane", "target_speed", "_obs")
+
     def step(self, actions: np.ndarray | None, skip: np.ndarray | None = None) -> StepResult:
         """One policy step of every environment.
 
@@ -336,11 +341,12 @@ class OvertakeSim:
             e.g. those a vector env has just reset; their rows of the result are not meaningful.
         """
         skipped = None if skip is None or not np.any(skip) else np.flatnonzero(skip)
-        if skipped is not None:
-            snap = self.snapshot(skipped)
-        res = self._step(actions, skip)
-        if skipped is not None:
-            self.restore(skipped, snap)
+        if skipped is None:
+            return self._step(actions, None, self._no_skip)
+        snap = [getattr(self, name)[skipped] for name in self._SKIP_RESTORE]
+        res = self._step(actions, skip, np.ascontiguousarray(skip, dtype=np.bool_))
+        for name, saved in zip(self._SKIP_RESTORE, snap, strict=True):
+            getattr(self, name)[skipped] = saved
         return res
 
     #: Policy steps of traffic random numbers drawn at once per environment of a batch.
@@ -364,7 +370,7 @@ class OvertakeSim:
         self._upos += take
         return np.ascontiguousarray(out.swapaxes(0, 1))
 
-    def _step(self, actions: np.ndarray | None, skip: np.ndarray | None) -> StepResult:
+    def _step(self, actions: np.ndarray | None, skip: np.ndarray | None, skip_mask: np.ndarray) -> StepResult:
         cfg = self.cfg
         tr = self.traffic
         eg = self.ego
@@ -399,7 +405,7 @@ class OvertakeSim:
                 self.min_ttc, self.peak_ay, self.peak_jerk, self.collision_kind, self.collided_with,
                 self.offroad, self.lost_control, self.returned_now, self.pass_time, self.terms,
                 self.reward_params, float(self.dt_traffic), float(self.road.half_width),
-                int(self.road.lanes_forward), int(self.road.home_lane))
+                int(self.road.lanes_forward), int(self.road.home_lane), skip_mask)
             if n_returned:
                 for e in np.flatnonzero(self.returned_now):
                     if skip is None or not skip[e]:

@@ -142,13 +142,16 @@ def lane_of(d, n_lanes, lane_width):
 
 @njit(cache=True)
 def project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width,
-                   fs, fd, fhe, lane, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W):
+                   fs, fd, fhe, lane, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, skip):
     """Project every ego onto the road and fill the ego arrays the traffic step reads.
 
     Writes the Frenet pose (``fs``, ``fd``, ``fhe``), the lane, and the traffic's view of the ego:
-    s, d, speed, the direction of its velocity relative to the road (ψ − θ + β), length, width.
+    s, d, speed, the direction of its velocity relative to the road (ψ − θ + β), length, width;
+    not in the environments where ``skip`` (E,) is True.
     """
     for e in range(x.shape[0]):
+        if skip[e]:
+            continue
         u = x[e, 3]
         v = x[e, 4]
         s, d, he = frenet_point(x[e, 0], x[e, 1], x[e, 2], seg)
@@ -194,19 +197,22 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
                     done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                     excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                     collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                    terms, rp, dt, half_width, lanes_forward, home_lane):
+                    terms, rp, dt, half_width, lanes_forward, home_lane, skip):
     """Everything evaluated once per traffic interval ``dt`` [s], for every environment.
 
     Collisions (oriented rectangles; kind rear-end, head-on or side), road departure, loss of
     control, the per-second reward terms, time-to-collision and the overtake and go-back events of
     ``overtaking-task.md``; termination latches in ``done``. ``terms`` (E, 8) accumulates the reward
     terms of the policy step; ``returned_now`` / ``pass_time`` flag a return home and its duration.
-    Returns the number of environments that returned home in this interval.
+    Returns the number of environments that returned home in this interval. The environments
+    where ``skip`` (E,) is True are left as they are.
     """
     E = x.shape[0]
     N = tr_s.shape[1]
     n_returned = 0
     for e in range(E):
+        if skip[e]:
+            continue
         live = not done[e]
         t[e] += dt
         u = x[e, 3]
@@ -401,25 +407,26 @@ def interval_kernel(x, deriv, seg, n_lanes, lane_width, ego_length, ego_width, f
                     done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                     excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                     collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                    terms, rp, dt, half_width, lanes_forward, home_lane):
+                    terms, rp, dt, half_width, lanes_forward, home_lane, skip):
     """One traffic interval after the vehicle-model steps: :func:`project_kernel`, the traffic's
     IDM/MOBIL step (:func:`overtake_env.traffic.kernels.step_kernel`) and :func:`evaluate_kernel`
-    in a single compiled call. Returns the number of environments that returned home."""
+    in a single compiled call, none of which touches the environments where ``skip`` (E,) is True.
+    Returns the number of environments that returned home."""
     project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width, fs, fd, fhe, lane,
-                   ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W)
+                   ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, skip)
     old_s[:] = tr_s
     old_active[:] = tr_active
     traffic_step_kernel(tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_target, tr_lc_time, tr_lc_from,
                         tr_ddot, tr_cooldown, tr_class, tr_len, tr_wid, tr_v0, tr_delta, tr_T, tr_acc,
                         tr_active, tr_spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
-                        lane_centers, lane_dirs, lane_width, traffic_cfg, uniforms, dt)
+                        lane_centers, lane_dirs, lane_width, traffic_cfg, uniforms, dt, skip)
     return evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
                            tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_len, tr_wid, tr_ddot, tr_active,
                            old_s, old_active, follow, passing, pass_lane,
                            done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                            excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                            collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                           terms, rp, dt, half_width, lanes_forward, home_lane)
+                           terms, rp, dt, half_width, lanes_forward, home_lane, skip)
 
 
 #: Lanes described by the lane features, in order: the ego's lane, the one to its left, to its right.

@@ -159,8 +159,9 @@ def _ego_lanes_overlap(ego_d: float, ego_psi: float, ego_L: float, ego_W: float,
 def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
                 vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
                 active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
-                lane_c, lane_dir, lane_w, cfg, uniforms, dt):  # pragma: no cover - compiled
-    """Advance E environments by dt [s], in place. Arrays are (E, N); ego arrays (E,).
+                lane_c, lane_dir, lane_w, cfg, uniforms, dt, skip):  # pragma: no cover - compiled
+    """Advance E environments by dt [s], in place. Arrays are (E, N); ego arrays (E,); the
+    environments where ``skip`` (E,) is True are left as they are.
 
     Order within a step: lane occupancy and sorting, IDM accelerations (the minimum over the lanes
     a vehicle occupies; a lane-changing vehicle occupies its source and target lanes), MOBIL
@@ -198,6 +199,8 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
     sight = cfg[K_OVERTAKE_SIGHT_DISTANCE]
     s0 = cfg[K_MIN_GAP]
     for e in range(E):
+        if skip[e]:
+            continue
         # ---------------------------------------------------------------- participants
         for i in range(N):
             ps[i] = s[e, i]

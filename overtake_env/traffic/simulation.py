@@ -485,7 +485,7 @@ def step_traffic(state: TrafficState, road: Road, cfg: TrafficConfig, ego: EgoSt
         new.desired_speed, new.delta, new.time_headway, new.acceleration, new.active,
         new.spawn_end, ego.s, ego.d, ego.speed, ego.heading, ego.length, ego.width,
         road.lane_centers, road.lane_directions, float(road.lane_width), _cfg_array(cfg),
-        uniforms, float(dt))
+        uniforms, float(dt), np.zeros(new.n_envs, dtype=np.bool_))
     return new
 
 
