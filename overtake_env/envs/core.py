@@ -26,7 +26,7 @@ from overtake_env.envs.config import EnvConfig
 from overtake_env.envs.controllers import controller_constants, controller_kernel
 from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
 from overtake_env.traffic import kernels as traffic_kernels
-from overtake_env.traffic.simulation import _cfg_array, traffic_size
+from overtake_env.traffic.simulation import _cfg_array, _init_constants, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
@@ -129,6 +129,8 @@ class OvertakeSim:
         self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
         self.lane_dirs = np.ascontiguousarray(self.road.lane_directions)
         self.reward_params = reward_vector(config, self.road)
+        self._traffic_counts = _lane_counts(self.road, config.traffic, config.traffic_vehicles)  # per lane
+        self._traffic_consts = _init_constants(config.traffic)
         self.x = np.zeros((E, self.model.n_states))
         self.deriv = np.zeros_like(self.x)
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(E)]
@@ -189,7 +191,7 @@ class OvertakeSim:
         mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         idx = np.flatnonzero(mask)
         seeds = [None] * len(idx) if seeds is None else list(seeds)
-        N = traffic_size(self.road, cfg.traffic, cfg.traffic_vehicles)
+        N = int(self._traffic_counts.sum())  # traffic_size(road, cfg.traffic, cfg.traffic_vehicles)
         speeds = np.empty(len(idx))
         uniforms = np.empty((len(idx), N, 5))
         s0 = cfg.traffic.range_behind + 50.0
@@ -213,10 +215,19 @@ class OvertakeSim:
             self.deriv[idx] = 0.0
             self.t[idx] = 0.0
             self.start_s[idx] = s0
-            new = init_traffic(self.road, cfg.traffic, None, ego_s=s0, ego_speed=speeds, n_envs=len(idx),
-                               ego_d=d0, ego_length=self.params.length, n_vehicles=cfg.traffic_vehicles,
-                               uniforms=uniforms)
-            self._merge_traffic(idx, new)
+            if self.traffic is None or len(idx) == E:
+                new = init_traffic(self.road, cfg.traffic, None, ego_s=s0, ego_speed=speeds, n_envs=len(idx),
+                                   ego_d=d0, ego_length=self.params.length, n_vehicles=cfg.traffic_vehicles,
+                                   uniforms=uniforms)
+                self._merge_traffic(idx, new)
+            else:  # what init_traffic + _merge_traffic do, straight into the rows
+                n = len(idx)
+                _init_rows(self.traffic, idx, uniforms, self._traffic_counts, self.lane_centers,
+                           self.lane_dirs, float(self.road.lane_width), np.full(n, s0), np.full(n, d0),
+                           speeds, float(self.params.length), self._traffic_consts)
+                self.passing[idx] = False
+                self.pass_lane[idx] = 0
+                self.follow[idx] = False
         self._reset_episode_rows(idx)
         self._project()
         self.prev_lane[idx] = self.lane[idx]

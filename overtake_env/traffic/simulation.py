@@ -355,19 +355,33 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator | None
         uniforms = rng.random((E, N, 5))
     elif uniforms.shape != (E, N, 5):
         raise ValueError(f"init_traffic: uniforms must have shape {(E, N, 5)}, got {uniforms.shape}")
-    _init_kernel(uniforms, counts, np.ascontiguousarray(road.lane_centers, dtype=np.float64),
-                 np.ascontiguousarray(road.lane_directions), float(road.lane_width), ego_s, ego_d, ego_v,
-                 float(ego_length), _init_constants(cfg), f["s"], f["d"], f["lane_change_from"], f["speed"],
-                 f["direction"], f["lane"], f["target_lane"], f["vehicle_class"], f["length"], f["width"],
-                 f["desired_speed"], f["delta"], f["time_headway"], f["active"], f["spawn_end"])
-    return TrafficState(**f)
+    state = TrafficState(**f)
+    _init_rows(state, np.arange(E), uniforms, counts,
+               np.ascontiguousarray(road.lane_centers, dtype=np.float64),
+               np.ascontiguousarray(road.lane_directions), float(road.lane_width), ego_s, ego_d, ego_v,
+               float(ego_length), _init_constants(cfg))
+    return state
+
+
+def _init_rows(state: TrafficState, rows: np.ndarray, uniforms: np.ndarray, counts: np.ndarray,
+               lane_centers: np.ndarray, lane_dirs: np.ndarray, lane_width: float, ego_s: np.ndarray,
+               ego_d: np.ndarray, ego_v: np.ndarray, ego_length: float, consts: np.ndarray) -> None:
+    """Fill the rows ``rows`` of ``state`` (every field, in place) as :func:`init_traffic` does, the
+    k-th from ``uniforms[k]`` and the k-th ego values; ``counts`` are the vehicles per lane
+    (:func:`_lane_counts`), ``consts`` :func:`_init_constants`."""
+    _init_kernel(uniforms, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length,
+                 consts, rows, state.s, state.d, state.lane_change_from, state.speed, state.direction,
+                 state.lane, state.target_lane, state.vehicle_class, state.length, state.width,
+                 state.desired_speed, state.delta, state.time_headway, state.active, state.spawn_end,
+                 state.d_dot, state.cooldown, state.acceleration, state.lane_change_time)
 
 
 @njit(cache=True)
-def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length, c,
+def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length, c, rows,
                  s_out, d_out, lcf_out, v_out, dir_out, lane_out, target_out, cls_out, len_out, wid_out,
-                 v0_out, delta_out, T_out, active_out, spawn_out):
-    """Placement of :func:`init_traffic`, per environment and lane (see its docstring)."""
+                 v0_out, delta_out, T_out, active_out, spawn_out, ddot_out, cool_out, acc_out, lct_out):
+    """Placement of :func:`init_traffic`, per environment and lane (see its docstring): environment
+    e (row e of ``U`` and the ego arrays) fills row ``rows[e]`` of every output, all N columns."""
     E = U.shape[0]
     n_lanes = counts.shape[0]
     s0 = c[16]
@@ -375,6 +389,12 @@ def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, e
     hi_s = c[18] - c[19]
     T_hi = c[11]
     for e in range(E):
+        row = rows[e]
+        for j in range(s_out.shape[1]):
+            ddot_out[row, j] = 0.0
+            cool_out[row, j] = 0.0
+            acc_out[row, j] = 0.0
+            lct_out[row, j] = -1.0
         start = 0
         for k in range(n_lanes):
             n = counts[k]
@@ -396,18 +416,18 @@ def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, e
                 T[m] = Tm
                 length[m] = L
                 j = start + m
-                cls_out[e, j] = cls
-                len_out[e, j] = L
-                wid_out[e, j] = W
-                v0_out[e, j] = v0m
-                delta_out[e, j] = dm
-                T_out[e, j] = Tm
-                s_out[e, j] = s[m]
-                d_out[e, j] = lane_centers[k]
-                lcf_out[e, j] = lane_centers[k]
-                dir_out[e, j] = dl
-                lane_out[e, j] = k
-                target_out[e, j] = k
+                cls_out[row, j] = cls
+                len_out[row, j] = L
+                wid_out[row, j] = W
+                v0_out[row, j] = v0m
+                delta_out[row, j] = dm
+                T_out[row, j] = Tm
+                s_out[row, j] = s[m]
+                d_out[row, j] = lane_centers[k]
+                lcf_out[row, j] = lane_centers[k]
+                dir_out[row, j] = dl
+                lane_out[row, j] = k
+                target_out[row, j] = k
             # Front of the lane first (in its direction of travel).
             order = np.argsort(-dl * s, kind="mergesort")
             has_lead = False
@@ -440,15 +460,15 @@ def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, e
                         ok = False
                 j = start + m
                 if ok:
-                    v_out[e, j] = vm
-                    active_out[e, j] = True
-                    spawn_out[e, j] = 0
+                    v_out[row, j] = vm
+                    active_out[row, j] = True
+                    spawn_out[row, j] = 0
                     has_lead = True
                     lead_s, lead_L, lead_v = s[m], length[m], vm
                 else:
-                    v_out[e, j] = 0.0
-                    active_out[e, j] = False
-                    spawn_out[e, j] = 1
+                    v_out[row, j] = 0.0
+                    active_out[row, j] = False
+                    spawn_out[row, j] = 1
             start += n
 
 
