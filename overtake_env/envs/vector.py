@@ -33,6 +33,8 @@ from overtake_env.traffic import COLLISION_KINDS
 __all__ = ["BatchedEpisodes", "OvertakeVectorEnv", "vector_infos"]
 
 _KIND_NAMES = np.array(COLLISION_KINDS, dtype=object)
+#: (E,) object array of lists -> (E,) object array of copies of them
+_copy_lists = np.frompyfunc(list, 1, 1)
 
 
 class BatchedEpisodes:
@@ -81,7 +83,7 @@ def vector_infos(sim: OvertakeSim, terms: np.ndarray) -> dict[str, Any]:
         "lateral_accel": sim.deriv[:, 4] + x[:, 5] * x[:, 3],
         "peak_lateral_accel": sim.peak_ay.copy(),
         "peak_jerk": sim.peak_jerk.copy(),
-        "pass_durations": np.array([list(p) for p in sim.pass_durations] + [None], dtype=object)[:-1],
+        "pass_durations": _copy_lists(np.fromiter(sim.pass_durations, dtype=object, count=E)),
         "steer": sim.commands[:, 0].copy(),
         "pedal": sim.commands[:, 1].copy(),
     }
