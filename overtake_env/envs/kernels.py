@@ -354,47 +354,56 @@ def observe_kernel(x, steer_index, fs, fd, fhe, lane, ego_v, ego_psi, tr_s, tr_d
     """Fill the ``rows`` of ``out`` (E, 8 + 6 K) with the observation (see :class:`OvertakeEnv` for
     the features); the other rows are left as they are."""
     N = tr_s.shape[1]
-    chosen = np.zeros(N, dtype=np.bool_)
+    W = out.shape[1]
+    n_obs = min(8 + 6 * K, W)
+    cand_d = np.empty(N)
+    cand_j = np.empty(N, dtype=np.int64)
     for e in rows:
         u = x[e, 3]
         v = x[e, 4]
-        row = out[e]
-        row[:] = 0.0
-        row[0] = u / speed_scale
-        row[1] = x[e, 5] / 0.5
-        row[2] = math.atan2(v, max(u, 1e-9)) / max_beta
-        row[3] = (fd[e] - lane_centers[lane[e]]) / (0.5 * lane_width)
-        row[4] = fhe[e] / (0.25 * math.pi)
-        row[5] = x[e, steer_index] / max_steer
-        row[6] = lane[e] / max(n_lanes - 1, 1)
-        row[7] = fd[e] / half_width
+        for i in range(W):
+            out[e, i] = 0.0
+        out[e, 0] = u / speed_scale
+        out[e, 1] = x[e, 5] / 0.5
+        out[e, 2] = math.atan2(v, max(u, 1e-9)) / max_beta
+        out[e, 3] = (fd[e] - lane_centers[lane[e]]) / (0.5 * lane_width)
+        out[e, 4] = fhe[e] / (0.25 * math.pi)
+        out[e, 5] = x[e, steer_index] / max_steer
+        out[e, 6] = lane[e] / max(n_lanes - 1, 1)
+        out[e, 7] = fd[e] / half_width
         v_along = ego_v[e] * math.cos(ego_psi[e])
-        chosen[:] = False
-        for k in range(K):
-            best = -1
-            best_dist = np.inf
-            for j in range(N):
-                if chosen[j] or not tr_active[e, j]:
-                    continue
-                dist = abs(tr_s[e, j] - fs[e])
-                if dist <= obs_range and dist < best_dist:
-                    best_dist = dist
-                    best = j
-            if best < 0:
-                break
-            chosen[best] = True
+        # The K nearest active vehicles within obs_range, nearest first, ties in index order: a
+        # stable insertion sort of the candidates by distance (what K passes of "the nearest one
+        # not yet chosen" pick).
+        s_e = fs[e]
+        n = 0
+        for j in range(N):
+            if not tr_active[e, j]:
+                continue
+            dist = abs(tr_s[e, j] - s_e)
+            if dist <= obs_range and dist < np.inf:
+                q = n - 1
+                while q >= 0 and cand_d[q] > dist:
+                    cand_d[q + 1] = cand_d[q]
+                    cand_j[q + 1] = cand_j[q]
+                    q -= 1
+                cand_d[q + 1] = dist
+                cand_j[q + 1] = j
+                n += 1
+        for k in range(min(K, n)):
+            best = cand_j[k]
             base = 8 + 6 * k
-            row[base] = 1.0
-            row[base + 1] = (tr_s[e, best] - fs[e]) / obs_range
-            row[base + 2] = (tr_d[e, best] - fd[e]) / lat_scale
-            row[base + 3] = (tr_dir[e, best] * tr_speed[e, best] - v_along) / rel_speed_scale
-            row[base + 4] = tr_len[e, best] / 15.0
-            row[base + 5] = 1.0 if tr_dir[e, best] < 0 else 0.0
-        for i in range(row.shape[0]):
-            value = row[i]
+            out[e, base] = 1.0
+            out[e, base + 1] = (tr_s[e, best] - s_e) / obs_range
+            out[e, base + 2] = (tr_d[e, best] - fd[e]) / lat_scale
+            out[e, base + 3] = (tr_dir[e, best] * tr_speed[e, best] - v_along) / rel_speed_scale
+            out[e, base + 4] = tr_len[e, best] / 15.0
+            out[e, base + 5] = 1.0 if tr_dir[e, best] < 0 else 0.0
+        for i in range(n_obs):  # the other columns are 0
+            value = out[e, i]
             if not math.isfinite(value):
                 value = 0.0
-            row[i] = min(max(value, -1.0), 1.0)
+            out[e, i] = min(max(value, -1.0), 1.0)
 
 
 @njit(cache=True)
