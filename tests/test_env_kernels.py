@@ -69,7 +69,8 @@ def test_collision_kernel_matches_reference_ego_collision():
             z((1, N), dtype=np.bool_), z((1, N), dtype=np.int64), done, z(E, dtype=np.int64), z(E), z(E),
             z(E, dtype=np.int64), z(E, dtype=np.int64), z(E, dtype=np.int64), np.full(E, -1.0), z(E), z(E),
             np.full(E, 100.0), z(E), z(E), collision_kind, collided_with, z(E, dtype=np.bool_),
-            z(E, dtype=np.bool_), z(E, dtype=np.bool_), z(E), z((1, 8)), rp, 0.05, 4.0, 1, 0)
+            z(E, dtype=np.bool_), z(E, dtype=np.bool_), z(E), z((1, 8)), rp, 0.05, 4.0, 1, 0,
+            z(E, dtype=np.bool_))
         assert collided_with[0] == j_ref[0], trial
         assert collision_kind[0] == kind_ref[0], trial
         assert done[0] == (j_ref[0] >= 0)
