@@ -26,7 +26,7 @@ from overtake_env.envs.config import EnvConfig
 from overtake_env.envs.controllers import controller_constants, controller_kernel
 from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
 from overtake_env.traffic import kernels as traffic_kernels
-from overtake_env.traffic.simulation import _cfg_array, traffic_size
+from overtake_env.traffic.simulation import _cfg_array, _init_constants, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
@@ -129,6 +129,8 @@ class OvertakeSim:
         self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
         self.lane_dirs = np.ascontiguousarray(self.road.lane_directions)
         self.reward_params = reward_vector(config, self.road)
+        self._traffic_counts = _lane_counts(self.road, config.traffic, config.traffic_vehicles)  # per lane
+        self._traffic_consts = _init_constants(config.traffic)
         self.x = np.zeros((E, self.model.n_states))
         self.deriv = np.zeros_like(self.x)
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(E)]
@@ -139,6 +141,7 @@ class OvertakeSim:
         self.terms = np.zeros((E, len(REWARD_TERMS)))
         self._obs = np.zeros((E, self.obs_dim))
         self._all_rows = np.arange(E)
+        self._no_skip = np.zeros(E, dtype=np.bool_)
         self._alloc_episode_arrays()
 
     # ------------------------------------------------------------------ state
@@ -188,7 +191,7 @@ class OvertakeSim:
         mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         idx = np.flatnonzero(mask)
         seeds = [None] * len(idx) if seeds is None else list(seeds)
-        N = traffic_size(self.road, cfg.traffic, cfg.traffic_vehicles)
+        N = int(self._traffic_counts.sum())  # traffic_size(road, cfg.traffic, cfg.traffic_vehicles)
         speeds = np.empty(len(idx))
         uniforms = np.empty((len(idx), N, 5))
         s0 = cfg.traffic.range_behind + 50.0
@@ -212,10 +215,19 @@ class OvertakeSim:
             self.deriv[idx] = 0.0
             self.t[idx] = 0.0
             self.start_s[idx] = s0
-            new = init_traffic(self.road, cfg.traffic, None, ego_s=s0, ego_speed=speeds, n_envs=len(idx),
-                               ego_d=d0, ego_length=self.params.length, n_vehicles=cfg.traffic_vehicles,
-                               uniforms=uniforms)
-            self._merge_traffic(idx, new)
+            if self.traffic is None or len(idx) == E:
+                new = init_traffic(self.road, cfg.traffic, None, ego_s=s0, ego_speed=speeds, n_envs=len(idx),
+                                   ego_d=d0, ego_length=self.params.length, n_vehicles=cfg.traffic_vehicles,
+                                   uniforms=uniforms)
+                self._merge_traffic(idx, new)
+            else:  # what init_traffic + _merge_traffic do, straight into the rows
+                n = len(idx)
+                _init_rows(self.traffic, idx, uniforms, self._traffic_counts, self.lane_centers,
+                           self.lane_dirs, float(self.road.lane_width), np.full(n, s0), np.full(n, d0),
+                           speeds, float(self.params.length), self._traffic_consts)
+                self.passing[idx] = False
+                self.pass_lane[idx] = 0
+                self.follow[idx] = False
         self._reset_episode_rows(idx)
         self._project()
         self.prev_lane[idx] = self.lane[idx]
@@ -270,7 +282,7 @@ class OvertakeSim:
         eg = self.ego
         kern.project_kernel(self.x, self.seg, self.road.n_lanes, self.road.lane_width, self.params.length,
                          self.params.width, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
-                         eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width)
+                         eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width, self._no_skip)
 
     def set_commands(self, e: int, steer: float, pedal: float) -> None:
         """Continuous action of environment ``e`` (already finite): clipped, scaled commands."""
@@ -327,6 +339,10 @@ class OvertakeSim:
         for a, saved in zip(self._rows(), snap, strict=True):
             a[idx] = saved
 
+    #: The per-environment arrays a step changes in the environments it skips (the kernels after
+    #: the vehicle model leave those alone): put back afterwards.
+    _SKIP_RESTORE = ("x", "deriv", "commands", "target_lane", "target_speed", "_obs")
+
     def step(self, actions: np.ndarray | None, skip: np.ndarray | None = None) -> StepResult:
         """One policy step of every environment.
 
@@ -336,11 +352,12 @@ class OvertakeSim:
             e.g. those a vector env has just reset; their rows of the result are not meaningful.
         """
         skipped = None if skip is None or not np.any(skip) else np.flatnonzero(skip)
-        if skipped is not None:
-            snap = self.snapshot(skipped)
-        res = self._step(actions, skip)
-        if skipped is not None:
-            self.restore(skipped, snap)
+        if skipped is None:
+            return self._step(actions, None, self._no_skip)
+        snap = [getattr(self, name)[skipped] for name in self._SKIP_RESTORE]
+        res = self._step(actions, skip, np.ascontiguousarray(skip, dtype=np.bool_))
+        for name, saved in zip(self._SKIP_RESTORE, snap, strict=True):
+            getattr(self, name)[skipped] = saved
         return res
 
     #: Policy steps of traffic random numbers drawn at once per environment of a batch.
@@ -364,7 +381,7 @@ class OvertakeSim:
         self._upos += take
         return np.ascontiguousarray(out.swapaxes(0, 1))
 
-    def _step(self, actions: np.ndarray | None, skip: np.ndarray | None) -> StepResult:
+    def _step(self, actions: np.ndarray | None, skip: np.ndarray | None, skip_mask: np.ndarray) -> StepResult:
         cfg = self.cfg
         tr = self.traffic
         eg = self.ego
@@ -399,7 +416,7 @@ class OvertakeSim:
                 self.min_ttc, self.peak_ay, self.peak_jerk, self.collision_kind, self.collided_with,
                 self.offroad, self.lost_control, self.returned_now, self.pass_time, self.terms,
                 self.reward_params, float(self.dt_traffic), float(self.road.half_width),
-                int(self.road.lanes_forward), int(self.road.home_lane))
+                int(self.road.lanes_forward), int(self.road.home_lane), skip_mask)
             if n_returned:
                 for e in np.flatnonzero(self.returned_now):
                     if skip is None or not skip[e]:

@@ -37,13 +37,13 @@ T_OVERTAKE, T_GOBACK, T_COLLISION, T_OFFROAD, T_LOST, T_SPEED, T_ONCOMING, T_COM
  R_RECYCLE_JUMP, N_REWARD_PARAMS) = range(18)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _wrap(a):
     """Wrap to [−π, π) [rad] (the same arithmetic as the Road's)."""
     return (a + math.pi) % TWO_PI - math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _segment(s, seg):
     n = seg.shape[1]
     i = 0
@@ -53,7 +53,7 @@ def _segment(s, seg):
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def to_global_point(s, d, seg):
     """Global (X, Y, θ) of the Frenet point (s, d) [m, m, rad]; the Road's ``to_global`` for one point."""
     n = seg.shape[1]
@@ -82,7 +82,7 @@ def to_global_point(s, d, seg):
     return xa + rest * c - d * sn, ya + rest * sn + d * c, _wrap(th)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def frenet_point(X, Y, yaw, seg):
     """(s, d, ψ − θ_road) of one global pose; the Road's ``to_frenet`` for one point."""
     n = seg.shape[1]
@@ -123,7 +123,7 @@ def frenet_point(X, Y, yaw, seg):
     return best_s, best_d, _wrap(yaw - theta)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def curvature_at(s, seg):
     """κ of the reference line at s [1/m] (0 on the straight extensions)."""
     i = _segment(s, seg)
@@ -133,7 +133,7 @@ def curvature_at(s, seg):
     return seg[2, i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def lane_of(d, n_lanes, lane_width):
     """Lane index of lateral offset d [m] (lanes numbered from the right, clipped)."""
     k = math.floor(d / lane_width + 0.5 * n_lanes)
@@ -142,13 +142,16 @@ def lane_of(d, n_lanes, lane_width):
 
 @njit(cache=True)
 def project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width,
-                   fs, fd, fhe, lane, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W):
+                   fs, fd, fhe, lane, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, skip):
     """Project every ego onto the road and fill the ego arrays the traffic step reads.
 
     Writes the Frenet pose (``fs``, ``fd``, ``fhe``), the lane, and the traffic's view of the ego:
-    s, d, speed, the direction of its velocity relative to the road (ψ − θ + β), length, width.
+    s, d, speed, the direction of its velocity relative to the road (ψ − θ + β), length, width;
+    not in the environments where ``skip`` (E,) is True.
     """
     for e in range(x.shape[0]):
+        if skip[e]:
+            continue
         u = x[e, 3]
         v = x[e, 4]
         s, d, he = frenet_point(x[e, 0], x[e, 1], x[e, 2], seg)
@@ -164,7 +167,7 @@ def project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width,
         ego_W[e] = ego_width
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _overlap(s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2):
     """Separating-axis test of two oriented rectangles in the (s, d) plane (touching: separate)."""
     ds = s2 - s1
@@ -194,19 +197,22 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
                     done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                     excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                     collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                    terms, rp, dt, half_width, lanes_forward, home_lane):
+                    terms, rp, dt, half_width, lanes_forward, home_lane, skip):
     """Everything evaluated once per traffic interval ``dt`` [s], for every environment.
 
     Collisions (oriented rectangles; kind rear-end, head-on or side), road departure, loss of
     control, the per-second reward terms, time-to-collision and the overtake and go-back events of
     ``overtaking-task.md``; termination latches in ``done``. ``terms`` (E, 8) accumulates the reward
     terms of the policy step; ``returned_now`` / ``pass_time`` flag a return home and its duration.
-    Returns the number of environments that returned home in this interval.
+    Returns the number of environments that returned home in this interval. The environments
+    where ``skip`` (E,) is True are left as they are.
     """
     E = x.shape[0]
     N = tr_s.shape[1]
     n_returned = 0
     for e in range(E):
+        if skip[e]:
+            continue
         live = not done[e]
         t[e] += dt
         u = x[e, 3]
@@ -348,47 +354,56 @@ def observe_kernel(x, steer_index, fs, fd, fhe, lane, ego_v, ego_psi, tr_s, tr_d
     """Fill the ``rows`` of ``out`` (E, 8 + 6 K) with the observation (see :class:`OvertakeEnv` for
     the features); the other rows are left as they are."""
     N = tr_s.shape[1]
-    chosen = np.zeros(N, dtype=np.bool_)
+    W = out.shape[1]
+    n_obs = min(8 + 6 * K, W)
+    cand_d = np.empty(N)
+    cand_j = np.empty(N, dtype=np.int64)
     for e in rows:
         u = x[e, 3]
         v = x[e, 4]
-        row = out[e]
-        row[:] = 0.0
-        row[0] = u / speed_scale
-        row[1] = x[e, 5] / 0.5
-        row[2] = math.atan2(v, max(u, 1e-9)) / max_beta
-        row[3] = (fd[e] - lane_centers[lane[e]]) / (0.5 * lane_width)
-        row[4] = fhe[e] / (0.25 * math.pi)
-        row[5] = x[e, steer_index] / max_steer
-        row[6] = lane[e] / max(n_lanes - 1, 1)
-        row[7] = fd[e] / half_width
+        for i in range(W):
+            out[e, i] = 0.0
+        out[e, 0] = u / speed_scale
+        out[e, 1] = x[e, 5] / 0.5
+        out[e, 2] = math.atan2(v, max(u, 1e-9)) / max_beta
+        out[e, 3] = (fd[e] - lane_centers[lane[e]]) / (0.5 * lane_width)
+        out[e, 4] = fhe[e] / (0.25 * math.pi)
+        out[e, 5] = x[e, steer_index] / max_steer
+        out[e, 6] = lane[e] / max(n_lanes - 1, 1)
+        out[e, 7] = fd[e] / half_width
         v_along = ego_v[e] * math.cos(ego_psi[e])
-        chosen[:] = False
-        for k in range(K):
-            best = -1
-            best_dist = np.inf
-            for j in range(N):
-                if chosen[j] or not tr_active[e, j]:
-                    continue
-                dist = abs(tr_s[e, j] - fs[e])
-                if dist <= obs_range and dist < best_dist:
-                    best_dist = dist
-                    best = j
-            if best < 0:
-                break
-            chosen[best] = True
+        # The K nearest active vehicles within obs_range, nearest first, ties in index order: a
+        # stable insertion sort of the candidates by distance (what K passes of "the nearest one
+        # not yet chosen" pick).
+        s_e = fs[e]
+        n = 0
+        for j in range(N):
+            if not tr_active[e, j]:
+                continue
+            dist = abs(tr_s[e, j] - s_e)
+            if dist <= obs_range and dist < np.inf:
+                q = n - 1
+                while q >= 0 and cand_d[q] > dist:
+                    cand_d[q + 1] = cand_d[q]
+                    cand_j[q + 1] = cand_j[q]
+                    q -= 1
+                cand_d[q + 1] = dist
+                cand_j[q + 1] = j
+                n += 1
+        for k in range(min(K, n)):
+            best = cand_j[k]
             base = 8 + 6 * k
-            row[base] = 1.0
-            row[base + 1] = (tr_s[e, best] - fs[e]) / obs_range
-            row[base + 2] = (tr_d[e, best] - fd[e]) / lat_scale
-            row[base + 3] = (tr_dir[e, best] * tr_speed[e, best] - v_along) / rel_speed_scale
-            row[base + 4] = tr_len[e, best] / 15.0
-            row[base + 5] = 1.0 if tr_dir[e, best] < 0 else 0.0
-        for i in range(row.shape[0]):
-            value = row[i]
+            out[e, base] = 1.0
+            out[e, base + 1] = (tr_s[e, best] - s_e) / obs_range
+            out[e, base + 2] = (tr_d[e, best] - fd[e]) / lat_scale
+            out[e, base + 3] = (tr_dir[e, best] * tr_speed[e, best] - v_along) / rel_speed_scale
+            out[e, base + 4] = tr_len[e, best] / 15.0
+            out[e, base + 5] = 1.0 if tr_dir[e, best] < 0 else 0.0
+        for i in range(n_obs):  # the other columns are 0
+            value = out[e, i]
             if not math.isfinite(value):
                 value = 0.0
-            row[i] = min(max(value, -1.0), 1.0)
+            out[e, i] = min(max(value, -1.0), 1.0)
 
 
 @njit(cache=True)
@@ -401,25 +416,26 @@ def interval_kernel(x, deriv, seg, n_lanes, lane_width, ego_length, ego_width, f
                     done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                     excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                     collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                    terms, rp, dt, half_width, lanes_forward, home_lane):
+                    terms, rp, dt, half_width, lanes_forward, home_lane, skip):
     """One traffic interval after the vehicle-model steps: :func:`project_kernel`, the traffic's
     IDM/MOBIL step (:func:`overtake_env.traffic.kernels.step_kernel`) and :func:`evaluate_kernel`
-    in a single compiled call. Returns the number of environments that returned home."""
+    in a single compiled call, none of which touches the environments where ``skip`` (E,) is True.
+    Returns the number of environments that returned home."""
     project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width, fs, fd, fhe, lane,
-                   ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W)
+                   ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, skip)
     old_s[:] = tr_s
     old_active[:] = tr_active
     traffic_step_kernel(tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_target, tr_lc_time, tr_lc_from,
                         tr_ddot, tr_cooldown, tr_class, tr_len, tr_wid, tr_v0, tr_delta, tr_T, tr_acc,
                         tr_active, tr_spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
-                        lane_centers, lane_dirs, lane_width, traffic_cfg, uniforms, dt)
+                        lane_centers, lane_dirs, lane_width, traffic_cfg, uniforms, dt, skip)
     return evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
                            tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_len, tr_wid, tr_ddot, tr_active,
                            old_s, old_active, follow, passing, pass_lane,
                            done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                            excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                            collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                           terms, rp, dt, half_width, lanes_forward, home_lane)
+                           terms, rp, dt, half_width, lanes_forward, home_lane, skip)
 
 
 #: Lanes described by the lane features, in order: the ego's lane, the one to its left, to its right.

@@ -56,7 +56,27 @@ N_SPAWN_UNIFORMS = 7
 EGO_DELTA = 4.0  #: δ of the IDM stand-in used to judge how hard the ego would have to brake
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
+def idm_free_acceleration(v: float, v0: float, delta: float, cfg: np.ndarray) -> float:
+    """The free-road part of :func:`idm_acceleration`, a_max [1 − (v / v0)^δ] (not clipped)."""
+    return cfg[K_MAX_ACCELERATION] * (1.0 - (max(v, 0.0) / v0) ** delta)
+
+
+@numba.njit(cache=True, inline='always')
+def idm_from_free(a_free: float, v: float, T: float, gap: float, v_lead: float, has_lead: bool,
+                  cfg: np.ndarray) -> float:
+    """:func:`idm_acceleration` given its free-road part ``a_free`` (:func:`idm_free_acceleration`)."""
+    a = a_free
+    if has_lead:
+        a_max = cfg[K_MAX_ACCELERATION]
+        b = cfg[K_COMFORTABLE_DECELERATION]
+        s_star = cfg[K_MIN_GAP] + max(0.0, v * T + v * (v - v_lead) / (2.0 * math.sqrt(a_max * b)))
+        a -= a_max * (s_star / max(gap, 1e-3)) ** 2
+    lim = cfg[K_ACCELERATION_LIMIT]
+    return min(max(a, -lim), lim)
+
+
+@numba.njit(cache=True, inline='always')
 def idm_acceleration(v: float, v0: float, delta: float, T: float, gap: float, v_lead: float,
                      has_lead: bool, cfg: np.ndarray) -> float:
     """IDM: a = a_max [1 − (v / v0)^δ − (s* / s)²], s* = s0 + max(0, v T + v Δv / (2 sqrt(a_max b))).
@@ -67,29 +87,23 @@ def idm_acceleration(v: float, v0: float, delta: float, T: float, gap: float, v_
         toward us); Δv = v − v_lead.
     :return: acceleration [m/s²], clipped to ±``acceleration_limit``.
     """
-    a_max = cfg[K_MAX_ACCELERATION]
-    a = a_max * (1.0 - (max(v, 0.0) / v0) ** delta)
-    if has_lead:
-        b = cfg[K_COMFORTABLE_DECELERATION]
-        s_star = cfg[K_MIN_GAP] + max(0.0, v * T + v * (v - v_lead) / (2.0 * math.sqrt(a_max * b)))
-        a -= a_max * (s_star / max(gap, 1e-3)) ** 2
-    lim = cfg[K_ACCELERATION_LIMIT]
-    return min(max(a, -lim), lim)
+    return idm_from_free(idm_free_acceleration(v, v0, delta, cfg), v, T, gap, v_lead, has_lead, cfg)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _pair_acc(j: int, lead: int, ps: np.ndarray, pv: np.ndarray, pdir: np.ndarray,
-              plen: np.ndarray, pv0: np.ndarray, pdelta: np.ndarray, pT: np.ndarray,
-              cfg: np.ndarray) -> float:
-    """IDM acceleration of participant j behind participant ``lead`` (−1: free road)."""
+              plen: np.ndarray, pfree: np.ndarray, pT: np.ndarray, cfg: np.ndarray) -> float:
+    """IDM acceleration of participant j behind participant ``lead`` (−1: free road); ``pfree``
+    holds the participants' free-road terms (:func:`idm_free_acceleration`: one power each per
+    step, however many pairs a participant is judged in)."""
     if lead < 0:
-        return idm_acceleration(pv[j], pv0[j], pdelta[j], pT[j], 1e9, 0.0, False, cfg)
+        return idm_from_free(pfree[j], pv[j], pT[j], 1e9, 0.0, False, cfg)
     gap = abs(ps[lead] - ps[j]) - 0.5 * (plen[j] + plen[lead])
     v_lead = pdir[j] * pdir[lead] * pv[lead]
-    return idm_acceleration(pv[j], pv0[j], pdelta[j], pT[j], gap, v_lead, True, cfg)
+    return idm_from_free(pfree[j], pv[j], pT[j], gap, v_lead, True, cfg)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
     """Sort ``keys[:n]`` ascending in place, carrying ``idx`` along; stable (the order of a stable
     argsort), and fast on the short lists of one lane."""
@@ -105,7 +119,7 @@ def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
         idx[q + 1] = j
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _insertion_sort_row(keys: np.ndarray, idx: np.ndarray, k: int, n: int) -> None:
     """:func:`_insertion_sort` of row k of 2-D ``keys`` / ``idx`` (no array views: each costs
     atomic reference counting in the compiled code)."""
@@ -121,19 +135,19 @@ def _insertion_sort_row(keys: np.ndarray, idx: np.ndarray, k: int, n: int) -> No
         idx[k, q + 1] = j
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _quintic(tau: float) -> float:
     """Minimum-jerk profile 10τ³ − 15τ⁴ + 6τ⁵ from 0 to 1."""
     return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _quintic_rate(tau: float) -> float:
     """d/dτ of :func:`_quintic`: 30τ² − 60τ³ + 30τ⁴."""
     return 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _ego_lanes_overlap(ego_d: float, ego_psi: float, ego_L: float, ego_W: float, k: int,
                        lane_c: np.ndarray, lane_w: float, cfg: np.ndarray) -> bool:
     """Does the ego reach into lane k by more than ``ego_lane_overlap``?"""
@@ -145,8 +159,9 @@ def _ego_lanes_overlap(ego_d: float, ego_psi: float, ego_L: float, ego_W: float,
 def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
                 vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
                 active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
-                lane_c, lane_dir, lane_w, cfg, uniforms, dt):  # pragma: no cover - compiled
-    """Advance E environments by dt [s], in place. Arrays are (E, N); ego arrays (E,).
+                lane_c, lane_dir, lane_w, cfg, uniforms, dt, skip):  # pragma: no cover - compiled
+    """Advance E environments by dt [s], in place. Arrays are (E, N); ego arrays (E,); the
+    environments where ``skip`` (E,) is True are left as they are.
 
     Order within a step: lane occupancy and sorting, IDM accelerations (the minimum over the lanes
     a vehicle occupies; a lane-changing vehicle occupies its source and target lanes), MOBIL
@@ -168,6 +183,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
     pv0 = np.empty(NP)
     pdelta = np.empty(NP)
     pT = np.empty(NP)
+    pfree = np.empty(NP)
     acc = np.empty(N)
     commit_lane = np.empty(N, dtype=np.int64)
     commit_idx = np.empty(N, dtype=np.int64)
@@ -183,6 +199,8 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
     sight = cfg[K_OVERTAKE_SIGHT_DISTANCE]
     s0 = cfg[K_MIN_GAP]
     for e in range(E):
+        if skip[e]:
+            continue
         # ---------------------------------------------------------------- participants
         for i in range(N):
             ps[i] = s[e, i]
@@ -199,6 +217,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
         pv0[ego] = max(pv[ego], 1.0)
         pdelta[ego] = EGO_DELTA
         pT[ego] = cfg[K_T_LO]
+        pfree[ego] = idm_free_acceleration(pv[ego], pv0[ego], pdelta[ego], cfg)
         # ---------------------------------------------------------------- occupancy, sorted by s
         for k in range(n_lanes):
             cnt[k] = 0
@@ -232,6 +251,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             if not active[e, i]:
                 acc[i] = 0.0
                 continue
+            pfree[i] = idm_free_acceleration(pv[i], pv0[i], pdelta[i], cfg)  # for every pair below
             a_i = 1e9
             for rep in range(2):
                 k = lane[e, i] if rep == 0 else target_lane[e, i]
@@ -239,7 +259,7 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                     break
                 q = pos[k, i] + pdir[i]
                 lead = members[k, q] if 0 <= q < cnt[k] else -1
-                a_i = min(a_i, _pair_acc(i, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg))
+                a_i = min(a_i, _pair_acc(i, lead, ps, pv, pdir, plen, pfree, pT, cfg))
             acc[i] = a_i
         # ---------------------------------------------------------------- MOBIL
         n_commit = 0
@@ -254,8 +274,8 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             old_foll = members[k0, q] if 0 <= q < cnt[k0] else -1
             gain_old = 0.0
             if old_foll >= 0 and old_foll != ego and pdir[old_foll] == di:
-                gain_old = (_pair_acc(old_foll, old_lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
-                            - _pair_acc(old_foll, i, ps, pv, pdir, plen, pv0, pdelta, pT, cfg))
+                gain_old = (_pair_acc(old_foll, old_lead, ps, pv, pdir, plen, pfree, pT, cfg)
+                            - _pair_acc(old_foll, i, ps, pv, pdir, plen, pfree, pT, cfg))
             a_c = acc[i]
             best_k = -1
             best_margin = 0.0
@@ -293,16 +313,16 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                         q += di
                     if blocked:
                         continue
-                a_new = _pair_acc(i, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                a_new = _pair_acc(i, lead, ps, pv, pdir, plen, pfree, pT, cfg)
                 if a_new < -b_safe:
                     continue
                 gain_new = 0.0
                 if foll >= 0 and pdir[foll] == di:
-                    a_n_new = _pair_acc(foll, i, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                    a_n_new = _pair_acc(foll, i, ps, pv, pdir, plen, pfree, pT, cfg)
                     if a_n_new < -b_safe:
                         continue
                     if foll != ego:
-                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pv0, pdelta, pT, cfg)
+                        gain_new = a_n_new - _pair_acc(foll, lead, ps, pv, pdir, plen, pfree, pT, cfg)
                 incentive = a_new - a_c + p_pol * (gain_new + gain_old)
                 to_right = step == -di
                 threshold = th - bias if to_right else th + bias
@@ -368,6 +388,9 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
                 active[e, i] = False
                 spawn_end[e, i] = -1
         n_try = 0
+        es = ego_s[e]
+        ev = pv[ego]
+        eL = ego_L[e]
         first = min(int(uniforms[e, 0, N_SPAWN_UNIFORMS - 1] * N), N - 1)
         for m in range(N):
             if n_try >= uniforms.shape[1]:
@@ -375,14 +398,116 @@ def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, 
             i = (first + m) % N  # random start: no pending vehicle waits for ever
             if active[e, i] or spawn_end[e, i] == 0:
                 continue
-            try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot,
-                      cooldown, vehicle_class, length, width, desired_speed, delta, time_headway,
-                      acceleration, active, spawn_end, ego_s[e], ego_d[e], pv[ego], ego_psi[e],
-                      ego_L[e], ego_W[e], lane_c, lane_dir, lane_w, cfg, uniforms, n_try, occ_s, occ_j)
+            # Place the inactive vehicle (e, i) near the end spawn_end of the range, if admissible
+            # (written out here rather than called: a call passing ~30 arrays costs more, in
+            # reference counting, than the placement itself). Draws its class, v0, δ, T, a first
+            # lane (among the lanes of its direction) and a position in the spawn zone
+            # [r_end − margin − jitter, r_end − margin] from uniforms[e, n_try]. In each lane of its
+            # direction, starting with the drawn one, it tries the drawn position, then the middle of
+            # the widest free stretch of the zone; the first admissible one (see _spawn_speed) is
+            # taken. Otherwise the vehicle stays inactive and is retried at a later step.
+            di = direction[e, i]
+            n_same = 0
+            for k in range(n_lanes):
+                if lane_dir[k] == di:
+                    n_same += 1
+            if n_same > 0:
+                oncoming = di < 0
+                truck = uniforms[e, n_try, 1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming
+                                                 else cfg[K_TRUCK_FRACTION])
+                if truck:
+                    L = cfg[K_TRUCK_LENGTH]
+                    W = cfg[K_TRUCK_WIDTH]
+                    lo, hi = cfg[K_TRUCK_V0_LO], cfg[K_TRUCK_V0_HI]
+                else:
+                    L = cfg[K_CAR_LENGTH]
+                    W = cfg[K_CAR_WIDTH]
+                    if oncoming:
+                        lo, hi = cfg[K_ONCOMING_CAR_V0_LO], cfg[K_ONCOMING_CAR_V0_HI]
+                    else:
+                        lo, hi = cfg[K_CAR_V0_LO], cfg[K_CAR_V0_HI]
+                v0 = lo + (hi - lo) * uniforms[e, n_try, 2]
+                dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * uniforms[e, n_try, 3]
+                T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * uniforms[e, n_try, 4]
+                end = spawn_end[e, i]
+                r_end = cfg[K_RANGE_AHEAD] if end > 0 else cfg[K_RANGE_BEHIND]
+                z_far = es + end * (r_end - cfg[K_SPAWN_MARGIN])
+                z_near = es + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER])
+                z_lo = min(z_far, z_near)
+                z_hi = max(z_far, z_near)
+                s_jit = es + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * uniforms[e, n_try, 5])
+                first_lane = min(int(uniforms[e, n_try, 0] * n_same), n_same - 1)
+                placed = False
+                for attempt in range(n_same):
+                    pick = (first_lane + attempt) % n_same
+                    k = -1
+                    for kk in range(n_lanes):
+                        if lane_dir[kk] == di:
+                            if pick == 0:
+                                k = kk
+                                break
+                            pick -= 1
+                    ego_here = _ego_lanes_overlap(ego_d[e], ego_psi[e], eL, ego_W[e], k, lane_c, lane_w, cfg)
+                    n = _lane_occupants(e, i, k, s, lane, target_lane, length, active, es, eL,
+                                        ego_here, occ_s, occ_j)
+                    # Middle of the widest free stretch of the zone (bumper to bumper).
+                    best_x = s_jit
+                    best_gap = -1e18
+                    for m2 in range(n + 1):
+                        a = -1e18
+                        if m2 > 0:
+                            jm = occ_j[m2 - 1]
+                            a = occ_s[m2 - 1] + 0.5 * (eL if jm == -2 else length[e, jm])
+                        b = 1e18
+                        if m2 < n:
+                            jm = occ_j[m2]
+                            b = occ_s[m2] - 0.5 * (eL if jm == -2 else length[e, jm])
+                        lo_x = max(a, z_lo)
+                        hi_x = min(b, z_hi)
+                        if hi_x < lo_x:
+                            continue
+                        if b >= 1e17:
+                            x = hi_x  # open toward +s: as far from the occupant below as the zone allows
+                        elif a <= -1e17:
+                            x = lo_x
+                        else:
+                            x = min(max(0.5 * (a + b), lo_x), hi_x)
+                        g = min(x - a, b - x)
+                        if g > best_gap:
+                            best_gap = g
+                            best_x = x
+                    for cand in range(2):
+                        s_c = s_jit if cand == 0 else best_x
+                        v_c = _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction,
+                                           length, desired_speed, delta, time_headway, es, ev, eL, cfg)
+                        if v_c < 0.0:
+                            continue
+                        s[e, i] = s_c
+                        d[e, i] = lane_c[k]
+                        v[e, i] = v_c
+                        lane[e, i] = k
+                        target_lane[e, i] = k
+                        lc_time[e, i] = -1.0
+                        lc_from[e, i] = lane_c[k]
+                        d_dot[e, i] = 0.0
+                        cooldown[e, i] = 0.0
+                        vehicle_class[e, i] = 1 if truck else 0
+                        length[e, i] = L
+                        width[e, i] = W
+                        desired_speed[e, i] = v0
+                        delta[e, i] = dlt
+                        time_headway[e, i] = T
+                        acceleration[e, i] = 0.0
+                        active[e, i] = True
+                        spawn_end[e, i] = 0
+                        placed = True
+                        break
+                    if placed:
+                        break
             n_try += 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L, ego_here,
                     occ_s, occ_j):  # pragma: no cover - compiled
     """Fill occ_s / occ_j with the occupants of lane k (ego as −2), sorted by s; return count."""
@@ -404,7 +529,7 @@ def _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L,
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline='always')
 def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, length,
                  desired_speed, delta, time_headway, ego_s, ego_v, ego_L, cfg
                  ):  # pragma: no cover - compiled
@@ -471,119 +596,3 @@ def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, le
         if idm_acceleration(vf, v0f, dlf, Tf, gap, v_c, True, cfg) < -max_brake:
             return -1.0
     return v_c
-
-
-@numba.njit(cache=True)
-def try_spawn(e, i, s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
-              vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
-              active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, lane_c, lane_dir,
-              lane_w, cfg, uniforms, n_try, occ_s, occ_j):  # pragma: no cover - compiled
-    """Place the inactive vehicle (e, i) near the end ``spawn_end`` of the range, if admissible.
-
-    Draws its class, v0, δ, T, a first lane (among the lanes of its direction) and a position in the
-    spawn zone [r_end − margin − jitter, r_end − margin] from ``uniforms[e, n_try]``. In each lane of
-    its direction, starting with the drawn one, it tries the drawn position, then the middle of the
-    widest free stretch of the zone; the first admissible one (see :func:`_spawn_speed`) is taken.
-    Otherwise the vehicle stays inactive and is retried at a later step.
-
-    ``occ_s`` and ``occ_j`` are scratch arrays of N + 1 elements.
-
-    :return: whether the vehicle was placed.
-    """
-    n_lanes = lane_c.shape[0]
-    di = direction[e, i]
-    n_same = 0
-    for k in range(n_lanes):
-        if lane_dir[k] == di:
-            n_same += 1
-    if n_same == 0:
-        return False
-    oncoming = di < 0
-    truck = uniforms[e, n_try, 1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming else cfg[K_TRUCK_FRACTION])
-    if truck:
-        L = cfg[K_TRUCK_LENGTH]
-        W = cfg[K_TRUCK_WIDTH]
-        lo, hi = cfg[K_TRUCK_V0_LO], cfg[K_TRUCK_V0_HI]
-    else:
-        L = cfg[K_CAR_LENGTH]
-        W = cfg[K_CAR_WIDTH]
-        if oncoming:
-            lo, hi = cfg[K_ONCOMING_CAR_V0_LO], cfg[K_ONCOMING_CAR_V0_HI]
-        else:
-            lo, hi = cfg[K_CAR_V0_LO], cfg[K_CAR_V0_HI]
-    v0 = lo + (hi - lo) * uniforms[e, n_try, 2]
-    dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * uniforms[e, n_try, 3]
-    T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * uniforms[e, n_try, 4]
-    end = spawn_end[e, i]
-    r_end = cfg[K_RANGE_AHEAD] if end > 0 else cfg[K_RANGE_BEHIND]
-    z_far = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN])
-    z_near = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER])
-    z_lo = min(z_far, z_near)
-    z_hi = max(z_far, z_near)
-    s_jit = ego_s + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * uniforms[e, n_try, 5])
-    first = min(int(uniforms[e, n_try, 0] * n_same), n_same - 1)
-    for attempt in range(n_same):
-        pick = (first + attempt) % n_same
-        k = -1
-        for kk in range(n_lanes):
-            if lane_dir[kk] == di:
-                if pick == 0:
-                    k = kk
-                    break
-                pick -= 1
-        ego_here = _ego_lanes_overlap(ego_d, ego_psi, ego_L, ego_W, k, lane_c, lane_w, cfg)
-        n = _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L,
-                            ego_here, occ_s, occ_j)
-        # Middle of the widest free stretch of the zone (bumper to bumper).
-        best_x = s_jit
-        best_gap = -1e18
-        for m in range(n + 1):
-            a = -1e18
-            if m > 0:
-                jm = occ_j[m - 1]
-                a = occ_s[m - 1] + 0.5 * (ego_L if jm == -2 else length[e, jm])
-            b = 1e18
-            if m < n:
-                jm = occ_j[m]
-                b = occ_s[m] - 0.5 * (ego_L if jm == -2 else length[e, jm])
-            lo_x = max(a, z_lo)
-            hi_x = min(b, z_hi)
-            if hi_x < lo_x:
-                continue
-            if b >= 1e17:
-                x = hi_x  # open toward +s: as far from the occupant below as the zone allows
-            elif a <= -1e17:
-                x = lo_x
-            else:
-                x = min(max(0.5 * (a + b), lo_x), hi_x)
-            g = min(x - a, b - x)
-            if g > best_gap:
-                best_gap = g
-                best_x = x
-        for cand in range(2):
-            s_c = s_jit if cand == 0 else best_x
-            v_c = _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction,
-                               length, desired_speed, delta, time_headway, ego_s, ego_v, ego_L,
-                               cfg)
-            if v_c < 0.0:
-                continue
-            s[e, i] = s_c
-            d[e, i] = lane_c[k]
-            v[e, i] = v_c
-            lane[e, i] = k
-            target_lane[e, i] = k
-            lc_time[e, i] = -1.0
-            lc_from[e, i] = lane_c[k]
-            d_dot[e, i] = 0.0
-            cooldown[e, i] = 0.0
-            vehicle_class[e, i] = 1 if truck else 0
-            length[e, i] = L
-            width[e, i] = W
-            desired_speed[e, i] = v0
-            delta[e, i] = dlt
-            time_headway[e, i] = T
-            acceleration[e, i] = 0.0
-            active[e, i] = True
-            spawn_end[e, i] = 0
-            return True
-    return False

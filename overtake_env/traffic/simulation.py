@@ -159,7 +159,7 @@ def _cfg_array(cfg: TrafficConfig) -> np.ndarray:
     return cfg.to_array()
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def equilibrium_gap_scalar(v, v0, delta, T, s0):
     """IDM equilibrium gap for Δv = 0: s_e(v) = (s0 + v T) / sqrt(1 − (v / v0)^δ) [m] (bumper to
     bumper; infinite for v ≥ v0)."""
@@ -169,17 +169,79 @@ def equilibrium_gap_scalar(v, v0, delta, T, s0):
     return np.inf
 
 
+#: Slack of the certain-outcome tests of :func:`equilibrium_speed_scalar` (≈ 90 units in the last
+#: place: more than the rounding error of :func:`equilibrium_gap_scalar` for δ ≤ 10).
+_SLACK = 1e-14
+
+
+@njit(cache=True, inline='always')
+def _surely_below(v, gap, v0, delta, T, s0):
+    """Is the computed :func:`equilibrium_gap_scalar` of every speed ≤ v certainly ≤ ``gap``?
+
+    The true s_e increases with v, and its computed value differs from it by less than the slack
+    (for δ ≤ 10 the power's relative error is below 12 units in the last place, so 1 − (v/v0)^δ is
+    off by less than 1e-14 absolute, the rest by a few units relative)."""
+    f = 1.0 - (v / v0) ** delta
+    return f > _SLACK and (s0 + v * T) * (1.0 + _SLACK) < gap * math.sqrt(f - _SLACK)
+
+
+@njit(cache=True, inline='always')
+def _surely_above(v, gap, v0, delta, T, s0):
+    """Is the computed :func:`equilibrium_gap_scalar` of every speed ≥ v certainly > ``gap``?"""
+    f = 1.0 - (v / v0) ** delta
+    return (s0 + v * T) * (1.0 - _SLACK) > gap * math.sqrt(max(f, 0.0) + _SLACK)
+
+
 @njit(cache=True)
 def equilibrium_speed_scalar(gap, v0, delta, T, s0):
     """Inverse of :func:`equilibrium_gap_scalar`: the speed v_e [m/s] at which ``gap`` [m] is the
-    IDM equilibrium gap (0 for gap ≤ s0), by bisection to 1e-9 relative."""
+    IDM equilibrium gap (0 for gap ≤ s0), by bisection to 1e-9 relative.
+
+    The result is that of 60 plain halvings of [0, v0] (keep the lower half where the computed
+    s_e(mid) ≤ gap), bit for bit, with far fewer evaluations of s_e: Newton's method on
+    gap² (1 − (v/v0)^δ) − (s0 + v T)² (concave and decreasing, so from v0 it approaches the root
+    from above) finds a bracket [a, b] a few hundred ulps wide around the root, outside which the
+    outcome of a halving is certain (:func:`_surely_below`, :func:`_surely_above`); only the mids
+    inside it are evaluated, and the halvings stop once they no longer change the interval (the
+    rest would repeat the same step). Without a certain bracket every mid is evaluated.
+    """
+    a = -1.0  # mids ≤ a: s_e(mid) ≤ gap for certain; mids ≥ b: s_e(mid) > gap for certain
+    b = np.inf
+    if gap > s0 and v0 > 0.0 and 1.0 <= delta <= 10.0 and T >= 0.0 and gap < 1e150:
+        g2 = gap * gap
+        r = v0
+        for _ in range(40):
+            p = (r / v0) ** delta
+            n = s0 + r * T
+            step = (g2 * (1.0 - p) - n * n) / (-g2 * delta * p / r - 2.0 * T * n)
+            r -= step
+            if not (abs(step) > 1e-9 * r):  # quadratic convergence: r is now exact to ~1e-18
+                break
+        for w in (4e-14, 1e-12):
+            a_c = r * (1.0 - w)
+            b_c = r * (1.0 + w)
+            if (a_c > 0.0 and b_c < v0 and _surely_below(a_c, gap, v0, delta, T, s0)
+                    and _surely_above(b_c, gap, v0, delta, T, s0)):
+                a = a_c
+                b = b_c
+                break
     lo = 0.0
     hi = v0
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if equilibrium_gap_scalar(mid, v0, delta, T, s0) <= gap:
+        if mid <= a:
+            below = True
+        elif mid >= b:
+            below = False
+        else:
+            below = equilibrium_gap_scalar(mid, v0, delta, T, s0) <= gap
+        if below:
+            if lo == mid:
+                break  # (lo, hi) unchanged: every further halving is this one again
             lo = mid
         else:
+            if hi == mid:
+                break
             hi = mid
     return lo
 
@@ -293,19 +355,33 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator | None
         uniforms = rng.random((E, N, 5))
     elif uniforms.shape != (E, N, 5):
         raise ValueError(f"init_traffic: uniforms must have shape {(E, N, 5)}, got {uniforms.shape}")
-    _init_kernel(uniforms, counts, np.ascontiguousarray(road.lane_centers, dtype=np.float64),
-                 np.ascontiguousarray(road.lane_directions), float(road.lane_width), ego_s, ego_d, ego_v,
-                 float(ego_length), _init_constants(cfg), f["s"], f["d"], f["lane_change_from"], f["speed"],
-                 f["direction"], f["lane"], f["target_lane"], f["vehicle_class"], f["length"], f["width"],
-                 f["desired_speed"], f["delta"], f["time_headway"], f["active"], f["spawn_end"])
-    return TrafficState(**f)
+    state = TrafficState(**f)
+    _init_rows(state, np.arange(E), uniforms, counts,
+               np.ascontiguousarray(road.lane_centers, dtype=np.float64),
+               np.ascontiguousarray(road.lane_directions), float(road.lane_width), ego_s, ego_d, ego_v,
+               float(ego_length), _init_constants(cfg))
+    return state
+
+
+def _init_rows(state: TrafficState, rows: np.ndarray, uniforms: np.ndarray, counts: np.ndarray,
+               lane_centers: np.ndarray, lane_dirs: np.ndarray, lane_width: float, ego_s: np.ndarray,
+               ego_d: np.ndarray, ego_v: np.ndarray, ego_length: float, consts: np.ndarray) -> None:
+    """Fill the rows ``rows`` of ``state`` (every field, in place) as :func:`init_traffic` does, the
+    k-th from ``uniforms[k]`` and the k-th ego values; ``counts`` are the vehicles per lane
+    (:func:`_lane_counts`), ``consts`` :func:`_init_constants`."""
+    _init_kernel(uniforms, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length,
+                 consts, rows, state.s, state.d, state.lane_change_from, state.speed, state.direction,
+                 state.lane, state.target_lane, state.vehicle_class, state.length, state.width,
+                 state.desired_speed, state.delta, state.time_headway, state.active, state.spawn_end,
+                 state.d_dot, state.cooldown, state.acceleration, state.lane_change_time)
 
 
 @njit(cache=True)
-def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length, c,
+def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length, c, rows,
                  s_out, d_out, lcf_out, v_out, dir_out, lane_out, target_out, cls_out, len_out, wid_out,
-                 v0_out, delta_out, T_out, active_out, spawn_out):
-    """Placement of :func:`init_traffic`, per environment and lane (see its docstring)."""
+                 v0_out, delta_out, T_out, active_out, spawn_out, ddot_out, cool_out, acc_out, lct_out):
+    """Placement of :func:`init_traffic`, per environment and lane (see its docstring): environment
+    e (row e of ``U`` and the ego arrays) fills row ``rows[e]`` of every output, all N columns."""
     E = U.shape[0]
     n_lanes = counts.shape[0]
     s0 = c[16]
@@ -313,6 +389,12 @@ def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, e
     hi_s = c[18] - c[19]
     T_hi = c[11]
     for e in range(E):
+        row = rows[e]
+        for j in range(s_out.shape[1]):
+            ddot_out[row, j] = 0.0
+            cool_out[row, j] = 0.0
+            acc_out[row, j] = 0.0
+            lct_out[row, j] = -1.0
         start = 0
         for k in range(n_lanes):
             n = counts[k]
@@ -334,18 +416,18 @@ def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, e
                 T[m] = Tm
                 length[m] = L
                 j = start + m
-                cls_out[e, j] = cls
-                len_out[e, j] = L
-                wid_out[e, j] = W
-                v0_out[e, j] = v0m
-                delta_out[e, j] = dm
-                T_out[e, j] = Tm
-                s_out[e, j] = s[m]
-                d_out[e, j] = lane_centers[k]
-                lcf_out[e, j] = lane_centers[k]
-                dir_out[e, j] = dl
-                lane_out[e, j] = k
-                target_out[e, j] = k
+                cls_out[row, j] = cls
+                len_out[row, j] = L
+                wid_out[row, j] = W
+                v0_out[row, j] = v0m
+                delta_out[row, j] = dm
+                T_out[row, j] = Tm
+                s_out[row, j] = s[m]
+                d_out[row, j] = lane_centers[k]
+                lcf_out[row, j] = lane_centers[k]
+                dir_out[row, j] = dl
+                lane_out[row, j] = k
+                target_out[row, j] = k
             # Front of the lane first (in its direction of travel).
             order = np.argsort(-dl * s, kind="mergesort")
             has_lead = False
@@ -378,15 +460,15 @@ def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, e
                         ok = False
                 j = start + m
                 if ok:
-                    v_out[e, j] = vm
-                    active_out[e, j] = True
-                    spawn_out[e, j] = 0
+                    v_out[row, j] = vm
+                    active_out[row, j] = True
+                    spawn_out[row, j] = 0
                     has_lead = True
                     lead_s, lead_L, lead_v = s[m], length[m], vm
                 else:
-                    v_out[e, j] = 0.0
-                    active_out[e, j] = False
-                    spawn_out[e, j] = 1
+                    v_out[row, j] = 0.0
+                    active_out[row, j] = False
+                    spawn_out[row, j] = 1
             start += n
 
 
@@ -423,7 +505,7 @@ def step_traffic(state: TrafficState, road: Road, cfg: TrafficConfig, ego: EgoSt
         new.desired_speed, new.delta, new.time_headway, new.acceleration, new.active,
         new.spawn_end, ego.s, ego.d, ego.speed, ego.heading, ego.length, ego.width,
         road.lane_centers, road.lane_directions, float(road.lane_width), _cfg_array(cfg),
-        uniforms, float(dt))
+        uniforms, float(dt), np.zeros(new.n_envs, dtype=np.bool_))
     return new
 
 
