@@ -25,6 +25,7 @@ is supported; discrete actions are cloned with cross-entropy.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import os
 import time
@@ -70,7 +71,8 @@ def demo_key(env_id: str, env_config: dict[str, Any], steps: int, noise: float, 
 
     cfg = config_to_dict(load_env_config(overtake_env.ENV_IDS[env_id], env_config))
     cfg.pop("reward", None)
-    source = Path(baseline.__file__).read_bytes() + Path(__file__).read_bytes()
+    # the code that records them: the baseline's module and the recording loop (not the cloning)
+    source = Path(baseline.__file__).read_bytes() + inspect.getsource(collect_demonstrations).encode()
     blob = json.dumps([env_id, cfg, steps, noise, seed, overtake_env.__version__], sort_keys=True,
                       default=str).encode() + source
     return hashlib.sha1(blob).hexdigest()[:16]
