@@ -43,6 +43,7 @@ def test_cloning_fits_the_demonstrations(tmp_path):
                                             progress=False)
     critic_before = [p.detach().clone() for p in model.policy.mlp_extractor.value_net.parameters()]
 
+    @torch.no_grad()
     def mse() -> float:
         mean, _, _ = model.policy(torch.as_tensor(demos["obs"]), deterministic=True)
         return float(((torch.clamp(mean, -1, 1) - torch.as_tensor(demos["actions"])) ** 2).mean())
