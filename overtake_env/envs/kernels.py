@@ -23,6 +23,7 @@ import numpy as np
 from numba import njit
 
 from overtake_env.traffic.collision import HEAD_ON, REAR_END, SIDE
+from overtake_env.traffic.kernels import insertion_sort
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
 
 __all__ = ["evaluate_kernel", "frenet_point", "interval_kernel", "observe_kernel", "project_kernel",
@@ -373,23 +374,19 @@ def observe_kernel(x, steer_index, fs, fd, fhe, lane, ego_v, ego_psi, tr_s, tr_d
         out[e, 7] = fd[e] / half_width
         v_along = ego_v[e] * math.cos(ego_psi[e])
         # The K nearest active vehicles within obs_range, nearest first, ties in index order: a
-        # stable insertion sort of the candidates by distance (what K passes of "the nearest one
-        # not yet chosen" pick).
+        # stable sort of the candidates by distance (what K passes of "the nearest one not yet
+        # chosen" pick).
         s_e = fs[e]
         n = 0
         for j in range(N):
             if not tr_active[e, j]:
                 continue
             dist = abs(tr_s[e, j] - s_e)
-            if dist <= obs_range and dist < np.inf:
-                q = n - 1
-                while q >= 0 and cand_d[q] > dist:
-                    cand_d[q + 1] = cand_d[q]
-                    cand_j[q + 1] = cand_j[q]
-                    q -= 1
-                cand_d[q + 1] = dist
-                cand_j[q + 1] = j
+            if dist <= obs_range:
+                cand_d[n] = dist
+                cand_j[n] = j
                 n += 1
+        insertion_sort(cand_d, cand_j, n)
         for k in range(min(K, n)):
             best = cand_j[k]
             base = 8 + 6 * k

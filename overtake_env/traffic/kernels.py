@@ -104,7 +104,7 @@ def _pair_acc(j: int, lead: int, ps: np.ndarray, pv: np.ndarray, pdir: np.ndarra
 
 
 @numba.njit(cache=True, inline='always')
-def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
+def insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
     """Sort ``keys[:n]`` ascending in place, carrying ``idx`` along; stable (the order of a stable
     argsort), and fast on the short lists of one lane."""
     for m in range(1, n):
@@ -121,7 +121,7 @@ def _insertion_sort(keys: np.ndarray, idx: np.ndarray, n: int) -> None:
 
 @numba.njit(cache=True, inline='always')
 def _insertion_sort_row(keys: np.ndarray, idx: np.ndarray, k: int, n: int) -> None:
-    """:func:`_insertion_sort` of row k of 2-D ``keys`` / ``idx`` (no array views: each costs
+    """:func:`insertion_sort` of row k of 2-D ``keys`` / ``idx`` (no array views: each costs
     atomic reference counting in the compiled code)."""
     for m in range(1, n):
         key = keys[k, m]
@@ -525,7 +525,7 @@ def _lane_occupants(e, i, k, s, lane, target_lane, length, active, ego_s, ego_L,
         occ_s[n] = ego_s
         occ_j[n] = -2
         n += 1
-    _insertion_sort(occ_s, occ_j, n)
+    insertion_sort(occ_s, occ_j, n)
     return n
 
 

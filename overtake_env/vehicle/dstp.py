@@ -72,75 +72,33 @@ class S(enum.IntEnum):
 N_STATES = 7
 
 
-@njit(cache=True)
-def _rhs(x, rate, pedal, p, dx):
-    """State derivative of one vehicle into ``dx``; returns the longitudinal acceleration a_x."""
+@njit(cache=True, inline='always')
+def _brake_force(pedal, p):
+    """Brake force F_brake [N] of a pedal in [-1, 1], capped by the static axle loads' grip."""
     m = p[P.MASS]
-    Jz = p[P.YAW_INERTIA]
     a = p[P.CG_TO_FRONT]
     b = p[P.CG_TO_REAR]
-    L = a + b
-    hg = p[P.CG_HEIGHT]
-    lam = p[P.ROAD_FRICTION]
-    mu_f = p[P.DSTP_MU_FRONT]
-    mu_r = p[P.DSTP_MU_REAR]
-    psi = x[S.YAW]
-    V = max(x[S.VX], 0.0)
-    v = x[S.VY]
-    r = x[S.YAW_RATE]
+    F_zf_st = m * GRAVITY * b / (a + b)
+    F_zr_st = m * GRAVITY * a / (a + b)
+    return min(brake_torque_total(pedal, p) / p[P.WHEEL_RADIUS],
+               p[P.ROAD_FRICTION] * (p[P.DSTP_MU_FRONT] * F_zf_st + p[P.DSTP_MU_REAR] * F_zr_st))
+
+
+@njit(cache=True)
+def _rhs(x, rate, pedal, p, dx):
+    """State derivative of one vehicle into ``dx``; returns the longitudinal acceleration a_x.
+    The equations are those of :func:`_rhs_scalar`."""
     delta = x[S.STEER]
-
-    # Longitudinal: powertrain, brakes, aero, rolling resistance.
-    F_aero = 0.5 * p[P.AIR_DENSITY] * p[P.DRAG_AREA] * V * V
-    F_roll = m * GRAVITY * (p[P.ROLLING_F0] + p[P.ROLLING_F2] * V * V)
-    F_drive = min(drive_force_dstp(pedal, V, p), lam * mu_f * m * GRAVITY * b / (L + lam * mu_f * hg))
-    F_zf_st = m * GRAVITY * b / L
-    F_zr_st = m * GRAVITY * a / L
-    F_brake = min(brake_torque_total(pedal, p) / p[P.WHEEL_RADIUS],
-                  lam * (mu_f * F_zf_st + mu_r * F_zr_st))
-    vs = V / p[P.STANDSTILL_SPEED]
-    fade = 1.0 if vs > 20.0 else math.tanh(vs)  # tanh(20) = 1 to double precision
-    F_x = F_drive - (F_brake + F_roll) * fade - F_aero
-    a_x = F_x / m
-
-    # Axle loads with longitudinal and aerodynamic load transfer.
-    dF_aero = F_aero * p[P.AERO_CENTRE_HEIGHT] / L
-    F_zf = max(m * (GRAVITY * b - a_x * hg) / L - dF_aero, 0.0)
-    F_zr = max(m * (GRAVITY * a + a_x * hg) / L + dF_aero, 0.0)
-
-    cos_d = math.cos(delta)
-    xb = min(V / p[P.LOW_SPEED_BLEND], 1.0)
-    w = xb * xb * (3.0 - 2.0 * xb)
-
-    vdot = 0.0
-    rdot = 0.0
-    if w > 0.0:
-        Vs = max(V, V_MIN_DYNAMIC)  # w < 1e-4 below it: the guard only keeps 1 / V finite
-        beta = math.atan(v / Vs)
-        alpha_f = beta + a * r / Vs - delta
-        alpha_r = beta - b * r / Vs
-        F_yf = simplified_pacejka(alpha_f, lam * mu_f * F_zf, p[P.DSTP_P2], p[P.DSTP_P3_FRONT],
-                                  p[P.DSTP_P4])
-        F_yr = simplified_pacejka(alpha_r, lam * mu_r * F_zr, p[P.DSTP_P2], p[P.DSTP_P3_REAR],
-                                  p[P.DSTP_P4])
-        vdot = w * ((F_yf * cos_d + F_yr) / m - r * V)
-        rdot = w * ((a * F_yf * cos_d - b * F_yr) / Jz)
-    if w < 1.0:
-        # Kinematic bicycle: d/dt (V tan δ / L) and the pull onto it.
-        tan_d = math.tan(delta)
-        dcurv = (a_x * tan_d + V * rate / (cos_d * cos_d)) / L
-        vdot += (1.0 - w) * (b * dcurv + (V * b * tan_d / L - v) / TAU_KINEMATIC)
-        rdot += (1.0 - w) * (dcurv + (V * tan_d / L - r) / TAU_KINEMATIC)
-
-    s, c = math.sin(psi), math.cos(psi)
-    dx[S.X] = V * c - v * s
-    dx[S.Y] = V * s + v * c
-    dx[S.YAW] = r
-    dx[S.VX] = a_x
-    dx[S.VY] = vdot
-    dx[S.YAW_RATE] = rdot
+    d0, d1, d2, d3, d4, d5 = _rhs_scalar(x[S.YAW], x[S.VX], x[S.VY], x[S.YAW_RATE], delta, math.cos(delta),
+                                         rate, pedal, _brake_force(pedal, p), p)
+    dx[S.X] = d0
+    dx[S.Y] = d1
+    dx[S.YAW] = d2
+    dx[S.VX] = d3
+    dx[S.VY] = d4
+    dx[S.YAW_RATE] = d5
     dx[S.STEER] = rate
-    return a_x
+    return d3
 
 
 @njit(cache=True)
@@ -160,12 +118,13 @@ def dstp_derivatives(states, inputs, p):
 
 @njit(cache=True, inline='always')
 def _rhs_scalar(psi, vx, v, r, delta, cos_d, rate, pedal, F_brake, p):
-    """:func:`_rhs` on scalars (same operations in the same order, so the same results bit for
-    bit), with cos δ and the pedal's brake force F_brake given; returns the derivative of
-    (X, Y, ψ, V, v, r) (δ̇ is ``rate``).
+    """The DSTP equations on scalars, with cos δ and the pedal's brake force F_brake
+    (:func:`_brake_force`) given; returns the derivative of (X, Y, ψ, V, v, r) (δ̇ is ``rate``).
 
-    Everything that depends on the parameters alone is the same expression as in :func:`_rhs`;
-    with no array stores around it, the compiler hoists it out of the integration loops."""
+    Longitudinal: powertrain, brakes, aero and rolling resistance; axle loads with longitudinal and
+    aerodynamic load transfer; lateral: simplified Pacejka per axle, blended below
+    ``LOW_SPEED_BLEND`` into the kinematic bicycle. Everything that depends on the parameters alone
+    has no array stores around it, so the compiler hoists it out of the integration loops."""
     m = p[P.MASS]
     Jz = p[P.YAW_INERTIA]
     a = p[P.CG_TO_FRONT]
@@ -227,10 +186,7 @@ def _integrate_row(x, steer_cmd, pedal_cmd, p, dt, substeps, deriv, n):
     hh = 0.5 * h
     h6 = h / 6.0
     pedal = min(max(pedal_cmd, -1.0), 1.0)
-    F_zf_st = p[P.MASS] * GRAVITY * p[P.CG_TO_REAR] / (p[P.CG_TO_FRONT] + p[P.CG_TO_REAR])
-    F_zr_st = p[P.MASS] * GRAVITY * p[P.CG_TO_FRONT] / (p[P.CG_TO_FRONT] + p[P.CG_TO_REAR])
-    F_brake = min(brake_torque_total(pedal, p) / p[P.WHEEL_RADIUS],
-                  p[P.ROAD_FRICTION] * (p[P.DSTP_MU_FRONT] * F_zf_st + p[P.DSTP_MU_REAR] * F_zr_st))
+    F_brake = _brake_force(pedal, p)
     X, Y, psi, vx, vy, r, dl = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
     d0 = d1 = d2 = d3 = d4 = d5 = 0.0
     rate = 0.0
