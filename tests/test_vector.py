@@ -136,3 +136,29 @@ def test_sb3_adapter_same_step_semantics():
             assert infos[i]["TimeLimit.truncated"] is True  # 1 s episodes end by the time limit
             assert not np.array_equal(infos[i]["terminal_observation"], obs[i])  # obs is the new episode's
     assert dones_seen >= 2
+
+
+@pytest.mark.parametrize("action_type", ["continuous", "discrete"])
+def test_step_leaves_skipped_environments_exactly_as_they_were(action_type):
+    """``OvertakeSim.step(skip=...)`` (used on the rows a vector env has just reset) changes no row of
+    any per-environment array of the skipped environments, and draws none of their random numbers."""
+    from overtake_env.envs import load_env_config
+    from overtake_env.envs.core import OvertakeSim
+
+    cfg = load_env_config("rural", {"action": {"type": action_type}})
+    sim = OvertakeSim(cfg, n_envs=6)
+    sim.reset(seeds=list(range(6)))
+    rng = np.random.default_rng(0)
+    skip = np.array([False, True, False, False, True, False])
+    idx = np.flatnonzero(skip)
+    for _ in range(30):
+        actions = rng.uniform(-1, 1, (6, 2)) if action_type == "continuous" else rng.integers(0, 5, 6)
+        before = sim.snapshot(idx)
+        states = [sim.rngs[e].bit_generator.state for e in idx]
+        sim.step(actions, skip=skip)
+        for saved, now in zip(before, sim.snapshot(idx), strict=True):
+            np.testing.assert_array_equal(saved, now)
+        assert [sim.rngs[e].bit_generator.state for e in idx] == states
+        done = np.flatnonzero(sim.done & ~skip)
+        if len(done):
+            sim.reset(np.isin(np.arange(6), done), seeds=[100 + int(e) for e in done])

@@ -191,7 +191,7 @@ class OvertakeSim:
         mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         idx = np.flatnonzero(mask)
         seeds = [None] * len(idx) if seeds is None else list(seeds)
-        N = int(self._traffic_counts.sum())  # traffic_size(road, cfg.traffic, cfg.traffic_vehicles)
+        N = int(self._traffic_counts.sum())  # vehicles per environment
         speeds = np.empty(len(idx))
         uniforms = np.empty((len(idx), N, 5))
         s0 = cfg.traffic.range_behind + 50.0
@@ -331,7 +331,8 @@ class OvertakeSim:
         return rows
 
     def snapshot(self, idx: np.ndarray) -> list[np.ndarray]:
-        """Copies of the rows ``idx`` of every per-environment array."""
+        """Copies of the rows ``idx`` of every per-environment array (the whole state of those
+        environments; the tests check with it that :meth:`step` leaves skipped rows alone)."""
         return [a[idx].copy() for a in self._rows()]
 
     def restore(self, idx: np.ndarray, snap: list[np.ndarray]) -> None:
