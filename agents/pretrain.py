@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from overtake_env.config import spec
 
@@ -97,7 +98,7 @@ def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, 
     obs_dim = env.observation_space.shape[0]
     obs_buf = np.empty((steps, obs_dim), dtype=np.float32)
     act_buf = np.empty(steps, dtype=np.int64) if discrete else np.empty((steps, 2), dtype=np.float32)
-    bar = _bar(steps, "demonstrations", progress)
+    bar = tqdm(total=steps, desc="demonstrations", unit=" steps", leave=False, disable=not progress)
     t0 = time.perf_counter()
     episode_seed = seed
     obs, _ = env.reset(seed=episode_seed)
@@ -119,10 +120,9 @@ def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, 
             episode_seed += 1
             obs, _ = env.reset(seed=episode_seed)
             agent.reset()
-        if bar is not None and (i + 1) % 1000 == 0:
+        if (i + 1) % 1000 == 0:
             bar.update(1000)
-    if bar is not None:
-        bar.close()
+    bar.close()
     env.close()
     return {"obs": obs_buf, "actions": act_buf, "episodes": np.int64(episodes),
             "successes": np.int64(successes), "seconds": np.float64(time.perf_counter() - t0)}
@@ -149,7 +149,7 @@ def clone(model: Any, obs: np.ndarray, actions: np.ndarray, *, epochs: int, batc
     gen = torch.Generator().manual_seed(seed)
     n = len(X)
     losses = []
-    bar = _bar(epochs, "cloning", progress)
+    bar = tqdm(total=epochs, desc="cloning", unit=" epochs", leave=False, disable=not progress)
     policy.set_training_mode(True)
     for _ in range(epochs):
         perm = torch.randperm(n, generator=gen)
@@ -167,11 +167,9 @@ def clone(model: Any, obs: np.ndarray, actions: np.ndarray, *, epochs: int, batc
             opt.step()
             total += loss.item() * len(idx)
         losses.append(total / n)
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(loss=f"{losses[-1]:.4f}")
-    if bar is not None:
-        bar.close()
+        bar.update(1)
+        bar.set_postfix(loss=f"{losses[-1]:.4f}")
+    bar.close()
     policy.set_training_mode(False)
     return losses
 
@@ -251,12 +249,3 @@ def pretrain(model: Any, cfg: PretrainConfig, env_id: str, env_config: dict[str,
             "demo_cached": cached, "clone_seconds": time.perf_counter() - t0,
             "clone_loss_first": losses[0], "clone_loss_last": losses[-1], "value_warmup": cfg.value_warmup}
 
-
-def _bar(total: int, desc: str, enabled: bool) -> Any:
-    if not enabled:
-        return None
-    try:
-        from tqdm.auto import tqdm
-    except ImportError:  # pragma: no cover - tqdm comes with the train extra
-        return None
-    return tqdm(total=total, desc=desc, unit=" steps" if total > 10_000 else " it", leave=False)
