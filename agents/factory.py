@@ -365,12 +365,20 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
 
 
 def fields_doc() -> str:
-    """One line per train config key: name, default, description (for ``train.py --help``)."""
-    lines = []
-    for f in dataclasses.fields(TrainConfig):
-        default = f.default if f.default is not dataclasses.MISSING else (
-            f.default_factory() if f.default_factory is not dataclasses.MISSING else "")
-        if dataclasses.is_dataclass(default):
-            default = config_to_dict(default)
-        lines.append(f"  {f.name:<17} {default!s:<22} {f.metadata.get('doc', '')}")
-    return "\n".join(lines)
+    """One line per train config key: name, default, description (for ``train.py --help``); the keys
+    of nested sections (``policy_kwargs``, ``pretrain``) as ``section.key``."""
+
+    def lines(cls: type, prefix: str = "") -> list[str]:
+        out = []
+        for f in dataclasses.fields(cls):
+            default = f.default if f.default is not dataclasses.MISSING else (
+                f.default_factory() if f.default_factory is not dataclasses.MISSING else "")
+            if dataclasses.is_dataclass(default):
+                summary = (type(default).__doc__ or "").strip().splitlines()[0]
+                out.append(f"  {prefix + f.name:<26} {'':<12} {summary}")
+                out += lines(type(default), f"{prefix}{f.name}.")
+                continue
+            out.append(f"  {prefix + f.name:<26} {default!s:<12} {f.metadata.get('doc', '')}")
+        return out
+
+    return "\n".join(lines(TrainConfig))
