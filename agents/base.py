@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import copy
 import os
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["Agent", "RandomAgent", "SB3Agent"]
+__all__ = ["Agent", "RandomAgent", "SB3Agent", "load_normalization", "normalization_file", "normalize"]
 
 
 class Agent:
@@ -50,17 +51,66 @@ class RandomAgent(Agent):
         return self.action_space.sample()
 
 
+def normalization_file(model_path: str | os.PathLike[str]) -> Path | None:
+    """The observation statistics saved with a model by ``normalize_observation``, if any:
+    ``obs_normalization.npz`` beside ``model.zip`` (and any other ``<name>.zip`` but
+    ``best_model.zip``, whose are ``best_obs_normalization.npz``); SB3's
+    ``<prefix>_vecnormalize_<N>_steps.pkl`` beside a checkpoint ``<prefix>_<N>_steps.zip``."""
+    path = Path(model_path)
+    if path.parent.name == "checkpoints":
+        stem = path.stem
+        if stem.endswith("_steps"):
+            prefix, _, steps = stem[: -len("_steps")].rpartition("_")
+            pkl = path.parent / f"{prefix}_vecnormalize_{steps}_steps.pkl"
+            if pkl.is_file():
+                return pkl
+        return None
+    name = "best_obs_normalization.npz" if path.name == "best_model.zip" else "obs_normalization.npz"
+    if path.name == "cloned_model.zip":
+        return None  # cloned before any statistics were gathered
+    candidate = path.parent / name
+    return candidate if candidate.is_file() else None
+
+
+def load_normalization(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """``{"mean", "var", "clip", "epsilon"}`` from an ``.npz`` (or SB3's VecNormalize ``.pkl``)."""
+    path = Path(path)
+    if path.suffix == ".npz":
+        with np.load(path) as z:
+            return {"mean": z["mean"], "var": z["var"], "clip": float(z["clip"]),
+                    "epsilon": float(z["epsilon"])}
+    import pickle
+
+    with open(path, "rb") as f:  # written by SB3's CheckpointCallback beside a checkpoint of this run
+        vec = pickle.load(f)
+    return {"mean": np.asarray(vec.obs_rms.mean), "var": np.asarray(vec.obs_rms.var),
+            "clip": float(vec.clip_obs), "epsilon": float(vec.epsilon)}
+
+
+def normalize(obs: np.ndarray, stats: Mapping[str, Any] | None) -> np.ndarray:
+    """Observations as a VecNormalize with the statistics ``stats`` gives them to the policy
+    (unchanged for None): clip((obs − mean) / sqrt(var + ε), ±clip)."""
+    if stats is None:
+        return obs
+    out = (obs - stats["mean"]) / np.sqrt(stats["var"] + stats["epsilon"])
+    return np.clip(out, -stats["clip"], stats["clip"]).astype(np.float32)
+
+
 class SB3Agent(Agent):
-    """A trained Stable-Baselines3 model acting deterministically (``model.predict(obs, True)``).
+    """A trained Stable-Baselines3 model acting deterministically (``model.predict(obs, True)``),
+    on one observation or a batch; with ``normalization`` (the training's VecNormalize statistics) it
+    normalises what it sees as during training.
 
     :param model: a loaded SB3 model (PPO, SAC, TD3, DQN, ...).
     :param name: label in tables.
+    :param normalization: ``{"mean", "var", "clip", "epsilon"}`` or None.
     """
 
-    def __init__(self, model: Any, name: str = "sb3") -> None:
+    def __init__(self, model: Any, name: str = "sb3", normalization: dict[str, Any] | None = None) -> None:
         self.model = model
         self.action_space = model.action_space
         self.name = name
+        self.normalization = normalization
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], algo: str | None = None) -> SB3Agent:
@@ -84,8 +134,10 @@ class SB3Agent(Agent):
                     errors.append(f"{cls_.__name__}: {err}")
             else:
                 raise ValueError(f"cannot load {path} with any of {list(ALGORITHMS)}: " + "; ".join(errors))
-        return cls(model, name=type(model).__name__.lower())
+        stats = normalization_file(path)
+        return cls(model, name=type(model).__name__.lower(),
+                   normalization=load_normalization(stats) if stats is not None else None)
 
     def act(self, obs: np.ndarray) -> Any:
-        action, _ = self.model.predict(obs, deterministic=True)
+        action, _ = self.model.predict(normalize(obs, self.normalization), deterministic=True)
         return action

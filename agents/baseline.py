@@ -52,6 +52,7 @@ from overtake_env.vehicle import load_vehicle
 __all__ = ["BaselineParams", "RuleBasedAgent"]
 
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
+FOLLOW, PASS = range(2)
 EGO_FEATURES = 8
 VEHICLE_FEATURES = 6
 LENGTH_SCALE = 15.0  # [m] observation scale of vehicle length
@@ -87,8 +88,6 @@ class BaselineParams:
     max_brake: float = 0.5             # pedal ≥ −max_brake (continuous): hard braking while steering spins
     check_unseen: bool = False         # assume an oncoming vehicle just beyond the observation range
     abort_speed_drop: float = 4.0      # [m/s] brake to this far below the passed vehicle when aborting
-    lateral_time_constant: float = 0.8  # τ_lat [s] of the continuous lane controller
-    max_lateral_speed: float = 2.0     # [m/s] of the continuous lane controller
 
 
 @dataclass
@@ -127,16 +126,16 @@ class RuleBasedAgent(Agent):
         self.v_des = road.speed_limit + self.p.overspeed
         self.v_pass = road.speed_limit + self.p.pass_overspeed
         self.discrete = self.cfg.action.type == "discrete"
+        self.manoeuvre = self.cfg.action.type == "manoeuvre"
         self.target_speeds = np.asarray(self.cfg.action.target_speeds)
-        if self.discrete:  # the env's lane controller is slower than ours: count its lane-change time
+        if self.manoeuvre:  # the env's controllers pass at v_lim + pass_overspeed
+            self.v_pass = road.speed_limit + self.cfg.action.pass_overspeed
+        if self.discrete:  # lane changes start at a meta-action and run at the controller's pace
             self.v_pass = min(self.v_pass, float(self.target_speeds[-1]))
             lc = road.lane_width / self.cfg.action.max_lateral_speed + self.cfg.action.lateral_time_constant
             self.p = dataclasses.replace(self.p, lane_change_time=max(self.p.lane_change_time, lc))
         self.vehicle = load_vehicle(self.cfg.vehicle, self.cfg.vehicle_overrides or None)
         self.ego_length = self.vehicle.length
-        self.lane_cfg = dataclasses.replace(self.cfg.action,
-                                            lateral_time_constant=self.p.lateral_time_constant,
-                                            max_lateral_speed=self.p.max_lateral_speed)
         self.reset()
 
     # ------------------------------------------------------------------ interface
@@ -152,11 +151,13 @@ class RuleBasedAgent(Agent):
     def act(self, obs: np.ndarray) -> Any:
         ego, vehicles = self.decode(obs)
         lane_target, speed_target = self.plan(ego, vehicles)
+        if self.manoeuvre:  # the env's controllers follow, pass, return or abort: only the decision
+            return PASS if self.state == "pass" else FOLLOW
         if self.discrete:
             return self._meta_action(ego, lane_target, speed_target)
         d_target = self.lane_centers[lane_target]
         steer = lane_steering(np.array([ego["d"]]), np.array([d_target]), np.array([ego["heading_error"]]),
-                              np.array([ego["V"]]), np.array([self.curvature]), self.vehicle, self.lane_cfg)
+                              np.array([ego["V"]]), np.array([self.curvature]), self.vehicle, self.cfg.action)
         pedal = speed_pedal(np.array([ego["V"]]), np.array([speed_target]), self.vehicle, self.cfg.action)
         return np.array([np.clip(steer[0] / self.cfg.action.steer_scale, -1, 1),
                          max(pedal[0], -self.p.max_brake)], dtype=np.float32)

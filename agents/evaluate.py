@@ -11,21 +11,29 @@ from a run directory is evaluated on its run's env (``env_id`` and ``env_config`
 Metrics (``overtaking-task.md``, Evaluation metrics), one row per episode in ``episodes.csv``:
 
 =====================  =========================================================================
-success                ≥ 1 completed pass (``info["overtakes"]``) and no collision
+success                a whole, clean manoeuvre: ≥ 1 completed pass followed by going back, and the
+                       episode ended by neither a collision, leaving the road nor loss of control
+                       (:func:`overtake_env.envs.reward.is_success`)
 collision              the episode ended in a collision; ``collision_rear_end`` / ``_head_on`` /
                        ``_side`` by ``info["collision_kind"]``
 offroad, lost_control  the episode ended off the paved road / with a spin or excessive sideslip
+overtakes, returns     completed passes (``info["overtakes"]``) and returns home after one
+                       (``info["returns_home"]``); ``manoeuvres``: manoeuvres with ≥ 1 pass
 passes_per_km          overtakes / distance · 1000
-went_back              go-back: the ego returned to the home lane after a pass (``returns_home`` ≥ 1),
-                       among the episodes in which it left the home lane (empty otherwise); the
-                       go-back rate is its mean, i.e. P(back home after passing | pulled out)
-pass_time              mean of ``info["pass_durations"]`` [s] (time out of the home lane per pass)
+went_back              go-back rate: returns / manoeuvres with a pass (empty without one); the summary
+                       pools it over the episodes' manoeuvres (Wilson interval over manoeuvres)
+pass_time              mean of ``info["pass_durations"]`` [s] (time out of the home lane per manoeuvre)
 time_in_oncoming       [s]; ``time_out_of_home`` [s]
 mean_speed             distance / time [m/s]
 peak_lateral_accel     max |a_y| [m/s²]; ``peak_jerk`` max |da_y/dt| [m/s³]
 min_ttc                minimum time-to-collision [s] (capped at 100)
-return                 sum of rewards
+return                 sum of rewards; ``reward_<term>``: the sum of each term of ``info["rewards"]``
 =====================  =========================================================================
+
+Rollouts are batched (:func:`rollout_batched`: ``--batch`` episodes side by side in one simulation,
+episode ``i`` on slot ``i mod batch``), which is bit-for-bit the single env per episode; a model's
+observation statistics (``obs_normalization.npz`` beside ``model.zip``, from ``normalize_observation``)
+are applied to what it sees.
 
 ``summary.json`` holds, for every metric, the mean over the episodes where it is defined, with a
 95 % interval: the Wilson score interval for the 0/1 metrics (rates) and a percentile bootstrap
@@ -42,6 +50,7 @@ import json
 import math
 import os
 import sys
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,18 +59,20 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import overtake_env  # noqa: F401  (registers the ids)
+import overtake_env
 from agents.base import Agent, RandomAgent, SB3Agent
 from overtake_env.config import ConfigError, apply_overrides, parse_overrides
+from overtake_env.envs.reward import REWARD_TERMS, is_success
 
 __all__ = ["BINARY_METRICS", "METRICS", "Trajectory", "episode_record", "evaluate_agent", "make_agent",
            "paired_difference", "plot_episode", "run_episode", "summarise"]
 
 #: Per-episode metrics, in CSV order (after ``seed``).
 METRICS = ("success", "collision", "collision_rear_end", "collision_head_on", "collision_side", "offroad",
-           "lost_control", "overtakes", "returns_home", "passes_per_km", "went_back", "pass_time",
-           "time_in_oncoming", "time_out_of_home", "mean_speed", "peak_lateral_accel", "peak_jerk", "min_ttc",
-           "return", "distance", "duration", "steps")
+           "lost_control", "overtakes", "returns_home", "manoeuvres", "passes_per_km", "went_back",
+           "pass_time", "time_in_oncoming", "time_out_of_home", "mean_speed", "peak_lateral_accel",
+           "peak_jerk", "min_ttc", "return", "distance", "duration", "steps",
+           *(f"reward_{term}" for term in REWARD_TERMS))
 #: The 0/1 metrics: their mean is a rate, with a Wilson interval.
 BINARY_METRICS = ("success", "collision", "collision_rear_end", "collision_head_on", "collision_side",
                   "offroad", "lost_control", "went_back")
@@ -81,14 +92,16 @@ def episode_record(info: Mapping[str, Any], episode_return: float, steps: int, s
     collision = bool(info.get("collision", False))
     kind = str(info.get("collision_kind", "none")) if collision else "none"
     overtakes = int(info.get("overtakes", 0))
+    returns = int(info.get("returns_home", 0))
+    manoeuvres = int(info.get("manoeuvres", 1 if overtakes else 0))
     distance = float(info.get("distance", 0.0))
     duration = float(info.get("time", 0.0))
-    left_home = float(info.get("time_out_of_home", 0.0)) > 0.0 or overtakes > 0
     durations = list(info.get("pass_durations", []))
+    terms = info.get("episode_rewards", {})
     nan = float("nan")
     return {
         "seed": seed,
-        "success": float(overtakes >= 1 and not collision),
+        "success": float(is_success(info)),
         "collision": float(collision),
         "collision_rear_end": float(kind == "rear-end"),
         "collision_head_on": float(kind == "head-on"),
@@ -96,9 +109,10 @@ def episode_record(info: Mapping[str, Any], episode_return: float, steps: int, s
         "offroad": float(bool(info.get("offroad", False))),
         "lost_control": float(bool(info.get("lost_control", False))),
         "overtakes": float(overtakes),
-        "returns_home": float(info.get("returns_home", 0)),
+        "returns_home": float(returns),
+        "manoeuvres": float(manoeuvres),
         "passes_per_km": overtakes / distance * 1000.0 if distance > 1.0 else nan,
-        "went_back": float(int(info.get("returns_home", 0)) >= 1) if left_home else nan,
+        "went_back": min(returns / manoeuvres, 1.0) if manoeuvres else nan,
         "pass_time": float(np.mean(durations)) if durations else nan,
         "time_in_oncoming": float(info.get("time_in_oncoming", 0.0)),
         "time_out_of_home": float(info.get("time_out_of_home", 0.0)),
@@ -110,6 +124,7 @@ def episode_record(info: Mapping[str, Any], episode_return: float, steps: int, s
         "distance": distance,
         "duration": duration,
         "steps": float(steps),
+        **{f"reward_{term}": float(terms.get(term, nan)) for term in REWARD_TERMS},
     }
 
 
@@ -139,8 +154,16 @@ def summarise(records: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]
     """Mean and 95 % interval of every metric over the episodes where it is defined (not NaN)."""
     out: dict[str, dict[str, Any]] = {}
     for m in METRICS:
-        values = np.array([r[m] for r in records], dtype=np.float64)
+        values = np.array([r.get(m, np.nan) for r in records], dtype=np.float64)
         values = values[np.isfinite(values)]
+        if m == "went_back":  # pooled over manoeuvres: returns / manoeuvres with a pass
+            n = int(sum(r["manoeuvres"] for r in records if np.isfinite(r["manoeuvres"])))
+            k = float(sum(min(r["returns_home"], r["manoeuvres"]) for r in records
+                          if np.isfinite(r["manoeuvres"])))
+            lo, hi = wilson(k, n)
+            out[m] = {"mean": k / n if n else float("nan"), "ci95": [lo, hi], "n": n,
+                      "interval": "wilson over manoeuvres"}
+            continue
         if m in BINARY_METRICS:
             lo, hi = wilson(float(values.sum()), values.size)
             method = "wilson"
@@ -188,23 +211,29 @@ class Trajectory:
     traffic_active: list[np.ndarray] = field(default_factory=list)
 
     def add(self, env: gym.Env, info: Mapping[str, Any]) -> None:
-        self.t.append(float(info["time"]))
-        self.s.append(float(info["s"]))
-        self.d.append(float(info["d"]))
-        self.speed.append(float(info["speed"]))
-        self.lateral_accel.append(float(info["lateral_accel"]))
-        self.overtakes.append(int(info["overtakes"]))
-        traffic = getattr(getattr(env.unwrapped, "sim", None), "traffic", None)
-        if traffic is not None:
-            self.traffic_s.append(np.array(traffic.s[0], dtype=np.float64))
-            self.traffic_d.append(np.array(traffic.d[0], dtype=np.float64))
-            self.traffic_direction.append(np.array(traffic.direction[0], dtype=np.float64))
-            self.traffic_active.append(np.array(traffic.active[0], dtype=bool))
+        """Append the state of a single env (its last ``info``)."""
+        self.add_row(env.unwrapped.sim, 0)
+
+    def add_row(self, sim: Any, e: int) -> None:
+        """Append the state of environment ``e`` of an :class:`~overtake_env.envs.core.OvertakeSim`."""
+        x = sim.x[e]
+        self.t.append(float(sim.t[e]))
+        self.s.append(float(sim.frenet_s[e]))
+        self.d.append(float(sim.frenet_d[e]))
+        self.speed.append(math.hypot(x[3], x[4]))
+        self.lateral_accel.append(float(sim.deriv[e, 4] + x[5] * x[3]))
+        self.overtakes.append(int(sim.overtakes[e]))
+        traffic = sim.traffic
+        self.traffic_s.append(np.array(traffic.s[e], dtype=np.float64))
+        self.traffic_d.append(np.array(traffic.d[e], dtype=np.float64))
+        self.traffic_direction.append(np.array(traffic.direction[e], dtype=np.float64))
+        self.traffic_active.append(np.array(traffic.active[e], dtype=bool))
 
 
 def run_episode(env: gym.Env, agent: Agent, seed: int, record: bool = False
                 ) -> tuple[dict[str, Any], Trajectory | None]:
-    """Play one episode of ``agent`` on ``env`` from ``seed``; returns its metrics (and trajectory)."""
+    """Play one episode of ``agent`` on a single ``env`` from ``seed``; returns its metrics (and
+    trajectory). :func:`rollout_batched` does the same for many episodes at once."""
     obs, info = env.reset(seed=seed)
     agent.reset()
     traj = Trajectory() if record else None
@@ -221,8 +250,141 @@ def run_episode(env: gym.Env, agent: Agent, seed: int, record: bool = False
     return episode_record(info, total, steps, seed), traj
 
 
-def make_agent(spec: str, env: gym.Env, seed: int = 0) -> Agent:
-    """``baseline``, ``random`` or the path of an SB3 ``.zip``."""
+class BatchPolicy:
+    """What :func:`rollout_batched` drives: ``reset(mask)`` when the episodes of the slots in
+    ``mask`` start, then ``act(obs)`` with the (B, obs_dim) observations of every slot (also the idle
+    ones, so that a model always sees a batch of the same size: its output is then the same bit for
+    bit whatever the other slots hold)."""
+
+    def reset(self, mask: np.ndarray) -> None:
+        """New episodes start in the slots where ``mask`` is True."""
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """(B, 2) continuous or (B,) discrete actions."""
+        raise NotImplementedError
+
+
+class SlotAgents(BatchPolicy):
+    """One stateful :class:`~agents.base.Agent` per slot (the rule-based and the random agent)."""
+
+    def __init__(self, agents: Sequence[Agent]) -> None:
+        self.agents = list(agents)
+
+    def reset(self, mask: np.ndarray) -> None:
+        for i in np.flatnonzero(mask):
+            self.agents[i].reset()
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.stack([np.asarray(agent.act(o)) for agent, o in zip(self.agents, obs, strict=True)])
+
+
+class FunctionPolicy(BatchPolicy):
+    """A stateless batch policy from a function ``(B, obs_dim) -> actions`` (e.g. an SB3 model)."""
+
+    def __init__(self, fn: Any) -> None:
+        self.fn = fn
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.fn(obs)
+
+
+def rollout_batched(policy: BatchPolicy | Any, env_id: str, env_config: Mapping[str, Any],
+                    seeds: Sequence[int], *, n_envs: int = 20, record: Sequence[int] = (),
+                    config: Any = None) -> tuple[list[dict[str, Any]], dict[int, Trajectory]]:
+    """Play one episode per seed in ``seeds`` with ``n_envs`` of them side by side in one batched
+    simulation (slot ``i`` plays the seeds ``i, i + n_envs, ...`` in turn); each episode is exactly
+    the single env's with that seed and the same actions.
+
+    :param policy: a :class:`BatchPolicy` or a function ``(B, obs_dim) -> actions``.
+    :param env_id: registered id; ``env_config``: its overrides (or a ready ``config``).
+    :param record: indices of ``seeds`` whose trajectories to record.
+    :return: the :func:`episode_record` of every episode, in the order of ``seeds``, and the
+        ``{index: Trajectory}`` of the recorded ones.
+    """
+    from overtake_env.envs.config import load_env_config
+    from overtake_env.envs.core import OvertakeSim
+
+    if not hasattr(policy, "act"):
+        policy = FunctionPolicy(policy)
+    cfg = config if config is not None else load_env_config(overtake_env.ENV_IDS[env_id], dict(env_config))
+    seeds = [int(s) for s in seeds]
+    n = max(1, min(int(n_envs), len(seeds)))
+    if not seeds:
+        return [], {}
+    queues = [list(range(i, len(seeds), n)) for i in range(n)]
+    position = [0] * n
+    current = [q[0] for q in queues]  # episode index played by each slot
+    sim = OvertakeSim(cfg, n_envs=n)
+    obs = sim.reset(seeds=[seeds[k] for k in current])
+    policy.reset(np.ones(n, dtype=bool))
+    live = np.ones(n, dtype=bool)
+    returns = np.zeros(n)
+    steps = np.zeros(n, dtype=np.int64)
+    wanted = set(record)
+    trajectories: dict[int, Trajectory] = {}
+
+    def start_trajectory(i: int) -> None:
+        if current[i] in wanted:
+            trajectories[current[i]] = Trajectory()
+            trajectories[current[i]].add_row(sim, i)
+
+    for i in range(n):
+        start_trajectory(i)
+    records: list[dict[str, Any] | None] = [None] * len(seeds)
+    while live.any():
+        actions = np.asarray(policy.act(obs))
+        if sim.discrete:
+            actions = actions.reshape(n).astype(np.int64)
+        else:
+            actions = np.clip(np.asarray(actions, dtype=np.float64).reshape(n, 2), -1.0, 1.0)
+            if not np.all(np.isfinite(actions[live])):
+                raise ValueError("the policy returned a non-finite action")
+        res = sim.step(actions, skip=None if live.all() else ~live)
+        obs = res.observation
+        returns[live] += res.reward[live]
+        steps[live] += 1
+        for i in np.flatnonzero(live):
+            if current[i] in trajectories:
+                trajectories[current[i]].add_row(sim, i)
+        done = (res.terminated | res.truncated) & live
+        if not done.any():
+            continue
+        restart = np.zeros(n, dtype=bool)
+        restart_seeds = []
+        for i in np.flatnonzero(done):
+            k = current[i]
+            records[k] = episode_record(sim.info(int(i)), float(returns[i]), int(steps[i]), seeds[k])
+            returns[i], steps[i] = 0.0, 0
+            position[i] += 1
+            if position[i] < len(queues[i]):
+                current[i] = queues[i][position[i]]
+                restart[i] = True
+                restart_seeds.append(seeds[current[i]])
+            else:
+                live[i] = False
+        if restart.any():
+            first = sim.reset(restart, seeds=restart_seeds)
+            obs[restart] = first[restart]
+            policy.reset(restart)
+            for i in np.flatnonzero(restart):
+                start_trajectory(int(i))
+    return [r for r in records if r is not None], trajectories
+
+
+def _env_stub(config: Any) -> Any:
+    """What an :class:`~agents.base.Agent` reads of an env (its spaces and ``unwrapped.config``)."""
+    from types import SimpleNamespace
+
+    from overtake_env.envs.overtake import make_spaces
+
+    action_space, observation_space = make_spaces(config)
+    stub = SimpleNamespace(action_space=action_space, observation_space=observation_space, config=config)
+    stub.unwrapped = stub
+    return stub
+
+
+def make_agent(spec: str, env: gym.Env | Any, seed: int = 0) -> Agent:
+    """``baseline``, ``random`` or the path of an SB3 ``.zip`` (for one env)."""
     if spec == "baseline":
         from agents.baseline import RuleBasedAgent
 
@@ -232,6 +394,17 @@ def make_agent(spec: str, env: gym.Env, seed: int = 0) -> Agent:
     if not Path(spec).is_file():
         raise FileNotFoundError(f"--agent {spec!r}: not 'baseline', 'random' or an existing model .zip")
     return SB3Agent.load(spec)
+
+
+def make_batch_policy(spec: str, config: Any, n_envs: int, seed: int = 0) -> BatchPolicy:
+    """The :class:`BatchPolicy` of an agent spec for ``n_envs`` slots of the env ``config``: a model
+    acts on the whole batch, the baseline and the random agent have one instance per slot (the
+    random one seeded ``seed + slot``)."""
+    if spec in ("baseline", "random"):
+        stub = _env_stub(config)
+        return SlotAgents([make_agent(spec, stub, seed=seed + i) for i in range(n_envs)])
+    agent = make_agent(spec, _env_stub(config))
+    return FunctionPolicy(agent.act)
 
 
 def agent_label(spec: str) -> str:
@@ -261,11 +434,26 @@ def agent_env(spec: str, env_id: str | None, overrides: Mapping[str, Any]) -> tu
     return env_id or base_id, apply_overrides(base_cfg, overrides)
 
 
+def outcome_text(record: Mapping[str, Any]) -> str:
+    """How an episode went, for plot titles: passes, returns and how it ended."""
+    if record["collision"]:
+        kind = next(k for k in ("rear_end", "head_on", "side") if record[f"collision_{k}"])
+        end = f"{kind.replace('_', '-')} collision"
+    elif record["offroad"]:
+        end = "left the road"
+    elif record["lost_control"]:
+        end = "lost control"
+    else:
+        end = "time-out"
+    return (f"{int(record['overtakes'])} pass(es), {int(record['returns_home'])} return(s), {end}"
+            + (", success" if record["success"] else ""))
+
+
 def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = None,
                    overrides: Mapping[str, Any] | None = None, out: str | Path | None = None,
                    video: str | Path | None = None, video_episodes: int = 2, plots: int = 2,
-                   name: str | None = None, verbose: bool = True) -> dict[str, Any]:
-    """Evaluate one agent on ``episodes`` seeds ``seed, seed + 1, ...``.
+                   name: str | None = None, verbose: bool = True, batch: int = 20) -> dict[str, Any]:
+    """Evaluate one agent on ``episodes`` seeds ``seed, seed + 1, ...`` (batched, :func:`rollout_batched`).
 
     :param spec: ``baseline``, ``random`` or a model ``.zip``.
     :param env_id: env to use (default: the run's, or ``overtake/Rural-v0``).
@@ -274,41 +462,54 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
     :param video: folder for MP4s of the first ``video_episodes`` episodes.
     :param plots: trajectory plots of the first this many episodes.
     :param name: label (default: from ``spec``).
+    :param batch: episodes simulated side by side.
     :returns: ``{"agent", "env_id", "env_config", "episodes": [records], "summary": {...}}``.
     """
-    env_id, env_cfg = agent_env(spec, env_id, overrides or {})
-    render_mode = "rgb_array" if video else None
-    if video:
-        os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-    env = gym.make(env_id, config=env_cfg, render_mode=render_mode)
-    agent = make_agent(spec, env, seed=seed)
-    label = name or agent_label(spec)
-    if video:
-        from gymnasium.wrappers import RecordVideo
+    from overtake_env.envs.config import load_env_config
 
-        Path(video).mkdir(parents=True, exist_ok=True)
-        env = RecordVideo(env, str(video), episode_trigger=lambda i: i < video_episodes,
-                          name_prefix=label.replace("/", "_"), disable_logger=True)
+    if episodes < 1:
+        raise ConfigError("at least one episode is needed", key="--episodes", value=episodes, expected=">= 1")
+    env_id, env_cfg = agent_env(spec, env_id, overrides or {})
+    if env_id not in overtake_env.ENV_IDS:
+        raise ConfigError("unknown env id", key="--env", value=env_id,
+                          expected="one of " + ", ".join(overtake_env.ENV_IDS))
+    config = load_env_config(overtake_env.ENV_IDS[env_id], env_cfg)
+    label = name or agent_label(spec)
     out_dir = Path(out) if out is not None else None
-    records = []
-    for i in range(episodes):
-        rec, traj = run_episode(env, agent, seed + i, record=out_dir is not None and i < plots)
-        records.append(rec)
-        if traj is not None:
-            outcome = (f"collision {env.unwrapped.sim.info(0)['collision_kind']}" if rec["collision"]
-                       else "no collision")
-            plot_episode(traj, out_dir / "plots" / f"episode_{seed + i}.png",
-                         title=f"{label}, {env_id}, seed {seed + i}: {int(rec['overtakes'])} pass(es), "
-                               f"{outcome}",
-                         road=env.unwrapped.config.road)
-        if verbose and (i + 1) % max(episodes // 5, 1) == 0:
-            print(f"[evaluate] {label}: {i + 1}/{episodes} episodes", flush=True)
-    env.close()
+    seeds = list(range(seed, seed + episodes))
+    n = min(batch, episodes)
+    policy = make_batch_policy(spec, config, n, seed=seed)
+    t0 = time.perf_counter()
+    records, trajectories = rollout_batched(policy, env_id, env_cfg, seeds, n_envs=n, config=config,
+                                            record=range(min(plots, episodes)) if out_dir is not None else ())
+    if verbose:
+        print(f"[evaluate] {label}: {episodes} episodes in {time.perf_counter() - t0:.1f} s", flush=True)
+    for k, traj in sorted(trajectories.items()):
+        plot_episode(traj, out_dir / "plots" / f"episode_{seeds[k]}.png",
+                     title=f"{label}, {env_id}, seed {seeds[k]}: {outcome_text(records[k])}", road=config.road)
+    if video:
+        _record_videos(spec, env_id, env_cfg, seeds[:video_episodes], Path(video), label)
     result = {"agent": label, "spec": spec, "env_id": env_id, "env_config": env_cfg, "first_seed": seed,
               "episodes": records, "summary": summarise(records)}
     if out_dir is not None:
         write_outputs(result, out_dir)
     return result
+
+
+def _record_videos(spec: str, env_id: str, env_cfg: Mapping[str, Any], seeds: Sequence[int], folder: Path,
+                   label: str) -> None:
+    """MP4s of the episodes ``seeds`` (single env, rendered)."""
+    from gymnasium.wrappers import RecordVideo
+
+    os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+    folder.mkdir(parents=True, exist_ok=True)
+    env = gym.make(env_id, config=dict(env_cfg), render_mode="rgb_array")
+    agent = make_agent(spec, env, seed=seeds[0] if seeds else 0)
+    env = RecordVideo(env, str(folder), episode_trigger=lambda i: True, name_prefix=label.replace("/", "_"),
+                      disable_logger=True)
+    for s in seeds:
+        run_episode(env, agent, s)
+    env.close()
 
 
 def write_outputs(result: Mapping[str, Any], out_dir: Path) -> None:
@@ -432,6 +633,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="'full': also replay every agent on the full 10-DOF model, report full − dstp")
     parser.add_argument("--video", default=None, metavar="DIR", help="write MP4s of the first episodes")
     parser.add_argument("--video-episodes", type=int, default=2, help="videos per agent (default 2)")
+    parser.add_argument("--batch", type=int, default=20,
+                        help="episodes simulated side by side (default 20; results depend on it only "
+                             "through a model's batched inference)")
     parser.add_argument("--plots", type=int, default=2, help="trajectory plots per agent (default 2)")
     parser.add_argument("--out", default="runs/eval", help="output folder (default runs/eval)")
     args = parser.parse_args(argv)
@@ -444,12 +648,14 @@ def main(argv: list[str] | None = None) -> int:
             res = evaluate_agent(spec, episodes=args.episodes, seed=args.seed, env_id=args.env,
                                  overrides=overrides, out=out / label,
                                  video=Path(args.video) / label if args.video else None,
-                                 video_episodes=args.video_episodes, plots=args.plots, name=label)
+                                 video_episodes=args.video_episodes, plots=args.plots, name=label,
+                                 batch=args.batch)
             results.append(res)
             if args.vehicle_model == "full":
                 full = evaluate_agent(spec, episodes=args.episodes, seed=args.seed, env_id=args.env,
                                       overrides=apply_overrides(overrides, {"vehicle_model": "full"}),
-                                      out=out / f"{label}_full", plots=args.plots, name=f"{label} (full)")
+                                      out=out / f"{label}_full", plots=args.plots, name=f"{label} (full)",
+                                      batch=args.batch)
                 results.append(full)
                 gaps[label] = paired_difference(res["episodes"], full["episodes"])
                 (out / f"{label}_sim_to_sim_gap.json").write_text(json.dumps(gaps[label], indent=2))

@@ -56,8 +56,8 @@ class _Lazy(Mapping[str, Any]):
 #: The supported algorithms, by config name.
 ALGORITHMS: Mapping[str, Any] = _Lazy()
 #: Which action type each algorithm accepts.
-ACTION_TYPES = {"ppo": ("continuous", "discrete"), "sac": ("continuous",), "td3": ("continuous",),
-                "dqn": ("discrete",)}
+ACTION_TYPES = {"ppo": ("continuous", "discrete", "manoeuvre"), "sac": ("continuous",), "td3": ("continuous",),
+                "dqn": ("discrete", "manoeuvre")}
 #: Constructor arguments set by train.py itself, not by ``algo_kwargs``.
 RESERVED_KWARGS = ("self", "policy", "env", "policy_kwargs", "seed", "tensorboard_log", "verbose", "device",
                    "_init_setup_model", "action_noise")
@@ -72,6 +72,22 @@ class PolicyKwargs:
     ortho_init: bool = spec(True, doc="orthogonal initialisation (PPO only)")
     log_std_init: float | None = spec(None, lo=-5.0, hi=2.0,
                                       doc="initial log std of the Gaussian policy (PPO, SAC; null: SB3's)")
+    action_log_std: tuple[float, ...] | None = spec(
+        None, lo=-5.0, hi=2.0, doc="PPO: initial log std per action dimension, e.g. [-2.5, -1.0] for "
+                                   "[steer, pedal] (overrides log_std_init; null: all alike)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class CurriculumConfig:
+    """Training on easier versions of the task first (``levels: []``: none). Validation and evaluation
+    always use the full task (``env_config``)."""
+
+    levels: tuple[dict, ...] = spec([], doc="env config overrides of each level, easiest first; the last "
+                                            "is usually {} (the full task)")
+    advance_at: float = spec(0.7, lo=0.0, hi=1.0,
+                             doc="next level when the training success rate reaches this")
+    window: int = spec(200, lo=1, hi=100_000, doc="training episodes the success rate is taken over")
+    min_steps: int = spec(100_000, lo=0, hi=1e10, doc="env steps spent on a level at least")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,7 +107,10 @@ class TrainConfig:
     eval_episodes: int = spec(10, lo=1, hi=10_000, doc="held-out episodes per evaluation")
     checkpoint_freq: int = spec(25_000, lo=0, hi=1e10,
                                 doc="save a checkpoint every this many steps (0: never)")
-    normalize_reward: bool = spec(False, doc="VecNormalize the reward (not the observation)")
+    normalize_reward: bool = spec(False, doc="VecNormalize the reward (scaled by a running return std)")
+    normalize_observation: bool = spec(False, doc="VecNormalize the observation (running mean and std, "
+                                                  "saved with the model and applied by agents.evaluate)")
+    curriculum: CurriculumConfig = spec(CurriculumConfig())
     action_noise: float | None = spec(None, lo=0.0, hi=2.0,
                                       doc="std of Gaussian action noise (SAC/TD3), in action units")
     policy: str = spec("MlpPolicy", doc="SB3 policy class name")
@@ -147,6 +166,10 @@ def _validate(cfg: TrainConfig, source: str) -> None:
             raise ConfigError(f"not an argument of {algo_cls.__name__}{_suggest(key, allowed)}",
                               source=source, key=f"algo_kwargs.{key}", value=cfg.algo_kwargs[key],
                               expected="one of " + ", ".join(allowed))
+    if cfg.policy_kwargs.action_log_std is not None and (cfg.algo != "ppo" or env_cfg.action.type != "continuous"):
+        raise ConfigError("only for PPO's Gaussian policy on continuous actions", source=source,
+                          key="policy_kwargs.action_log_std", value=list(cfg.policy_kwargs.action_log_std),
+                          expected="null")
     if cfg.policy_kwargs.log_std_init is not None and cfg.algo not in ("ppo", "sac"):
         raise ConfigError("only for the Gaussian policies of PPO and SAC", source=source,
                           key="policy_kwargs.log_std_init", value=cfg.policy_kwargs.log_std_init,
@@ -155,6 +178,21 @@ def _validate(cfg: TrainConfig, source: str) -> None:
         raise ConfigError("behaviour cloning initialises PPO's actor-critic policy only", source=source,
                           key="pretrain.demo_steps", value=cfg.pretrain.demo_steps,
                           expected="0 for " + cfg.algo)
+    gamma = float(cfg.algo_kwargs.get("gamma", inspect.signature(algo_cls.__init__).parameters["gamma"].default))
+    if env_cfg.reward.K_progress > 0 and abs(env_cfg.reward.progress_gamma - gamma) > 1e-12:
+        raise ConfigError("the progress shaping leaves the optimal policy unchanged only with the agent's "
+                          f"discount (algo_kwargs.gamma = {gamma})", source=source,
+                          key="env_config.reward.progress_gamma", value=env_cfg.reward.progress_gamma,
+                          expected=f"{gamma}")
+    for i, level in enumerate(cfg.curriculum.levels):
+        try:
+            env_config_of(cfg, level)
+        except ConfigError as err:
+            raise ConfigError(err.message, source=source, key=f"curriculum.levels[{i}].{err.key}",
+                              value=err.value, expected=err.expected) from None
+    if cfg.curriculum.levels and cfg.vec_env != "batched":
+        raise ConfigError("a curriculum needs the batched env", source=source, key="vec_env",
+                          value=cfg.vec_env, expected="batched")
     if cfg.action_noise is not None and cfg.algo not in ("sac", "td3"):
         raise ConfigError("action noise is for the off-policy continuous algorithms", source=source,
                           key="action_noise", value=cfg.action_noise, expected="null for " + cfg.algo)
@@ -357,11 +395,19 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
         dim = env.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), cfg.action_noise * np.ones(dim))
     try:
-        return algo_cls(cfg.policy, env, policy_kwargs=policy_kwargs, seed=cfg.seed, device=cfg.device,
-                        tensorboard_log=tensorboard_log, verbose=verbose, **kwargs)
+        model = algo_cls(cfg.policy, env, policy_kwargs=policy_kwargs, seed=cfg.seed, device=cfg.device,
+                         tensorboard_log=tensorboard_log, verbose=verbose, **kwargs)
     except (TypeError, ValueError, AssertionError) as err:
         raise ConfigError(f"{algo_cls.__name__} rejected the configuration: {err}", key="algo_kwargs",
                           value=cfg.algo_kwargs) from None
+    if pk.action_log_std is not None:
+        log_std = model.policy.log_std
+        if log_std.shape[-1] != len(pk.action_log_std):
+            raise ConfigError("one value per action dimension", key="policy_kwargs.action_log_std",
+                              value=list(pk.action_log_std), expected=f"{log_std.shape[-1]} values")
+        with torch.no_grad():
+            log_std.copy_(torch.as_tensor(pk.action_log_std, dtype=log_std.dtype).expand_as(log_std))
+    return model
 
 
 def fields_doc() -> str:

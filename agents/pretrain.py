@@ -38,7 +38,7 @@ from tqdm.auto import tqdm
 
 from overtake_env.config import spec
 
-__all__ = ["ActorWarmup", "PretrainConfig", "cache_dir", "clone", "collect_demonstrations", "demo_key",
+__all__ = ["ActorWarmup", "BCRegularizer", "PretrainConfig", "cache_dir", "clone", "collect_demonstrations", "demo_key",
            "pretrain"]
 
 
@@ -55,6 +55,11 @@ class PretrainConfig:
     value_warmup: int = spec(100_000, lo=0, hi=1e10,
                              doc="RL env steps with the actor frozen while the critic fits")
     cache: bool = spec(True, doc="reuse demonstrations recorded before with the same env and settings")
+    bc_weight: float = spec(0.0, lo=0.0, hi=1e3,
+                            doc="λ of the behaviour-cloning term kept during RL (0: none; BCRegularizer)")
+    bc_decay_steps: int = spec(0, lo=0, hi=1e10,
+                               doc="λ decays linearly to 0 over this many RL steps (0: constant)")
+    bc_batches: int = spec(8, lo=1, hi=10_000, doc="cloning minibatches after each PPO update")
 
 
 def cache_dir() -> Path:
@@ -90,6 +95,7 @@ def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, 
     import gymnasium as gym
 
     from agents.baseline import RuleBasedAgent
+    from overtake_env.envs.reward import is_success
 
     env = gym.make(env_id, config=env_config)
     agent = RuleBasedAgent(env)
@@ -116,7 +122,7 @@ def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, 
         obs, _, terminated, truncated, info = env.step(executed)
         if terminated or truncated:
             episodes += 1
-            successes += int(info["overtakes"] > 0 and not info["collision"])
+            successes += int(is_success(info))
             episode_seed += 1
             obs, _ = env.reset(seed=episode_seed)
             agent.reset()
@@ -217,6 +223,70 @@ def ActorWarmup(model: Any, steps: int) -> Any:
     return _ActorWarmup()
 
 
+def BCRegularizer(model: Any, demos: dict[str, np.ndarray], cfg: PretrainConfig) -> Any:
+    """SB3 callback keeping a behaviour-cloning term during RL (DAPG-style, Rajeswaran et al. 2018):
+    after every PPO update (at the start of the next rollout), ``bc_batches`` minibatches of the
+    demonstrations take a gradient step of λ · MSE(actor mean, clean label) (cross-entropy for
+    meta-actions) on the actor, λ = ``bc_weight`` decaying linearly to 0 over ``bc_decay_steps`` RL
+    steps (constant if 0). It keeps RL from drifting away from the safe demonstrated behaviour where
+    the reward does not hold it (the clone's collision rate was beaten only with it)."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    policy = model.policy
+    X = torch.as_tensor(demos["obs"], device=policy.device)
+    Y = torch.as_tensor(demos["actions"], device=policy.device)
+    discrete = Y.ndim == 1
+    params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
+    opt = torch.optim.Adam(params, lr=cfg.learning_rate * 0.1)
+    gen = torch.Generator().manual_seed(0)
+
+    class _BCRegularizer(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.start = None
+            self.updates = 0
+
+        def weight(self) -> float:
+            if self.start is None:
+                return cfg.bc_weight
+            if not cfg.bc_decay_steps:
+                return cfg.bc_weight
+            return cfg.bc_weight * max(0.0, 1.0 - (self.num_timesteps - self.start) / cfg.bc_decay_steps)
+
+        def _on_training_start(self) -> None:
+            self.start = self.num_timesteps
+
+        def _on_rollout_start(self) -> None:
+            if self.updates == 0 and self.num_timesteps == self.start:
+                self.updates += 1  # no update yet
+                return
+            lam = self.weight()
+            if lam <= 0:
+                return
+            total = 0.0
+            for _ in range(cfg.bc_batches):
+                idx = torch.randint(0, len(X), (cfg.batch_size,), generator=gen)
+                features = policy.extract_features(X[idx], policy.pi_features_extractor)
+                out = policy.action_net(policy.mlp_extractor.forward_actor(features))
+                if discrete:
+                    loss = torch.nn.functional.cross_entropy(out, Y[idx])
+                else:
+                    loss = ((out - Y[idx]) ** 2).mean()
+                opt.zero_grad()
+                (lam * loss).backward()
+                opt.step()
+                total += loss.item()
+            self.updates += 1
+            self.logger.record("train/bc_loss", total / cfg.bc_batches)
+            self.logger.record("train/bc_weight", lam)
+
+        def _on_step(self) -> bool:
+            return True
+
+    return _BCRegularizer()
+
+
 def pretrain(model: Any, cfg: PretrainConfig, env_id: str, env_config: dict[str, Any], *, seed: int = 0,
              progress: bool = True) -> dict[str, Any]:
     """Collect demonstrations and clone them into ``model`` (see the module doc).
@@ -247,5 +317,6 @@ def pretrain(model: Any, cfg: PretrainConfig, env_id: str, env_config: dict[str,
             "demo_success_rate": float(demos["successes"]) / max(int(demos["episodes"]), 1),
             "demo_seconds": float(demos["seconds"]), "demo_cache": str(path) if path else None,
             "demo_cached": cached, "clone_seconds": time.perf_counter() - t0,
-            "clone_loss_first": losses[0], "clone_loss_last": losses[-1], "value_warmup": cfg.value_warmup}
+            "clone_loss_first": losses[0], "clone_loss_last": losses[-1], "value_warmup": cfg.value_warmup,
+            "demos": {"obs": demos["obs"], "actions": demos["actions"]}}
 

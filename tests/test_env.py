@@ -89,7 +89,9 @@ def isolate(env, keep: int = 0, **state):
     return sim
 
 
-def test_scripted_overtake_is_counted_once_and_earns_K_overtake_plus_K_goback():
+def test_scripted_overtake_pays_the_pass_and_the_return_each_at_its_own_step():
+    """A pass pays K_overtake when the ego's rear clears the truck's front by the margin, still in the
+    oncoming lane; going back pays K_goback later, on reaching the home lane; each exactly once."""
     K_o, K_g = 3.0, 0.5
     env = gym.make("overtake/Rural-v0", config={
         "action.type": "discrete", "episode.initial_speed": [20.0, 20.0],
@@ -97,34 +99,64 @@ def test_scripted_overtake_is_counted_once_and_earns_K_overtake_plus_K_goback():
     env.reset(seed=1)
     sim = isolate(env, s=40.0, d=-1.75, lane=0, target_lane=0, speed=14.0, desired_speed=14.0,
                   direction=1, vehicle_class=TRUCK, length=12.0, width=2.5)
+    ego_length = sim.params.length
+    margin = env.unwrapped.config.reward.overtake_margin
     totals = dict.fromkeys(REWARD_TERMS, 0.0)
+    paid: dict[str, list[tuple[int, int, float]]] = {"overtake": [], "goback": []}
     phase = "follow"
-    for _ in range(300):
+    for step in range(330):
         ds = sim.traffic.s[0, 0] - sim.frenet_s[0]
         if phase == "follow" and ds < 30.0:
             action, phase = LANE_LEFT, "pull_out"
         elif phase == "pull_out":
             action, phase = FASTER, "pass"
-        elif phase == "pass" and ds < -(12.0 + 4.3) / 2 - 5.0 - 12.0:
+        elif phase == "pass" and ds < -(12.0 + ego_length) / 2 - margin - 12.0:
             action, phase = LANE_RIGHT, "return"
         else:
             action = IDLE
         _, _, term, _trunc, info = env.step(action)
         for k, v in info["rewards"].items():
             totals[k] += v
+            if k in paid and v != 0.0:
+                paid[k].append((step, info["lane"], sim.traffic.s[0, 0] - sim.frenet_s[0]))
         assert not term, info
-        if phase == "return" and info["lane"] == 0 and info["time"] > 0 and abs(info["d"] + 1.75) < 0.3:
-            for _ in range(30):  # drive on: nothing more is counted
-                _, _, term, _, info = env.step(IDLE)
-                for k, v in info["rewards"].items():
-                    totals[k] += v
-            break
-    assert phase == "return"
-    assert info["overtakes"] == 1 and info["returns_home"] == 1
-    assert totals["overtake"] == K_o
-    assert totals["goback"] == K_g
+    assert phase == "return" and info["lane"] == 0
+    assert info["overtakes"] == 1 and info["returns_home"] == 1 and info["manoeuvres"] == 1
+    assert info["success"]
+    assert totals["overtake"] == K_o and totals["goback"] == K_g
+    (pass_step, pass_lane, pass_ds), = paid["overtake"]
+    (back_step, back_lane, _), = paid["goback"]
+    assert pass_lane == 1  # paid in the oncoming lane, before the return began
+    # at the margin: the rear bumper just past margin ahead of the truck's front (within one traffic step)
+    clearance = -pass_ds - 0.5 * (12.0 + ego_length)
+    assert margin < clearance < margin + 2.0
+    assert back_lane == 0 and back_step > pass_step + 5
     assert info["time_in_oncoming"] > 1.0
     assert len(info["pass_durations"]) == 1 and info["pass_durations"][0] > 1.0
+    assert info["episode_rewards"]["overtake"] == K_o and info["episode_rewards"]["goback"] == K_g
+
+
+def test_a_pass_without_going_back_earns_only_K_overtake():
+    """Passed and stayed in the oncoming lane: K_overtake, no K_goback, not a success."""
+    env = gym.make("overtake/Rural-v0", config={
+        "action.type": "discrete", "episode.initial_speed": [20.0, 20.0], "episode.duration": 20.0,
+        "reward": {"K_overtake": 2.0, "K_goback": 1.0}})
+    env.reset(seed=1)
+    sim = isolate(env, s=40.0, d=-1.75, lane=0, target_lane=0, speed=14.0, desired_speed=14.0,
+                  direction=1, vehicle_class=TRUCK, length=12.0, width=2.5)
+    env.step(LANE_LEFT)
+    env.step(FASTER)
+    goback = 0.0
+    while True:
+        _, _, term, trunc, info = env.step(IDLE)
+        goback += info["rewards"]["goback"]
+        if term or trunc:
+            break
+    assert trunc and not term
+    assert sim.traffic.s[0, 0] < sim.frenet_s[0] and info["lane"] == 1
+    assert info["overtakes"] == 1 and info["manoeuvres"] == 1 and info["returns_home"] == 0
+    assert goback == 0.0 and info["episode_rewards"]["overtake"] == 2.0
+    assert not info["success"]
 
 
 def test_aborted_pass_is_not_counted():

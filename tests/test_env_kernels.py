@@ -7,6 +7,7 @@ import pytest
 
 from overtake_env.config import config_to_dict
 from overtake_env.envs import kernels
+from overtake_env.envs.reward import REWARD_TERMS, RW
 from overtake_env.traffic import EgoState, Road, ego_collision, init_traffic, load_road_config, load_scenario
 
 
@@ -57,11 +58,11 @@ def test_collision_kernel_matches_reference_ego_collision():
         done = z(E, dtype=np.bool_)
         collision_kind = z(E, dtype=np.int64)
         collided_with = np.full(E, -1, dtype=np.int64)
-        rp = np.ones(kernels.N_REWARD_PARAMS)
-        rp[kernels.R_MAX_BETA] = rp[kernels.R_MAX_HEADING] = 10.0
-        rp[kernels.R_SPEED_LIMIT] = 25.0
-        rp[kernels.R_TTC_CAP] = 100.0
-        rp[kernels.R_RECYCLE_JUMP] = 30.0
+        rp = np.ones(len(RW))
+        rp[RW.MAX_SIDESLIP] = rp[RW.MAX_HEADING_ERROR] = 10.0
+        rp[RW.SPEED_LIMIT] = 25.0
+        rp[RW.TTC_CAP] = 100.0
+        rp[RW.RECYCLE_JUMP] = 30.0
         kernels.evaluate_kernel(
             x, z((1, 7)), ego.s, ego.d, ego.heading, z(E, dtype=np.int64), ego.length, ego.width,
             ego.speed, ego.heading, tr.s, tr.d, tr.speed, tr.direction, tr.lane, tr.length, tr.width,
@@ -69,7 +70,8 @@ def test_collision_kernel_matches_reference_ego_collision():
             z((1, N), dtype=np.bool_), z((1, N), dtype=np.int64), done, z(E, dtype=np.int64), z(E), z(E),
             z(E, dtype=np.int64), z(E, dtype=np.int64), z(E, dtype=np.int64), np.full(E, -1.0), z(E), z(E),
             np.full(E, 100.0), z(E), z(E), collision_kind, collided_with, z(E, dtype=np.bool_),
-            z(E, dtype=np.bool_), z(E, dtype=np.bool_), z(E), z((1, 8)), rp, 0.05, 4.0, 1, 0,
+            z(E, dtype=np.bool_), z(E, dtype=np.bool_), z(E), z(E, dtype=np.int64), z(E, dtype=np.int64),
+            z((1, len(REWARD_TERMS))), rp, 0.05, 4.0, 1, 0,
             z(E, dtype=np.bool_))
         assert collided_with[0] == j_ref[0], trial
         assert collision_kind[0] == kind_ref[0], trial

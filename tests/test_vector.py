@@ -64,9 +64,9 @@ def test_every_sub_env_equals_the_single_env_with_the_same_seed(env_id, action_t
             np.testing.assert_array_equal(v_obs[i], s_obs, err_msg=f"t={t} env={i}")
             assert v_r[i] == s_r and v_term[i] == s_term and v_trunc[i] == s_trunc, (t, i)
             for key, value in s_info.items():
-                if key == "rewards":
+                if key in ("rewards", "episode_rewards"):
                     for term, x in value.items():
-                        assert v_info["rewards"][term][i] == x, (t, i, term)
+                        assert v_info[key][term][i] == x, (t, i, key, term)
                 else:
                     got = v_info[key][i]
                     assert (list(got) if key == "pass_durations" else got) == value, (t, i, key)

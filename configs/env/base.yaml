@@ -16,17 +16,31 @@ episode:
   initial_speed: [18.0, 24.0]     # [m/s] ego start speed, uniform
   max_sideslip: 0.35              # [rad] |β| above it: lost control (20°)
   max_heading_error: 1.57         # [rad] |ψ − ψ_road| above it: spun
+  start_in_passing_lane: 0.0      # probability of starting in the passing lane, mid-pass (curriculum)
 
 action:
   type: continuous                # continuous: Box(-1, 1, (2,)) [steer, pedal]; discrete: 5 meta-actions
   steer_scale: 0.06               # [rad] road-wheel command at action[0] = ±1 (≈ 12 m/s² at 25 m/s)
   target_speeds: [15.0, 20.0, 25.0, 30.0]  # [m/s] FASTER / SLOWER (discrete)
-  lateral_time_constant: 1.0      # [s] lane controller v_lat = Δd / τ_lat (discrete)
-  max_lateral_speed: 1.5          # [m/s]
+  lateral_time_constant: 0.8      # [s] lane controller v_lat = Δd / τ_lat (discrete, manoeuvre, baseline)
+  max_lateral_speed: 2.0          # [m/s]
   heading_time_constant: 0.3      # [s]
   max_lateral_accel: 4.0          # [m/s²] steering cap of the lane controller
   speed_gain: 0.5                 # [1/(m/s)] pedal per m/s of speed error
   max_brake_pedal: 0.4            # speed controller brakes at most -0.4 (≈ 5 m/s²; more spins the car in a lane change)
+  # type: manoeuvre (FOLLOW / PASS decisions, envs/controllers.py manoeuvre_kernel) also reads:
+  pass_overspeed: 5.0             # [m/s] PASS drives at v_lim + this
+  follow_time_headway: 0.8        # [s] IDM T while following (close behind a slow leader: a short pass)
+  follow_min_gap: 4.0             # [m] IDM s0
+  follow_max_accel: 2.5           # [m/s²] IDM a_max
+  follow_comfortable_decel: 3.0   # [m/s²] IDM b
+  speed_horizon: 1.0              # [s] target speed = V + a_IDM · horizon
+  pull_out_time: 1.6              # [s] PASS from behind a slower leader: pull out once the bumper gap < Δv · this ...
+  pull_out_gap: 6.0               # [m] ... + this (a flying start; until then accelerate in the home lane)
+  merge_gap_front: 3.0            # [m] free bumper gap ahead in the home lane to merge back
+  merge_gap_rear: 2.0             # [m] free bumper gap behind to merge back ...
+  merge_time_rear: 0.5            # [s] ... plus this times the closing speed of the vehicle behind
+  abort_speed_drop: 4.0           # [m/s] an abort falls back to this below the vehicle beside
 
 observation:
   vehicles_count: 8               # K nearest vehicles
@@ -51,3 +65,6 @@ reward:
   comfort_jerk_threshold: 5.0     # [m/s³]
   overtake_margin: 5.0            # [m] rear bumper ahead of the passed vehicle's front bumper
   overtake_start_distance: 120.0  # [m] vehicles further ahead are not being passed
+  K_progress: 0.0                 # potential-based progress shaping F = γ K Φ(s') − K Φ(s) (0: off)
+  progress_distance: 60.0         # [m] D: Φ rises by one over the last D metres of each pass
+  progress_gamma: 0.995           # γ of the shaping per policy step (= the agent's discount)

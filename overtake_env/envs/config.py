@@ -48,6 +48,10 @@ class EpisodeConfig:
     max_sideslip: float = spec(lo=0.05, hi=1.5, unit="rad", doc="|β| above it: lost control")
     max_heading_error: float = spec(lo=0.2, hi=3.2, unit="rad",
                                     doc="|ψ − ψ_road| above it: spun (lost control)")
+    start_in_passing_lane: float = spec(lo=0.0, hi=1.0,
+                                        doc="probability that an episode starts in the passing lane, the "
+                                            "passes of the vehicles ahead under way (a curriculum's start "
+                                            "state; 0: always the home lane)")
 
     def _check(self) -> None:
         lo, hi = self.initial_speed
@@ -60,7 +64,8 @@ class EpisodeConfig:
 class ActionConfig:
     """How actions map to the vehicle controls (see :class:`~overtake_env.envs.OvertakeEnv`)."""
 
-    type: Literal["continuous", "discrete"] = spec(doc="Box steering/pedal or 5 meta-actions")
+    type: Literal["continuous", "discrete", "manoeuvre"] = spec(
+        doc="Box steering/pedal, 5 meta-actions, or 2 manoeuvre-level decisions (FOLLOW, PASS)")
     steer_scale: float = spec(lo=0.001, hi=1.2, unit="rad",
                               doc="road-wheel steering command at action[0] = ±1 (continuous)")
     target_speeds: tuple[float, ...] = spec(lo=0.0, hi=60.0, unit="m/s",
@@ -76,6 +81,26 @@ class ActionConfig:
     max_brake_pedal: float = spec(lo=0.0, lo_open=True, hi=1.0,
                                   doc="the speed controller brakes at most this pedal (hard braking "
                                       "while changing lanes unloads the rear axle and spins the car)")
+    pass_overspeed: float = spec(lo=0.0, hi=30.0, unit="m/s",
+                                 doc="manoeuvre PASS drives at v_lim + this (manoeuvre)")
+    follow_time_headway: float = spec(lo=0.1, hi=5.0, unit="s", doc="T of the IDM car-following (manoeuvre)")
+    follow_min_gap: float = spec(lo=0.5, hi=30.0, unit="m", doc="s0 of the IDM car-following (manoeuvre)")
+    follow_max_accel: float = spec(lo=0.1, hi=10.0, unit="m/s²", doc="a_max of the IDM (manoeuvre)")
+    follow_comfortable_decel: float = spec(lo=0.1, hi=10.0, unit="m/s²", doc="b of the IDM (manoeuvre)")
+    speed_horizon: float = spec(lo=0.05, hi=10.0, unit="s",
+                                doc="target speed = V + a_IDM · horizon (manoeuvre)")
+    pull_out_time: float = spec(lo=0.0, hi=10.0, unit="s",
+                                doc="PASS pulls out once the bumper gap to a slower leader < Δv · this + "
+                                    "pull_out_gap, accelerating in the home lane until then (manoeuvre)")
+    pull_out_gap: float = spec(lo=0.0, hi=100.0, unit="m", doc="see pull_out_time (manoeuvre)")
+    merge_gap_front: float = spec(lo=0.0, hi=100.0, unit="m",
+                                  doc="bumper gap ahead in the home lane to merge back (manoeuvre)")
+    merge_gap_rear: float = spec(lo=0.0, hi=100.0, unit="m",
+                                 doc="bumper gap behind in the home lane to merge back (manoeuvre)")
+    merge_time_rear: float = spec(lo=0.0, hi=10.0, unit="s",
+                                  doc="plus this times the closing speed of the vehicle behind (manoeuvre)")
+    abort_speed_drop: float = spec(lo=0.0, hi=30.0, unit="m/s",
+                                   doc="an abort falls back to this below the vehicle beside (manoeuvre)")
 
     def _check(self) -> None:
         if len(self.target_speeds) < 2 or list(self.target_speeds) != sorted(self.target_speeds):
@@ -118,6 +143,15 @@ class RewardConfig:
                                   doc="ego rear bumper this far ahead of the front bumper: passed")
     overtake_start_distance: float = spec(lo=5.0, hi=500.0, unit="m",
                                           doc="a vehicle further ahead than this is not being passed")
+    K_progress: float = spec(lo=0.0, hi=1e6,
+                             doc="weight of the potential-based progress shaping (0: off); "
+                                 "F = γ K Φ(s') − K Φ(s), Φ in passes (envs/reward.py)")
+    progress_distance: float = spec(lo=1.0, hi=1000.0, unit="m",
+                                    doc="D of the progress potential: Φ rises over the last D metres "
+                                        "of each pass")
+    progress_gamma: float = spec(lo=0.0, hi=1.0,
+                                 doc="γ of the shaping, per policy step: the agent's discount, so that "
+                                     "the optimal policy is unchanged")
 
 
 @dataclass(frozen=True, kw_only=True)

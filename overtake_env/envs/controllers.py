@@ -18,6 +18,7 @@ Longitudinal: ``pedal = steady_pedal(V_target) + k_v (V_target − V)``, clipped
 
 from __future__ import annotations
 
+import enum
 import math
 
 import numpy as np
@@ -25,11 +26,24 @@ from numba import njit
 
 from overtake_env.envs.config import ActionConfig
 from overtake_env.envs.kernels import curvature_at
+from overtake_env.traffic.kernels import insertion_sort
 from overtake_env.vehicle.params import VehicleParams
 from overtake_env.vehicle.powertrain import steady_pedal_p
 
-__all__ = ["controller_kernel", "lane_steering", "lane_steering_scalar", "speed_pedal",
-           "speed_pedal_scalar"]
+__all__ = [
+    "FOLLOW",
+    "MANOEUVRES",
+    "PASS",
+    "M",
+    "controller_kernel",
+    "idm_target_speed",
+    "lane_steering",
+    "lane_steering_scalar",
+    "manoeuvre_constants",
+    "manoeuvre_kernel",
+    "speed_pedal",
+    "speed_pedal_scalar",
+]
 
 
 @njit(cache=True, inline='always')
@@ -67,6 +81,206 @@ def controller_kernel(x, fs, fd, fhe, d_target, v_target, seg, p, L, K, max_stee
         commands[e, 0] = lane_steering_scalar(fd[e], d_target[e], fhe[e], x[e, 3], curvature_at(fs[e], seg),
                                               L, K, max_steer, c[0], c[1], c[2], c[3])
         commands[e, 1] = speed_pedal_scalar(x[e, 3], v_target[e], p, c[4], c[5])
+
+
+class M(enum.IntEnum):
+    """Entries of the manoeuvre controller's constant vector (:func:`manoeuvre_constants`)."""
+
+    PASS_OVERSPEED = 0     # v_pass = v_lim + this [m/s]
+    TIME_HEADWAY = 1       # T [s] of the IDM while following
+    MIN_GAP = 2            # s0 [m]
+    MAX_ACCEL = 3          # a_max [m/s²]
+    COMFORT_DECEL = 4      # b [m/s²]
+    SPEED_HORIZON = 5      # [s] target speed = V + a_IDM · horizon
+    MERGE_GAP_FRONT = 6    # [m] bumper gap ahead in the home lane needed to merge back
+    MERGE_GAP_REAR = 7     # [m] bumper gap behind, plus MERGE_TIME_REAR s of closing speed
+    MERGE_TIME_REAR = 8    # [s]
+    ABORT_SPEED_DROP = 9   # [m/s] fall back to this far below the vehicle beside when aborting
+    SPEED_LIMIT = 10       # v_lim [m/s] (the road's)
+    PULL_OUT_TIME = 11     # [s] PASS pulls out once the gap < Δv · this + PULL_OUT_GAP (a flying start)
+    PULL_OUT_GAP = 12      # [m]
+
+
+#: Manoeuvre actions (``action.type: manoeuvre``).
+FOLLOW, PASS = range(2)
+MANOEUVRES = ("FOLLOW", "PASS")
+
+
+def manoeuvre_constants(cfg: ActionConfig, speed_limit: float) -> np.ndarray:
+    """The vector of :class:`M` entries from an :class:`ActionConfig` and the road's v_lim [m/s]."""
+    out = np.empty(len(M))
+    out[M.PASS_OVERSPEED] = cfg.pass_overspeed
+    out[M.TIME_HEADWAY] = cfg.follow_time_headway
+    out[M.MIN_GAP] = cfg.follow_min_gap
+    out[M.MAX_ACCEL] = cfg.follow_max_accel
+    out[M.COMFORT_DECEL] = cfg.follow_comfortable_decel
+    out[M.SPEED_HORIZON] = cfg.speed_horizon
+    out[M.MERGE_GAP_FRONT] = cfg.merge_gap_front
+    out[M.MERGE_GAP_REAR] = cfg.merge_gap_rear
+    out[M.MERGE_TIME_REAR] = cfg.merge_time_rear
+    out[M.ABORT_SPEED_DROP] = cfg.abort_speed_drop
+    out[M.SPEED_LIMIT] = speed_limit
+    out[M.PULL_OUT_TIME] = cfg.pull_out_time
+    out[M.PULL_OUT_GAP] = cfg.pull_out_gap
+    return out
+
+
+@njit(cache=True, inline='always')
+def idm_target_speed(V, v_des, gap, v_leader, mc):
+    """Target speed [m/s] of IDM car-following: V + a · horizon, a = a_max [1 − (V / v_des)^4 − (s* / g)²],
+    s* = s0 + max(0, V T + V (V − v_l) / (2 sqrt(a_max b))); ``gap`` g = inf for a free road."""
+    a_max = mc[M.MAX_ACCEL]
+    acc = a_max * (1.0 - (V / max(v_des, 1.0)) ** 4)
+    if math.isfinite(gap):
+        s_star = mc[M.MIN_GAP] + max(0.0, V * mc[M.TIME_HEADWAY] + V * (V - v_leader)
+                                     / (2.0 * math.sqrt(a_max * mc[M.COMFORT_DECEL])))
+        acc -= a_max * (s_star / max(gap, 0.1)) ** 2
+    return min(max(V + acc * mc[M.SPEED_HORIZON], 0.0), v_des)
+
+
+@njit(cache=True, inline='always')
+def _nearest_slot(e, s_e, half, V, tr_s, tr_speed, tr_dir, tr_lane, tr_target, tr_len, tr_active, home_lane, mc,
+                  slot_s, slot_j):
+    """The free slot of the home lane nearest to the ego (a gap between two same-direction vehicles
+    long enough for the ego plus ``merge_gap_rear`` (+ ``merge_time_rear`` · closing speed) behind and
+    ``merge_gap_front`` ahead) on the ego's side of the nearest home-lane vehicle: ahead of it when the
+    ego's centre is ahead of its centre, else behind. Returns (Δ, g, v): how far the ego must move along the road to fit
+    it (0: it fits now, > 0 forward, < 0 back) [m], and the bumper gap to and speed of the slot's
+    leader (inf, 0 for none)."""
+    N = tr_s.shape[1]
+    n = 0
+    for j in range(N):
+        if (tr_active[e, j] and tr_dir[e, j] > 0 and (tr_lane[e, j] == home_lane or tr_target[e, j] == home_lane)
+                and abs(tr_s[e, j] - s_e) < 300.0):
+            slot_s[n] = tr_s[e, j]
+            slot_j[n] = j
+            n += 1
+    insertion_sort(slot_s, slot_j, n)
+    rear, front = s_e - half, s_e + half
+    # the direction is the side of the nearest vehicle the ego is on (ahead of its centre: forward), so
+    # that falling back or pulling ahead, once begun, is kept until the ego is back
+    forward = True
+    nearest = np.inf
+    for k in range(n):
+        if abs(slot_s[k] - s_e) < nearest:
+            nearest = abs(slot_s[k] - s_e)
+            forward = s_e >= slot_s[k]
+    best_cost, best_delta, best_k = np.inf, 0.0, -1
+    for k in range(n + 1):  # between vehicle k - 1 (behind) and k (ahead)
+        lo = -np.inf
+        if k > 0:
+            jb = slot_j[k - 1]
+            lo = tr_s[e, jb] + 0.5 * tr_len[e, jb] + mc[M.MERGE_GAP_REAR]
+            if forward:  # returning ahead of it: also room for its closing speed
+                lo += mc[M.MERGE_TIME_REAR] * max(tr_speed[e, jb] - V, 0.0)
+        hi = np.inf
+        if k < n:
+            ja = slot_j[k]
+            hi = tr_s[e, ja] - 0.5 * tr_len[e, ja] - mc[M.MERGE_GAP_FRONT]
+        if hi - lo < 2.0 * half:
+            continue
+        if rear < lo:
+            delta = lo - rear
+        elif front > hi:
+            delta = hi - front
+        else:
+            delta = 0.0
+        if delta != 0.0 and (delta > 0.0) != forward:
+            continue
+        if abs(delta) < best_cost:
+            best_cost, best_delta, best_k = abs(delta), delta, k
+    if best_k < 0 or best_k >= n:
+        return best_delta, np.inf, 0.0
+    ja = slot_j[best_k]
+    return best_delta, tr_s[e, ja] - 0.5 * tr_len[e, ja] - front, tr_speed[e, ja]
+
+
+@njit(cache=True)
+def manoeuvre_kernel(x, fs, fd, fhe, lane, ego_L, modes, tr_s, tr_speed, tr_dir, tr_lane, tr_target, tr_len,
+                     tr_active, lane_centers, lane_width, home_lane, seg, p, L, K, max_steer, c, mc, commands):
+    """Commands (E, 2) of the manoeuvre actions: ``modes`` (E,) FOLLOW or PASS.
+
+    PASS: to the passing lane (one left of the home lane) at v_pass = v_lim + ``pass_overspeed``,
+    IDM-following any same-direction vehicle ahead in it and, while the ego still overlaps the home
+    lane, the one ahead there (it pulls out without running into the vehicle it passes). Oncoming
+    vehicles are not avoided: choosing when to pass is the agent's decision.
+    FOLLOW in the home lane: IDM car-following at v_lim. FOLLOW from the passing lane: back into the
+    home lane once its slot is free (bumper gap ahead ≥ ``merge_gap_front`` and behind ≥
+    ``merge_gap_rear`` + ``merge_time_rear`` · closing speed); until then the ego keeps its lane and
+    either completes the pass at v_pass (its centre ahead of the vehicle beside) or aborts, falling
+    back to ``abort_speed_drop`` below that vehicle's speed to merge behind it.
+    Steering and pedal come from :func:`lane_steering_scalar` and :func:`speed_pedal_scalar`.
+    """
+    N = tr_s.shape[1]
+    n_lanes = lane_centers.shape[0]
+    pass_lane = min(home_lane + 1, n_lanes - 1)
+    v_lim = mc[M.SPEED_LIMIT]
+    v_pass = v_lim + mc[M.PASS_OVERSPEED]
+    slot_s = np.empty(N)
+    slot_j = np.empty(N, dtype=np.int64)
+    for e in range(x.shape[0]):
+        V = x[e, 3]
+        s_e = fs[e]
+        d_e = fd[e]
+        half = 0.5 * ego_L[e]
+        overlaps_home = abs(d_e - lane_centers[home_lane]) < 0.5 * lane_width + 0.9
+        # nearest same-direction vehicles ahead in the home lane and in the passing lane (bumper gaps)
+        g_home, v_home = np.inf, 0.0
+        g_pass, v_pass_lead = np.inf, 0.0
+        for j in range(N):
+            if not tr_active[e, j] or tr_dir[e, j] < 0:
+                continue
+            ds = tr_s[e, j] - s_e
+            g = abs(ds) - 0.5 * tr_len[e, j] - half
+            in_home = tr_lane[e, j] == home_lane or tr_target[e, j] == home_lane
+            in_pass = tr_lane[e, j] == pass_lane or tr_target[e, j] == pass_lane
+            if ds > 0.0:
+                if in_home and g < g_home and ds > 0.5 * tr_len[e, j]:
+                    g_home, v_home = g, tr_speed[e, j]
+                if in_pass and g < g_pass:
+                    g_pass, v_pass_lead = g, tr_speed[e, j]
+        in_home = lane[e] == home_lane and abs(d_e - lane_centers[home_lane]) < 0.5
+        if (modes[e] == PASS and pass_lane != home_lane and in_home and math.isfinite(g_home)
+                and g_home > max(V - v_home, 0.0) * mc[M.PULL_OUT_TIME] + mc[M.PULL_OUT_GAP]):
+            # a flying start: close up on the slower leader in the home lane at full acceleration
+            d_target = lane_centers[home_lane]
+            v_target = v_pass
+        elif modes[e] == PASS and pass_lane != home_lane:
+            d_target = lane_centers[pass_lane]  # full acceleration to v_pass unless someone is ahead
+            v_target = v_pass if not math.isfinite(g_pass) else idm_target_speed(V, v_pass, g_pass,
+                                                                                 v_pass_lead, mc)
+            if overlaps_home and math.isfinite(g_home):
+                # pulling out behind the vehicle ahead: do not close on it faster than the ego clears its
+                # lane (the body clears it past the lane line + half a car width, at v_lat,max)
+                t_clear = (0.5 * lane_width + 0.9 - abs(d_e - lane_centers[home_lane])) / c[1]
+                if g_home - max(V - v_home, 0.0) * t_clear < mc[M.MIN_GAP] * 0.5:
+                    v_target = min(v_target, v_home)
+        elif lane[e] == home_lane or pass_lane == home_lane:
+            d_target = lane_centers[home_lane]
+            v_target = idm_target_speed(V, v_lim, g_home, v_home, mc)
+        else:  # FOLLOW from the passing lane: back into the nearest free slot of the home lane
+            delta, g_lead, v_lead = _nearest_slot(e, s_e, half, V, tr_s, tr_speed, tr_dir, tr_lane, tr_target,
+                                                  tr_len, tr_active, home_lane, mc, slot_s, slot_j)
+            if delta == 0.0:  # it fits: return (or abort) into it, following its leader; no slowing
+                d_target = lane_centers[home_lane]  # down to v_lim before the ego is back in its lane
+                v_des = min(max(V, v_lim), v_pass)
+                v_target = min(idm_target_speed(V, v_des, g_lead, v_lead, mc),
+                               idm_target_speed(V, v_des, g_pass, v_pass_lead, mc))
+            elif delta > 0.0:  # the slot is ahead: complete the pass, then return
+                d_target = lane_centers[lane[e]]
+                v_target = v_pass if not math.isfinite(g_pass) else idm_target_speed(V, v_pass, g_pass,
+                                                                                     v_pass_lead, mc)
+            else:  # the slot is behind: abort, falling back below its leader's speed
+                v_target = min(max(v_lead - mc[M.ABORT_SPEED_DROP], 0.0),
+                               idm_target_speed(V, v_pass, g_pass, v_pass_lead, mc))
+                # steer home already if the slot will be reached before the ego's body enters the home
+                # lane (~MERGE_TIME_REAR s, braking at b); until then keep the lane
+                t_m = mc[M.MERGE_TIME_REAR]
+                reach = (v_lead - V) * t_m + 0.5 * mc[M.COMFORT_DECEL] * t_m * t_m  # fallen back by then
+                d_target = lane_centers[home_lane] if reach >= -delta else lane_centers[lane[e]]
+        commands[e, 0] = lane_steering_scalar(d_e, d_target, fhe[e], V, curvature_at(s_e, seg), L, K,
+                                              max_steer, c[0], c[1], c[2], c[3])
+        commands[e, 1] = speed_pedal_scalar(V, v_target, p, c[4], c[5])
 
 
 def controller_constants(cfg: ActionConfig) -> np.ndarray:

@@ -23,14 +23,28 @@ import numpy as np
 
 from overtake_env.envs import kernels as kern
 from overtake_env.envs.config import EnvConfig
-from overtake_env.envs.controllers import controller_constants, controller_kernel
+from overtake_env.envs.controllers import (
+    MANOEUVRES,
+    controller_constants,
+    controller_kernel,
+    manoeuvre_constants,
+    manoeuvre_kernel,
+)
+from overtake_env.envs.reward import (
+    REWARD_TERMS,
+    TTC_CAP,
+    Term,
+    progress_potential_kernel,
+    reward_vector,
+    success_array,
+)
 from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
 from overtake_env.traffic import kernels as traffic_kernels
 from overtake_env.traffic.simulation import _cfg_array, _init_constants, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
-           "StepResult", "observation_dim", "reward_vector"]
+           "StepResult", "observation_dim"]
 
 #: Names of the ego features of the observation, in order.
 EGO_FEATURES = ("speed", "yaw_rate", "sideslip", "lane_offset", "heading_error", "steer", "lane",
@@ -40,15 +54,9 @@ VEHICLE_FEATURES = ("presence", "ds", "dd", "dv", "length", "oncoming")
 #: Names of the features of each lane described by ``observation.lane_features`` (the ego's lane,
 #: the one to its left, the one to its right, in that order).
 LANE_FEATURES = ("exists", "front_gap", "front_closing", "rear_gap", "rear_closing")
-#: Names of the reward terms reported in ``info["rewards"]``.
-REWARD_TERMS = ("overtake", "goback", "collision", "offroad", "lost_control", "speed", "oncoming",
-                "comfort")
-#: Time-to-collision reported when nothing is closing in [s].
-TTC_CAP = 100.0
 YAW_RATE_SCALE = 0.5  # [rad/s] observation scale
 HEADING_SCALE = math.pi / 4  # [rad]
 LENGTH_SCALE = 15.0  # [m]
-RECYCLE_JUMP = 30.0  # [m] a vehicle whose s jumps by more than this in one traffic step was recycled
 
 # Discrete meta-actions (highway-env's order).
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
@@ -62,30 +70,6 @@ def observation_dim(cfg: EnvConfig) -> int:
     return dim + (kern.LANE_SLOTS * len(LANE_FEATURES) if obs.lane_features else 0)
 
 
-def reward_vector(cfg: EnvConfig, road: Road) -> np.ndarray:
-    """The constants the evaluation kernel reads (order of the ``R_*`` indices of ``kernels``)."""
-    rw, ep = cfg.reward, cfg.episode
-    out = np.empty(kern.N_REWARD_PARAMS)
-    out[kern.R_K_OVERTAKE] = rw.K_overtake
-    out[kern.R_K_GOBACK] = rw.K_goback
-    out[kern.R_K_COLLISION] = rw.K_collision
-    out[kern.R_K_OFFROAD] = rw.K_offroad
-    out[kern.R_K_LOST] = rw.K_lost_control
-    out[kern.R_K_SPEED] = rw.K_speed
-    out[kern.R_K_ONCOMING] = rw.K_oncoming
-    out[kern.R_K_COMFORT] = rw.K_comfort
-    out[kern.R_ACC_TH] = rw.comfort_accel_threshold
-    out[kern.R_JERK_TH] = rw.comfort_jerk_threshold
-    out[kern.R_MARGIN] = rw.overtake_margin
-    out[kern.R_START_DIST] = rw.overtake_start_distance
-    out[kern.R_MAX_BETA] = ep.max_sideslip
-    out[kern.R_MAX_HEADING] = ep.max_heading_error
-    out[kern.R_SPEED_LIMIT] = road.speed_limit
-    out[kern.R_TTC_CAP] = TTC_CAP
-    out[kern.R_RECYCLE_JUMP] = RECYCLE_JUMP
-    return out
-
-
 @dataclass
 class StepResult:
     """Outcome of one policy step of E environments (all arrays have a leading axis E)."""
@@ -94,7 +78,7 @@ class StepResult:
     reward: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
-    #: (E, 8) reward terms of the step, columns in the order of ``REWARD_TERMS`` (a view: copy to keep)
+    #: (E, 9) reward terms of the step, columns in the order of ``REWARD_TERMS`` (a view: copy to keep)
     terms: np.ndarray
 
 
@@ -122,13 +106,18 @@ class OvertakeSim:
         self.nsub = self.model.substeps(self.dt)
         self.K_understeer = self.params.understeer_gradient
         self.obs_dim = observation_dim(config)
-        self.discrete = config.action.type == "discrete"
+        #: integer actions: the 5 meta-actions (``discrete``) or the manoeuvre decisions (``manoeuvre``)
+        self.discrete = config.action.type in ("discrete", "manoeuvre")
+        self.manoeuvre = config.action.type == "manoeuvre"
+        self.n_actions = len(MANOEUVRES) if self.manoeuvre else len(META_ACTIONS)
         self.traffic_cfg = _cfg_array(config.traffic)
         self.controller_c = controller_constants(config.action)
+        self.manoeuvre_c = manoeuvre_constants(config.action, config.road.speed_limit)
         self.target_speeds = np.asarray(config.action.target_speeds, dtype=np.float64)
         self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
         self.lane_dirs = np.ascontiguousarray(self.road.lane_directions)
-        self.reward_params = reward_vector(config, self.road)
+        self.reward_params = reward_vector(config)
+        self.progress_weight = float(config.reward.K_progress)
         self._traffic_counts = _lane_counts(self.road, config.traffic, config.traffic_vehicles)  # per lane
         self._traffic_consts = _init_constants(config.traffic)
         self.x = np.zeros((E, self.model.n_states))
@@ -158,9 +147,14 @@ class OvertakeSim:
         self.prev_ay = z(E)
         self.target_lane = z(E, dtype=np.int64)
         self.target_speed = z(E, dtype=np.int64)
+        self.modes = z(E, dtype=np.int64)  # manoeuvre decision of the last step
         # Episode metrics.
         self.overtakes = z(E, dtype=np.int64)
         self.returns_home = z(E, dtype=np.int64)
+        self.manoeuvres = z(E, dtype=np.int64)  # manoeuvres with at least one completed pass
+        self.return_lane = z(E, dtype=np.int64)  # going back: a lane right of this one (or home)
+        self.potential = z(E)  # K_progress · Φ of the progress shaping at the last step
+        self.episode_terms = z((E, len(REWARD_TERMS)))  # reward terms summed over the episode
         self.passes_this_excursion = z(E, dtype=np.int64)
         self.excursion_start = np.full(E, -1.0)
         self.time_oncoming = z(E)
@@ -195,8 +189,10 @@ class OvertakeSim:
         speeds = np.empty(len(idx))
         uniforms = np.empty((len(idx), N, 5))
         s0 = cfg.traffic.range_behind + 50.0
-        d0 = float(self.road.lane_center(self.road.home_lane))
-        X, Y, th = kern.to_global_point(s0, d0, self.seg)
+        home_d = float(self.road.lane_center(self.road.home_lane))
+        d0 = np.full(len(idx), home_d)
+        p_pass = cfg.episode.start_in_passing_lane
+        passing_lane = min(self.road.home_lane + 1, self.road.n_lanes - 1)
         lo, hi = cfg.episode.initial_speed
         for k, (e, seed) in enumerate(zip(idx, seeds, strict=True)):
             if seed is not None:
@@ -204,13 +200,17 @@ class OvertakeSim:
             rng = self.rngs[e]
             if getattr(self, "_upos", None) is not None:
                 self._upos[e] = self.UNIFORM_BLOCK  # numbers of the old episode are not used
-            # Each environment draws from its own generator, in this order: start speed, traffic.
+            # Each environment draws from its own generator, in this order: start speed, (start lane,)
+            # traffic.
             speeds[k] = rng.uniform(lo, hi)
+            if p_pass > 0.0 and rng.random() < p_pass:
+                d0[k] = float(self.road.lane_center(passing_lane))
             rng.random(out=uniforms[k])
         if len(idx):
-            rows = self.model.initial_state(self.params, speeds, np.full(len(idx), th))
-            rows[:, 0] = X
-            rows[:, 1] = Y
+            pose = np.array([kern.to_global_point(s0, d, self.seg) for d in d0])  # (n, 3): X, Y, θ
+            rows = self.model.initial_state(self.params, speeds, np.ascontiguousarray(pose[:, 2]))
+            rows[:, 0] = pose[:, 0]
+            rows[:, 1] = pose[:, 1]
             self.x[idx] = rows
             self.deriv[idx] = 0.0
             self.t[idx] = 0.0
@@ -223,7 +223,7 @@ class OvertakeSim:
             else:  # what init_traffic + _merge_traffic do, straight into the rows
                 n = len(idx)
                 _init_rows(self.traffic, idx, uniforms, self._traffic_counts, self.lane_centers,
-                           self.lane_dirs, float(self.road.lane_width), np.full(n, s0), np.full(n, d0),
+                           self.lane_dirs, float(self.road.lane_width), np.full(n, s0), d0,
                            speeds, float(self.params.length), self._traffic_consts)
                 self.passing[idx] = False
                 self.pass_lane[idx] = 0
@@ -231,13 +231,31 @@ class OvertakeSim:
         self._reset_episode_rows(idx)
         self._project()
         self.prev_lane[idx] = self.lane[idx]
+        if p_pass > 0.0:
+            self._start_passes(idx[d0 != home_d])
+        self.modes[idx] = 0
         if self.discrete:
             self.target_lane[idx] = self.lane[idx]
             speed = self.x[idx, 3]
             self.target_speed[idx] = np.argmin(np.abs(self.target_speeds[None, :] - speed[:, None]), axis=1)
         self.commands[idx] = 0.0
         self.terms[idx] = 0.0
+        self.episode_terms[idx] = 0.0
+        if self.progress_weight:
+            self.potential[idx] = self.progress_weight * self._potential(idx)[idx]
         return self.observe(idx)
+
+    def _start_passes(self, rows: np.ndarray) -> None:
+        """Episodes that start in the passing lane (``episode.start_in_passing_lane``) start as if the
+        ego had just pulled out there from behind the same-direction vehicles ahead of its rear within
+        ``overtake_start_distance``: their passes are under way (a curriculum's start state)."""
+        tr = self.traffic
+        for e in rows:
+            ds = tr.s[e] - self.frenet_s[e]
+            ahead = (tr.active[e] & (tr.direction[e] > 0) & (ds + 0.5 * tr.length[e] > -0.5 * self.params.length)
+                     & (ds < self.cfg.reward.overtake_start_distance))
+            self.passing[e] = ahead
+            self.pass_lane[e] = np.where(ahead, self.lane[e], 0)
 
     def _merge_traffic(self, idx: np.ndarray, new: TrafficState) -> None:
         fields = TrafficState.__dataclass_fields__
@@ -260,7 +278,8 @@ class OvertakeSim:
         self.follow[idx] = False
 
     def _reset_episode_rows(self, idx: np.ndarray) -> None:
-        for name in ("overtakes", "returns_home", "passes_this_excursion", "time_oncoming",
+        for name in ("overtakes", "returns_home", "manoeuvres", "return_lane", "passes_this_excursion",
+                     "time_oncoming",
                      "time_out_of_home", "peak_ay", "peak_jerk", "prev_ay", "collision_kind", "pass_time"):
             getattr(self, name)[idx] = 0
         self.done[idx] = False
@@ -292,7 +311,9 @@ class OvertakeSim:
     def action_commands(self, actions: np.ndarray) -> None:
         """Turn the agents' actions (E, 2) floats or (E,) ints into commands / controller targets."""
         cfg = self.cfg.action
-        if self.discrete:
+        if self.manoeuvre:
+            self.modes[:] = np.asarray(actions).reshape(self.E)
+        elif self.discrete:
             a = np.asarray(actions).reshape(self.E)
             n_lanes = self.road.n_lanes
             self.target_lane = np.where(a == LANE_LEFT, np.minimum(self.target_lane + 1, n_lanes - 1),
@@ -310,6 +331,14 @@ class OvertakeSim:
             self.commands[:, 1] = np.clip(a[:, 1], -1.0, 1.0)
 
     def _controller_commands(self) -> None:
+        if self.manoeuvre:
+            tr = self.traffic
+            manoeuvre_kernel(self.x, self.frenet_s, self.frenet_d, self.heading_error, self.lane, self.ego.length,
+                             self.modes, tr.s, tr.speed, tr.direction, tr.lane, tr.target_lane, tr.length,
+                             tr.active, self.lane_centers, float(self.road.lane_width), int(self.road.home_lane),
+                             self.seg, self.p, self.params.wheelbase, self.K_understeer, self.params.max_steer,
+                             self.controller_c, self.manoeuvre_c, self.commands)
+            return
         controller_kernel(self.x, self.frenet_s, self.frenet_d, self.heading_error,
                           self.lane_centers[self.target_lane], self.target_speeds[self.target_speed],
                           self.seg, self.p, self.params.wheelbase, self.K_understeer, self.params.max_steer,
@@ -318,11 +347,11 @@ class OvertakeSim:
     # ------------------------------------------------------------------ step
     # Per-environment state: every array with a leading axis E (for snapshot / restore).
     _ROW_ARRAYS = ("x", "deriv", "commands", "t", "done", "frenet_s", "frenet_d", "heading_error", "lane",
-                   "prev_lane", "start_s", "prev_ay", "target_lane", "target_speed", "overtakes",
+                   "prev_lane", "start_s", "prev_ay", "target_lane", "target_speed", "modes", "overtakes",
                    "returns_home", "passes_this_excursion", "excursion_start", "time_oncoming",
                    "time_out_of_home", "min_ttc", "peak_ay", "peak_jerk", "collision_kind", "collided_with",
                    "offroad", "lost_control", "returned_now", "pass_time", "passing", "pass_lane", "follow",
-                   "terms", "_obs")
+                   "terms", "_obs", "manoeuvres", "return_lane", "potential", "episode_terms")
 
     def _rows(self) -> list[np.ndarray]:
         rows = [getattr(self, name) for name in self._ROW_ARRAYS]
@@ -342,7 +371,7 @@ class OvertakeSim:
 
     #: The per-environment arrays a step changes in the environments it skips (the kernels after
     #: the vehicle model leave those alone): put back afterwards.
-    _SKIP_RESTORE = ("x", "deriv", "commands", "target_lane", "target_speed", "_obs")
+    _SKIP_RESTORE = ("x", "deriv", "commands", "target_lane", "target_speed", "modes", "_obs")
 
     def step(self, actions: np.ndarray | None, skip: np.ndarray | None = None) -> StepResult:
         """One policy step of every environment.
@@ -415,18 +444,45 @@ class OvertakeSim:
                 self.done, self.prev_lane, self.prev_ay, self.t, self.overtakes, self.returns_home,
                 self.passes_this_excursion, self.excursion_start, self.time_oncoming, self.time_out_of_home,
                 self.min_ttc, self.peak_ay, self.peak_jerk, self.collision_kind, self.collided_with,
-                self.offroad, self.lost_control, self.returned_now, self.pass_time, self.terms,
-                self.reward_params, float(self.dt_traffic), float(self.road.half_width),
+                self.offroad, self.lost_control, self.returned_now, self.pass_time, self.manoeuvres,
+                self.return_lane, self.terms, self.reward_params, float(self.dt_traffic), float(self.road.half_width),
                 int(self.road.lanes_forward), int(self.road.home_lane), skip_mask)
             if n_returned:
                 for e in np.flatnonzero(self.returned_now):
                     if skip is None or not skip[e]:
                         self.pass_durations[e].append(float(self.pass_time[e]))
                     self.returned_now[e] = False
-        reward = self.terms.sum(axis=1)
         terminated = self.done & alive
         truncated = alive & ~self.done & (self.t >= cfg.episode.duration - 1e-9)
+        if self.progress_weight:
+            self._progress_term(alive, terminated, skip)
+        reward = self.terms.sum(axis=1)
+        self.episode_terms += self.terms
         return StepResult(self.observe(), reward, terminated, truncated, self.terms)
+
+    # ------------------------------------------------------------------ progress shaping
+    def _potential(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """Φ (E,) of :func:`~overtake_env.envs.reward.progress_potential_kernel` (rows outside
+        ``rows`` are not meaningful)."""
+        sel = self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
+        tr = self.traffic
+        out = np.zeros(self.E)
+        progress_potential_kernel(self.frenet_s, self.ego.length, tr.s, tr.length, tr.direction, tr.active,
+                                  self.overtakes, self.cfg.reward.overtake_margin,
+                                  self.cfg.reward.progress_distance, out, sel)
+        return out
+
+    def _progress_term(self, alive: np.ndarray, terminated: np.ndarray, skip: np.ndarray | None) -> None:
+        """F = γ K Φ(s') − K Φ(s) for the environments alive at the start of the step, with
+        Φ(s') = 0 where the step terminated (Ng et al. 1999: an absorbing state has no potential)."""
+        live = alive if skip is None else alive & ~np.asarray(skip, dtype=bool)
+        rows = np.flatnonzero(live)
+        if not len(rows):
+            return
+        phi = self.progress_weight * self._potential(rows)[rows]
+        nxt = np.where(terminated[rows], 0.0, phi)
+        self.terms[rows, Term.PROGRESS] = self.cfg.reward.progress_gamma * nxt - self.potential[rows]
+        self.potential[rows] = phi
 
     # ------------------------------------------------------------------ observation
     def observe(self, rows: np.ndarray | None = None) -> np.ndarray:
@@ -464,6 +520,9 @@ class OvertakeSim:
             "time": float(self.t[e]),
             "overtakes": int(self.overtakes[e]),
             "returns_home": int(self.returns_home[e]),
+            "manoeuvres": int(self.manoeuvres[e]),
+            "success": bool(success_array(self.overtakes[e], self.returns_home[e], self.collided_with[e] >= 0,
+                                          self.offroad[e], self.lost_control[e])),
             "collision": bool(self.collided_with[e] >= 0),
             "collision_kind": COLLISION_KINDS[kind] if 0 <= kind < len(COLLISION_KINDS) else str(kind),
             "offroad": bool(self.offroad[e]),
@@ -482,4 +541,5 @@ class OvertakeSim:
             "pass_durations": list(self.pass_durations[e]),
             "steer": float(self.commands[e, 0]),
             "pedal": float(self.commands[e, 1]),
+            "episode_rewards": dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True)),
         }

@@ -22,6 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
+from overtake_env.envs.reward import RW, Term
 from overtake_env.traffic.collision import HEAD_ON, REAR_END, SIDE
 from overtake_env.traffic.kernels import insertion_sort
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
@@ -30,12 +31,6 @@ __all__ = ["evaluate_kernel", "frenet_point", "interval_kernel", "observe_kernel
            "to_global_point"]
 
 TWO_PI = 2.0 * math.pi
-# Reward term columns (order of core.REWARD_TERMS).
-T_OVERTAKE, T_GOBACK, T_COLLISION, T_OFFROAD, T_LOST, T_SPEED, T_ONCOMING, T_COMFORT = range(8)
-# Reward config vector (see core.reward_vector).
-(R_K_OVERTAKE, R_K_GOBACK, R_K_COLLISION, R_K_OFFROAD, R_K_LOST, R_K_SPEED, R_K_ONCOMING, R_K_COMFORT,
- R_ACC_TH, R_JERK_TH, R_MARGIN, R_START_DIST, R_MAX_BETA, R_MAX_HEADING, R_SPEED_LIMIT, R_TTC_CAP,
- R_RECYCLE_JUMP, N_REWARD_PARAMS) = range(18)
 
 
 @njit(cache=True, inline='always')
@@ -198,7 +193,7 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
                     done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                     excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                     collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                    terms, rp, dt, half_width, lanes_forward, home_lane, skip):
+                    manoeuvres, return_lane, terms, rp, dt, half_width, lanes_forward, home_lane, skip):
     """Everything evaluated once per traffic interval ``dt`` [s], for every environment.
 
     Collisions (oriented rectangles; kind rear-end, head-on or side), road departure, loss of
@@ -262,38 +257,38 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
             collided_with[e] = hit
         off = live and not collided and abs(d_e) > half_width
         lost = (live and not collided and not off
-                and (abs(beta) > rp[R_MAX_BETA] or abs(fhe[e]) > rp[R_MAX_HEADING]))
+                and (abs(beta) > rp[RW.MAX_SIDESLIP] or abs(fhe[e]) > rp[RW.MAX_HEADING_ERROR]))
         if off:
             offroad[e] = True
         if lost:
             lost_control[e] = True
         if collided:
-            terms[e, T_COLLISION] -= rp[R_K_COLLISION]
+            terms[e, Term.COLLISION] -= rp[RW.K_COLLISION]
         if off:
-            terms[e, T_OFFROAD] -= rp[R_K_OFFROAD]
+            terms[e, Term.OFFROAD] -= rp[RW.K_OFFROAD]
         if lost:
-            terms[e, T_LOST] -= rp[R_K_LOST]
+            terms[e, Term.LOST_CONTROL] -= rp[RW.K_LOST_CONTROL]
         # ---- per-second terms
         in_oncoming = lane_e >= lanes_forward
-        v_lim = rp[R_SPEED_LIMIT]
+        v_lim = rp[RW.SPEED_LIMIT]
         track = min(max(1.0 - abs(u - v_lim) / v_lim, 0.0), 1.0)
         jerk = (ay - prev_ay[e]) / dt
         prev_ay[e] = ay
-        a_th = rp[R_ACC_TH]
-        j_th = rp[R_JERK_TH]
+        a_th = rp[RW.ACCEL_THRESHOLD]
+        j_th = rp[RW.JERK_THRESHOLD]
         comfort = max(abs(ay) - a_th, 0.0) / a_th + max(abs(jerk) - j_th, 0.0) / j_th
         if live:
-            terms[e, T_SPEED] += rp[R_K_SPEED] * track * dt
+            terms[e, Term.SPEED] += rp[RW.K_SPEED] * track * dt
             if in_oncoming:
-                terms[e, T_ONCOMING] -= rp[R_K_ONCOMING] * dt
+                terms[e, Term.ONCOMING] -= rp[RW.K_ONCOMING] * dt
                 time_oncoming[e] += dt
-            terms[e, T_COMFORT] -= rp[R_K_COMFORT] * comfort * dt
+            terms[e, Term.COMFORT] -= rp[RW.K_COMFORT] * comfort * dt
             if lane_e != home_lane:
                 time_out_of_home[e] += dt
             peak_ay[e] = max(peak_ay[e], abs(ay))
             peak_jerk[e] = max(peak_jerk[e], abs(jerk))
         # ---- time to collision, and overtake events, per vehicle
-        ttc_min = rp[R_TTC_CAP]
+        ttc_min = rp[RW.TTC_CAP]
         n_passed = 0
         for j in range(N):
             active = tr_active[e, j]
@@ -306,7 +301,7 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
                     closing = -dv if ds > 0 else dv
                     if closing > 0.1 and gap > 0:
                         ttc_min = min(ttc_min, gap / closing)
-            recycled = abs(tr_s[e, j] - old_s[e, j]) > rp[R_RECYCLE_JUMP] or active != old_active[e, j]
+            recycled = abs(tr_s[e, j] - old_s[e, j]) > rp[RW.RECYCLE_JUMP] or active != old_active[e, j]
             same_dir = tr_dir[e, j] > 0 and active and not recycled
             in_its_lane = lane_e == tr_lane[e, j]
             start = follow[e, j] and not in_its_lane and ds > 0 and same_dir and not passing[e, j]
@@ -319,29 +314,34 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
                 pass_lane[e, j] = 0
             if in_its_lane and ds > 0:
                 p = False  # back behind it in its lane: aborted
-            ahead = (-ds - 0.5 * (L_e + tr_len[e, j])) > rp[R_MARGIN]
-            if p and ahead and lane_e < pass_lane[e, j] and live:
+            # the pass completes with the ego's rear bumper `margin` ahead of j's front, in any lane
+            ahead = (-ds - 0.5 * (L_e + tr_len[e, j])) > rp[RW.OVERTAKE_MARGIN]
+            if p and ahead and live:
                 p = False
                 n_passed += 1
+                return_lane[e] = max(return_lane[e], pass_lane[e, j])
             passing[e, j] = p
-            follow[e, j] = 0 < ds < rp[R_START_DIST] and in_its_lane and same_dir
+            follow[e, j] = 0 < ds < rp[RW.START_DISTANCE] and in_its_lane and same_dir
         if live:
             min_ttc[e] = min(min_ttc[e], ttc_min)
+        if n_passed > 0 and passes_excursion[e] == 0:
+            manoeuvres[e] += 1  # the first completed pass of a manoeuvre
         overtakes[e] += n_passed
         passes_excursion[e] += n_passed
-        terms[e, T_OVERTAKE] += rp[R_K_OVERTAKE] * n_passed
-        # ---- going back home
+        terms[e, Term.OVERTAKE] += rp[RW.K_OVERTAKE] * n_passed
+        # ---- going back: home (highway: a lane right of the one passed in) after a completed pass
         if prev_lane[e] == home_lane and lane_e != home_lane:
             excursion_start[e] = t[e]
-        back = live and prev_lane[e] != home_lane and lane_e == home_lane
-        if back and passes_excursion[e] > 0:
+        back = (live and passes_excursion[e] > 0
+                and (lane_e == home_lane or lane_e < return_lane[e]))
+        if back:
             returned_now[e] = True
             n_returned += 1
             pass_time[e] = t[e] - max(excursion_start[e], 0.0)
             returns_home[e] += 1
-            terms[e, T_GOBACK] += rp[R_K_GOBACK]
-        if back:
+            terms[e, Term.GOBACK] += rp[RW.K_GOBACK]
             passes_excursion[e] = 0
+            return_lane[e] = 0
         prev_lane[e] = lane_e
         if collided or off or lost:
             done[e] = True
@@ -413,7 +413,7 @@ def interval_kernel(x, deriv, seg, n_lanes, lane_width, ego_length, ego_width, f
                     done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                     excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                     collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                    terms, rp, dt, half_width, lanes_forward, home_lane, skip):
+                    manoeuvres, return_lane, terms, rp, dt, half_width, lanes_forward, home_lane, skip):
     """One traffic interval after the vehicle-model steps: :func:`project_kernel`, the traffic's
     IDM/MOBIL step (:func:`overtake_env.traffic.kernels.step_kernel`) and :func:`evaluate_kernel`
     in a single compiled call, none of which touches the environments where ``skip`` (E,) is True.
@@ -432,7 +432,8 @@ def interval_kernel(x, deriv, seg, n_lanes, lane_width, ego_length, ego_width, f
                            done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
                            excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
                            collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                           terms, rp, dt, half_width, lanes_forward, home_lane, skip)
+                           manoeuvres, return_lane, terms, rp, dt, half_width, lanes_forward, home_lane,
+                           skip)
 
 
 #: Lanes described by the lane features, in order: the ego's lane, the one to its left, to its right.

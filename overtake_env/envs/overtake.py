@@ -11,12 +11,9 @@ import numpy as np
 from gymnasium import spaces
 
 from overtake_env.envs.config import EnvConfig, load_env_config
-from overtake_env.envs.core import (
-    META_ACTIONS,
-    REWARD_TERMS,
-    OvertakeSim,
-    observation_dim,
-)
+from overtake_env.envs.controllers import MANOEUVRES
+from overtake_env.envs.core import META_ACTIONS, OvertakeSim, observation_dim
+from overtake_env.envs.reward import REWARD_TERMS
 
 __all__ = ["OvertakeEnv", "make_spaces"]
 
@@ -25,6 +22,8 @@ def make_spaces(cfg: EnvConfig) -> tuple[spaces.Space, spaces.Box]:
     """Action and observation spaces of a configuration."""
     if cfg.action.type == "discrete":
         action_space: spaces.Space = spaces.Discrete(len(META_ACTIONS))
+    elif cfg.action.type == "manoeuvre":
+        action_space = spaces.Discrete(len(MANOEUVRES))
     else:
         action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
     dim = observation_dim(cfg)
@@ -207,13 +206,14 @@ class OvertakeEnv(gym.Env):
 
     # ------------------------------------------------------------------ helpers
     def _check_action(self, action: Any) -> Any:
-        if self.config.action.type == "discrete":
+        if self.sim.discrete:
+            names = MANOEUVRES if self.sim.manoeuvre else META_ACTIONS
             a = np.asarray(action)
             if a.size != 1 or not (np.issubdtype(a.dtype, np.integer) or float(a).is_integer()):
-                raise ValueError(f"action must be an integer meta-action in 0..4, got {action!r}")
+                raise ValueError(f"action must be an integer in 0..{len(names) - 1}, got {action!r}")
             value = int(a.reshape(()))
-            if not 0 <= value < len(META_ACTIONS):
-                raise ValueError(f"action must be in 0..4 ({', '.join(META_ACTIONS)}), got {value}")
+            if not 0 <= value < len(names):
+                raise ValueError(f"action must be in 0..{len(names) - 1} ({', '.join(names)}), got {value}")
             return np.array([value])
         try:
             steer, pedal = (float(v) for v in np.asarray(action).reshape(-1))

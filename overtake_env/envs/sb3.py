@@ -13,6 +13,7 @@ sub-environment exactly as :class:`~overtake_env.envs.vector.OvertakeVectorEnv` 
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -20,6 +21,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 import overtake_env
+from overtake_env.config import apply_overrides
 from overtake_env.envs.config import load_env_config
 from overtake_env.envs.core import OvertakeSim
 from overtake_env.envs.overtake import make_spaces
@@ -28,8 +30,9 @@ from overtake_env.envs.vector import BatchedEpisodes
 __all__ = ["EPISODE_INFO_KEYS", "OvertakeSB3VecEnv"]
 
 #: Info keys copied into the SB3 info dict of an environment whose episode ends (for VecMonitor).
-EPISODE_INFO_KEYS = ("overtakes", "returns_home", "collision", "collision_kind", "offroad", "lost_control",
-                     "time_in_oncoming", "distance", "min_ttc")
+EPISODE_INFO_KEYS = ("overtakes", "returns_home", "manoeuvres", "success", "collision", "collision_kind",
+                     "offroad", "lost_control", "time", "time_in_oncoming", "time_out_of_home", "distance",
+                     "min_ttc", "peak_lateral_accel", "pass_durations", "episode_rewards")
 
 
 class OvertakeSB3VecEnv(VecEnv):
@@ -50,19 +53,36 @@ class OvertakeSB3VecEnv(VecEnv):
         action_space, observation_space = make_spaces(self.config)
         self.render_mode = None  # the batched env does not render
         super().__init__(n_envs, observation_space, action_space)
+        self._overrides = dict(config or {})
         self.sim = OvertakeSim(self.config, n_envs=n_envs)
         self.episodes = BatchedEpisodes(n_envs)
+        #: wall time spent in reset / step_wait [s] and env steps taken (summed over the sub-envs)
+        self.env_time = 0.0
+        self.env_steps = 0
         self._seeds: list[int | None] = ([seed + i for i in range(n_envs)] if seed is not None
                                          else [None] * n_envs)
         self._actions: np.ndarray | None = None
 
     # ------------------------------------------------------------------ VecEnv API
     def reset(self) -> np.ndarray:
+        t0 = time.perf_counter()
         idx = np.arange(self.num_envs)
         obs = self.sim.reset(seeds=self.episodes.episode_seeds(idx, self._seeds))
         self._seeds = [None] * self.num_envs
         self.reset_infos = [{} for _ in range(self.num_envs)]
+        self.env_time += time.perf_counter() - t0
         return obs.copy()
+
+    def reconfigure(self, overrides: Mapping[str, Any]) -> None:
+        """Apply env config ``overrides`` (merged over the current ones) to the next episodes of every
+        sub-environment, e.g. a curriculum level. The spaces may not change; the simulation is rebuilt,
+        so call :meth:`reset` next (the episodes under way end there)."""
+        merged = apply_overrides(self._overrides, overrides)
+        config = load_env_config(overtake_env.ENV_IDS[self.env_id], merged)
+        if make_spaces(config) != (self.action_space, self.observation_space):
+            raise ValueError("a reconfiguration may not change the action or observation space")
+        self._overrides, self.config = merged, config
+        self.sim = OvertakeSim(config, n_envs=self.num_envs)
 
     def step_async(self, actions: np.ndarray) -> None:
         a = np.asarray(actions)
@@ -73,6 +93,7 @@ class OvertakeSB3VecEnv(VecEnv):
         self._actions = a
 
     def step_wait(self):
+        t0 = time.perf_counter()
         res = self.sim.step(self._actions)
         obs = res.observation.copy()
         rewards = res.reward.astype(np.float32)
@@ -83,10 +104,13 @@ class OvertakeSB3VecEnv(VecEnv):
             for i in idx:
                 info = self.sim.info(int(i))
                 infos[i] = {k: info[k] for k in EPISODE_INFO_KEYS}
+                infos[i]["is_success"] = info["success"]  # SB3's convention (EvalCallback, Monitor)
                 infos[i]["terminal_observation"] = obs[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(res.truncated[i] and not res.terminated[i])
             first = self.sim.reset(done, seeds=self.episodes.episode_seeds(idx))
             obs[done] = first[done]
+        self.env_time += time.perf_counter() - t0
+        self.env_steps += self.num_envs
         return obs, rewards, done, infos
 
     def close(self) -> None:

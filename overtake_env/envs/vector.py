@@ -26,8 +26,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from overtake_env.envs.config import load_env_config
-from overtake_env.envs.core import REWARD_TERMS, OvertakeSim
+from overtake_env.envs.core import OvertakeSim
 from overtake_env.envs.overtake import make_spaces
+from overtake_env.envs.reward import REWARD_TERMS, success_array
 from overtake_env.traffic import COLLISION_KINDS
 
 __all__ = ["BatchedEpisodes", "OvertakeVectorEnv", "vector_infos"]
@@ -68,6 +69,9 @@ def vector_infos(sim: OvertakeSim, terms: np.ndarray) -> dict[str, Any]:
         "time": sim.t.copy(),
         "overtakes": sim.overtakes.copy(),
         "returns_home": sim.returns_home.copy(),
+        "manoeuvres": sim.manoeuvres.copy(),
+        "success": success_array(sim.overtakes, sim.returns_home, sim.collided_with >= 0, sim.offroad,
+                                 sim.lost_control),
         "collision": sim.collided_with >= 0,
         "collision_kind": _KIND_NAMES[sim.collision_kind],
         "offroad": sim.offroad.copy(),
@@ -93,6 +97,8 @@ def vector_infos(sim: OvertakeSim, terms: np.ndarray) -> dict[str, Any]:
         out["_" + key] = mask
     out["rewards"] = {name: terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
     out["_rewards"] = mask
+    out["episode_rewards"] = {name: sim.episode_terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
+    out["_episode_rewards"] = mask
     return out
 
 
@@ -174,8 +180,9 @@ class OvertakeVectorEnv(VectorEnv):
     def _check_actions(self, actions: Any) -> np.ndarray:
         a = np.asarray(actions)
         if self.sim.discrete:
-            if a.shape != (self.num_envs,) or not np.all((a >= 0) & (a < 5) & (a == np.round(a))):
-                raise ValueError(f"actions must be {self.num_envs} meta-actions in 0..4, got {actions!r}")
+            n = self.sim.n_actions
+            if a.shape != (self.num_envs,) or not np.all((a >= 0) & (a < n) & (a == np.round(a))):
+                raise ValueError(f"actions must be {self.num_envs} integers in 0..{n - 1}, got {actions!r}")
             return a.astype(np.int64)
         a = a.astype(np.float64)
         if a.shape != (self.num_envs, 2):
