@@ -486,7 +486,8 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
         print(f"[evaluate] {label}: {episodes} episodes in {time.perf_counter() - t0:.1f} s", flush=True)
     for k, traj in sorted(trajectories.items()):
         plot_episode(traj, out_dir / "plots" / f"episode_{seeds[k]}.png",
-                     title=f"{label}, {env_id}, seed {seeds[k]}: {outcome_text(records[k])}", road=config.road)
+                     title=f"{label}, {env_id}, seed {seeds[k]}: {outcome_text(records[k])}",
+                     road=config.road)
     if video:
         _record_videos(spec, env_id, env_cfg, seeds[:video_episodes], Path(video), label)
     result = {"agent": label, "spec": spec, "env_id": env_id, "env_config": env_cfg, "first_seed": seed,

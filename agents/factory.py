@@ -56,8 +56,8 @@ class _Lazy(Mapping[str, Any]):
 #: The supported algorithms, by config name.
 ALGORITHMS: Mapping[str, Any] = _Lazy()
 #: Which action type each algorithm accepts.
-ACTION_TYPES = {"ppo": ("continuous", "discrete", "manoeuvre"), "sac": ("continuous",), "td3": ("continuous",),
-                "dqn": ("discrete", "manoeuvre")}
+ACTION_TYPES = {"ppo": ("continuous", "discrete", "manoeuvre"), "sac": ("continuous",),
+                "td3": ("continuous",), "dqn": ("discrete", "manoeuvre")}
 #: Constructor arguments set by train.py itself, not by ``algo_kwargs``.
 RESERVED_KWARGS = ("self", "policy", "env", "policy_kwargs", "seed", "tensorboard_log", "verbose", "device",
                    "_init_setup_model", "action_noise")
@@ -117,6 +117,8 @@ class TrainConfig:
     policy_kwargs: PolicyKwargs = spec(PolicyKwargs())
     pretrain: PretrainConfig = spec(PretrainConfig())
     algo_kwargs: dict = spec({}, doc="keyword arguments of the SB3 constructor (learning_rate, ...)")
+    lr_schedule: Literal["constant", "linear"] = spec(
+        "constant", doc="algo_kwargs.learning_rate constant, or decaying linearly to 0 over the budget")
     device: str = spec("cpu", doc="torch device")
     progress_bar: bool = spec(True, doc="tqdm bar with live return and overtake success")
     stats_window: int = spec(100, lo=1, hi=100_000, doc="episodes in the live statistics")
@@ -166,7 +168,8 @@ def _validate(cfg: TrainConfig, source: str) -> None:
             raise ConfigError(f"not an argument of {algo_cls.__name__}{_suggest(key, allowed)}",
                               source=source, key=f"algo_kwargs.{key}", value=cfg.algo_kwargs[key],
                               expected="one of " + ", ".join(allowed))
-    if cfg.policy_kwargs.action_log_std is not None and (cfg.algo != "ppo" or env_cfg.action.type != "continuous"):
+    if cfg.policy_kwargs.action_log_std is not None and (cfg.algo != "ppo"
+                                                         or env_cfg.action.type != "continuous"):
         raise ConfigError("only for PPO's Gaussian policy on continuous actions", source=source,
                           key="policy_kwargs.action_log_std", value=list(cfg.policy_kwargs.action_log_std),
                           expected="null")
@@ -178,7 +181,7 @@ def _validate(cfg: TrainConfig, source: str) -> None:
         raise ConfigError("behaviour cloning initialises PPO's actor-critic policy only", source=source,
                           key="pretrain.demo_steps", value=cfg.pretrain.demo_steps,
                           expected="0 for " + cfg.algo)
-    gamma = float(cfg.algo_kwargs.get("gamma", inspect.signature(algo_cls.__init__).parameters["gamma"].default))
+    gamma = float(cfg.algo_kwargs.get("gamma", params["gamma"].default))
     if env_cfg.reward.K_progress > 0 and abs(env_cfg.reward.progress_gamma - gamma) > 1e-12:
         raise ConfigError("the progress shaping leaves the optimal policy unchanged only with the agent's "
                           f"discount (algo_kwargs.gamma = {gamma})", source=source,
@@ -370,6 +373,17 @@ def held_out_eval_callback(cfg: TrainConfig, eval_env: Any, run_dir: str | os.Pa
 
 
 # --------------------------------------------------------------------------------------------- model
+@dataclass(frozen=True)
+class LinearSchedule:
+    """A learning rate decaying linearly from ``initial`` to 0 (SB3 passes the remaining progress,
+    1 at the start, 0 at the end); a picklable class, so that saved models load anywhere."""
+
+    initial: float
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.initial * progress_remaining
+
+
 def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, verbose: int = 0) -> Any:
     """The SB3 model of ``cfg`` on the vector env ``env``.
 
@@ -389,6 +403,10 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
     if pk.log_std_init is not None:
         policy_kwargs["log_std_init"] = pk.log_std_init
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.algo_kwargs.items()}
+    if cfg.lr_schedule == "linear":  # SB3 calls it with the progress remaining, 1 -> 0
+        lr0 = float(kwargs.get("learning_rate", inspect.signature(algo_cls.__init__).parameters[
+            "learning_rate"].default))
+        kwargs["learning_rate"] = LinearSchedule(lr0)
     if cfg.action_noise is not None:
         from stable_baselines3.common.noise import NormalActionNoise
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import json
+import math
 import os
 import time
 from dataclasses import dataclass
@@ -38,7 +39,8 @@ from tqdm.auto import tqdm
 
 from overtake_env.config import spec
 
-__all__ = ["ActorWarmup", "BCRegularizer", "PretrainConfig", "cache_dir", "clone", "collect_demonstrations", "demo_key",
+__all__ = ["ActorWarmup", "BCRegularizer", "PretrainConfig", "cache_dir", "clone", "collect_demonstrations",
+           "demo_key",
            "pretrain"]
 
 
@@ -49,7 +51,8 @@ class PretrainConfig:
     demo_steps: int = spec(0, lo=0, hi=1e8, doc="env steps of baseline driving recorded (0: no cloning)")
     demo_noise: float = spec(0.1, lo=0.0, hi=2.0, doc="std of the noise added to executed actions (DART)")
     demo_seed: int = spec(500_000, lo=0, hi=2**31 - 1, doc="first episode seed of the demonstrations")
-    epochs: int = spec(30, lo=1, hi=10_000, doc="passes over the demonstrations")
+    epochs: int = spec(30, lo=0, hi=10_000, doc="passes over the demonstrations (0: no cloning, e.g. for "
+                                                "guidance that fades out: bc_weight with bc_decay_steps)")
     batch_size: int = spec(256, lo=1, hi=1e6, doc="minibatch size of the cloning")
     learning_rate: float = spec(1e-3, lo=0.0, lo_open=True, hi=1.0, doc="Adam step size of the cloning")
     value_warmup: int = spec(100_000, lo=0, hi=1e10,
@@ -311,8 +314,10 @@ def pretrain(model: Any, cfg: PretrainConfig, env_id: str, env_config: dict[str,
             np.savez(tmp, **demos)
             os.replace(tmp, path)
     t0 = time.perf_counter()
-    losses = clone(model, demos["obs"], demos["actions"], epochs=cfg.epochs, batch_size=cfg.batch_size,
-                   learning_rate=cfg.learning_rate, seed=seed, progress=progress)
+    losses = [math.nan]  # epochs 0: no cloning (guidance by bc_weight only)
+    if cfg.epochs:
+        losses = clone(model, demos["obs"], demos["actions"], epochs=cfg.epochs, batch_size=cfg.batch_size,
+                       learning_rate=cfg.learning_rate, seed=seed, progress=progress)
     return {"demo_steps": cfg.demo_steps, "demo_episodes": int(demos["episodes"]),
             "demo_success_rate": float(demos["successes"]) / max(int(demos["episodes"]), 1),
             "demo_seconds": float(demos["seconds"]), "demo_cache": str(path) if path else None,

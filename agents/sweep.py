@@ -7,8 +7,8 @@
     python -m agents.sweep --config default --set seeds=[0,1,2] --set train_overrides.total_timesteps=100000
 
 A *cell* is one combination of the grid values and one seed. Every cell is trained with the training
-code of ``train.py`` (``train.train``) on the train config ``train_config`` plus ``train_overrides``
-plus the cell's grid values and ``seed``, then its final model is evaluated with
+library (:func:`agents.training.train`, what ``train.py`` runs) on the train config ``train_config``
+plus ``train_overrides`` plus the cell's grid values and ``seed``, then its final model is evaluated with
 ``agents.evaluate.evaluate_agent`` on the same held-out episodes ``eval_seed .. eval_seed +
 eval_episodes − 1`` as every other cell (the same traffic for every cell).
 
@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import itertools
 import json
 import math
@@ -56,6 +55,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
 
 from overtake_env.config import ConfigError, build, config_to_dict, find_config, load_yaml, safe_load, spec
@@ -66,7 +66,8 @@ __all__ = ["METRIC_COLUMNS", "Cell", "SweepConfig", "aggregate", "load_sweep_con
 ROOT = Path(__file__).resolve().parents[1]
 #: Per-episode metrics of ``agents.evaluate`` (kept in sync by importing lazily; listed for the config check).
 METRIC_COLUMNS = ("success", "collision", "collision_rear_end", "collision_head_on", "collision_side",
-                  "offroad", "lost_control", "overtakes", "returns_home", "passes_per_km", "went_back",
+                  "offroad", "lost_control", "overtakes", "returns_home", "manoeuvres", "passes_per_km",
+                  "went_back",
                   "pass_time", "time_in_oncoming", "time_out_of_home", "mean_speed", "peak_lateral_accel",
                   "peak_jerk", "min_ttc", "return", "distance", "duration", "steps")
 #: Per-cell columns besides the metrics.
@@ -215,7 +216,8 @@ class Cell:
     :param cell_id: folder name, e.g. ``003_K_overtake=2_K_goback=1_seed=0``.
     :param values: dotted grid key -> value.
     :param seed: training seed.
-    :param overrides: ``key=value`` strings given to ``train.train`` (train_overrides, grid, seed).
+    :param overrides: ``key=value`` strings given to :func:`agents.training.train` (train_overrides, grid,
+        seed).
     :param status: ``pending`` or ``invalid`` (its resolved train config failed validation).
     :param message: the validation error of an invalid cell.
     """
@@ -268,20 +270,6 @@ def make_cells(cfg: SweepConfig, train_data: Mapping[str, Any], train_source: st
 
 
 # ------------------------------------------------------------------------------------------- trials
-def _load_train_module() -> Any:
-    """``train.py`` of the repository root, imported from its path (it is not part of a package)."""
-    if "train" in sys.modules and hasattr(sys.modules["train"], "train"):
-        return sys.modules["train"]
-    path = ROOT / "train.py"
-    module_spec = importlib.util.spec_from_file_location("train", path)
-    if module_spec is None or module_spec.loader is None:
-        raise ImportError(f"cannot import {path}")
-    module = importlib.util.module_from_spec(module_spec)
-    sys.modules["train"] = module
-    module_spec.loader.exec_module(module)
-    return module
-
-
 def _log_attempt(cell_dir: Path, event: str, **extra: Any) -> None:
     cell_dir.mkdir(parents=True, exist_ok=True)
     with open(cell_dir / "attempts.jsonl", "a") as f:
@@ -325,11 +313,11 @@ def run_cell(cell: Cell, *, train_data: Mapping[str, Any], train_source: str, sw
         for token in filter(None, os.environ.get(FAIL_ENV, "").split(",")):
             if token in cell.cell_id:
                 raise RuntimeError(f"injected failure ({FAIL_ENV} contains {token!r})")
-        train_module = _load_train_module()
+        from agents.training import train
+
         t0 = time.perf_counter()
-        run_dir = train_module.train(dict(train_data), source=train_source,
-                                     overrides=list(cell.overrides), out=cell_dir, run_name="train",
-                                     verbose=0)
+        run_dir = train(dict(train_data), source=train_source, overrides=list(cell.overrides), out=cell_dir,
+                        run_name="train", verbose=0)
         train_wall = time.perf_counter() - t0
         train_metrics = json.loads((run_dir / "metrics.json").read_text())
         model = run_dir / ("best_model.zip" if cfg.eval_model == "best" else "model.zip")
@@ -489,14 +477,64 @@ def t_quantile(df: int) -> float:
     return _T975[df - 1] if df <= len(_T975) else 1.959964 + 2.4 / df
 
 
-def aggregate(table: Any, keys: Sequence[str], metrics: Sequence[str]) -> Any:
+#: Resamples of the hierarchical bootstrap of :func:`aggregate`.
+BOOTSTRAP_RESAMPLES = 1000
+
+
+def _ratio_bootstrap(groups: Sequence[tuple[np.ndarray, np.ndarray]], rng: np.random.Generator,
+                     resamples: int = BOOTSTRAP_RESAMPLES) -> tuple[float, float, float]:
+    """Σ num / Σ den over the episodes of every seed, with a 95 % percentile interval from a two-level
+    bootstrap: resample the seeds, then the episodes within each resampled seed. ``groups`` holds one
+    (num, den) pair of per-episode arrays per seed (den = 1 for a plain mean; for the go-back rate
+    num = returns, den = manoeuvres). The interval of a rate stays inside [0, 1]."""
+    groups = [(n, d) for n, d in groups if d.sum() > 0]
+    if not groups:
+        return float("nan"), float("nan"), float("nan")
+    mean = sum(n.sum() for n, _ in groups) / sum(d.sum() for _, d in groups)
+    if len(groups) == 1 and groups[0][0].size == 1:
+        return float(mean), float("nan"), float("nan")
+    totals = np.empty((resamples, 2))
+    picks = rng.integers(0, len(groups), size=(resamples, len(groups)))
+    sums = np.zeros((resamples, len(groups), 2))
+    for g, (num, den) in enumerate(groups):
+        draws = rng.integers(0, num.size, size=(resamples, num.size))
+        sums[:, g, 0] = num[draws].sum(axis=1)
+        sums[:, g, 1] = den[draws].sum(axis=1)
+    totals = np.take_along_axis(sums, picks[:, :, None], axis=1).sum(axis=1)
+    ratios = totals[:, 0] / np.where(totals[:, 1] > 0, totals[:, 1], np.nan)
+    lo, hi = np.nanpercentile(ratios, [2.5, 97.5])
+    return float(mean), float(lo), float(hi)
+
+
+def _episode_arrays(episodes: Any, metric: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """(num, den) per episode of ``metric`` from an ``episodes.csv`` frame (None if it has no column)."""
+    if metric == "went_back" and {"returns_home", "manoeuvres"} <= set(episodes):
+        den = episodes["manoeuvres"].to_numpy(dtype=float)
+        num = np.minimum(episodes["returns_home"].to_numpy(dtype=float), den)
+        return num, den
+    if metric not in episodes:
+        return None
+    values = episodes[metric].to_numpy(dtype=float)
+    ok = np.isfinite(values)
+    return values[ok], np.ones(int(ok.sum()))
+
+
+def aggregate(table: Any, keys: Sequence[str], metrics: Sequence[str],
+              episodes: Mapping[str, Any] | None = None, seed: int = 0) -> Any:
     """Per combination of ``keys``: the number of seeds with status ok and, per metric, ``<m>_mean``,
-    ``<m>_lo``, ``<m>_hi``, ``<m>_n`` — the mean over the seeds and its 95 % Student-t interval over the
-    ``n`` seeds where the metric is defined (NaN bounds with a single seed; clipped to [0, 1] for the
-    rates of :data:`RATE_COLUMNS`)."""
-    import numpy as np
+    ``<m>_lo``, ``<m>_hi``, ``<m>_n``.
+
+    With ``episodes`` (cell id -> its ``episodes.csv`` as a DataFrame) the metrics of the evaluation are
+    pooled over all episodes of all seeds (the go-back rate as returns / manoeuvres with a pass) and
+    their 95 % interval is a two-level percentile bootstrap over seeds and episodes (which keeps a rate
+    inside [0, 1] and counts both the seed-to-seed and the episode-to-episode spread); ``n`` is then
+    the number of episodes (manoeuvres for the go-back rate). Metrics without episodes (training
+    throughput, ...) and tables without ``episodes`` get the mean over the seeds and a 95 % Student-t
+    interval over them (NaN with one seed; clipped to [0, 1] for :data:`RATE_COLUMNS`).
+    """
     import pandas as pd
 
+    rng = np.random.default_rng(seed)
     ok = table[table["status"] == "ok"]
     rows = []
     for combo, group in table.groupby(list(keys), sort=False, dropna=False):
@@ -504,7 +542,14 @@ def aggregate(table: Any, keys: Sequence[str], metrics: Sequence[str]) -> Any:
         good = ok.loc[ok.index.intersection(group.index)]
         row: dict[str, Any] = dict(zip(keys, combo, strict=True))
         row.update({"n_seeds": len(good), "n_failed": int((group["status"] != "ok").sum())})
+        cell_episodes = [episodes[c] for c in good["cell_id"] if c in episodes] if episodes else []
         for m in metrics:
+            pairs = [p for p in (_episode_arrays(e, m) for e in cell_episodes) if p is not None]
+            if pairs and len(pairs) == len(good):
+                mean, lo, hi = _ratio_bootstrap(pairs, rng)
+                row.update({f"{m}_mean": mean, f"{m}_lo": lo, f"{m}_hi": hi,
+                            f"{m}_n": int(sum(d.sum() for _, d in pairs))})
+                continue
             values = (pd.to_numeric(good[m], errors="coerce").to_numpy(dtype=float) if m in good
                       else np.array([]))
             values = values[np.isfinite(values)]
@@ -517,6 +562,18 @@ def aggregate(table: Any, keys: Sequence[str], metrics: Sequence[str]) -> Any:
             row.update({f"{m}_mean": mean, f"{m}_lo": lo, f"{m}_hi": hi, f"{m}_n": n})
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def read_episodes(table: Any, sweep_dir: Path) -> dict[str, Any]:
+    """cell id -> the evaluation's ``episodes.csv`` (DataFrame) of every cell that has one."""
+    import pandas as pd
+
+    out = {}
+    for cell_id in table["cell_id"]:
+        path = sweep_dir / "cells" / str(cell_id) / "eval" / "episodes.csv"
+        if path.is_file():
+            out[str(cell_id)] = pd.read_csv(path)
+    return out
 
 
 def build_table(cells: Sequence[Cell], cfg: SweepConfig, sweep_dir: Path,
@@ -573,18 +630,21 @@ def _training_window(path: Path) -> dict[str, float]:
             "train_collision": number(window.get("collision"))}
 
 
-def write_report(table: Any, cfg: SweepConfig, report_dir: Path, plots: bool = True) -> dict[str, Path]:
-    """table.csv/.parquet, aggregate.csv/.parquet and the figures under ``report_dir``."""
+def write_report(table: Any, cfg: SweepConfig, report_dir: Path, plots: bool = True,
+                 episodes: Mapping[str, Any] | None = None) -> dict[str, Path]:
+    """table.csv/.parquet, aggregate.csv/.parquet and the figures under ``report_dir`` (intervals over
+    seeds and episodes when the cells' ``episodes`` are given, see :func:`aggregate`)."""
     report_dir.mkdir(parents=True, exist_ok=True)
     keys = list(short_names(list(cfg.grid)).values())
     table.to_csv(report_dir / "table.csv", index=False)
     table.to_parquet(report_dir / "table.parquet", index=False)
     metrics = [m for m in METRIC_COLUMNS + RUN_COLUMNS if m in table]
-    agg = aggregate(table, keys, metrics)
+    agg = aggregate(table, keys, metrics, episodes)
     agg.to_csv(report_dir / "aggregate.csv", index=False, float_format="%.6g")
     agg.to_parquet(report_dir / "aggregate.parquet", index=False)
     shown = [m for m in MARKDOWN_METRICS if m in table]
-    (report_dir / "aggregate.md").write_text(format_markdown(agg, keys, shown, len(cfg.seeds)))
+    (report_dir / "aggregate.md").write_text(format_markdown(agg, keys, shown, len(cfg.seeds),
+                                                             bootstrap=bool(episodes)))
     out = {"table": report_dir / "table.csv", "aggregate": report_dir / "aggregate.csv"}
     if plots and (agg["n_seeds"] > 0).any():
         from agents.sweep_plots import plot_sweep
@@ -598,10 +658,13 @@ MARKDOWN_METRICS = ("success", "went_back", "collision", "offroad", "time_in_onc
                     "mean_speed", "return")
 
 
-def format_markdown(agg: Any, keys: Sequence[str], metrics: Sequence[str], n_seeds: int) -> str:
-    """Markdown table of the aggregate: per cell, ``mean [lo, hi]`` (95 % t-interval over the seeds)."""
-    lines = [f"Mean over the seeds [95 % Student-t interval over the {n_seeds} seed(s)]; n = seeds with "
-             "status ok.\n", "| " + " | ".join([*keys, "n", *metrics]) + " |",
+def format_markdown(agg: Any, keys: Sequence[str], metrics: Sequence[str], n_seeds: int,
+                    bootstrap: bool = False) -> str:
+    """Markdown table of the aggregate: per cell, ``mean [lo, hi]`` (95 % interval, see :func:`aggregate`)."""
+    how = ("pooled over the episodes of all seeds [95 % bootstrap interval over seeds and episodes]"
+           if bootstrap else f"mean over the seeds [95 % Student-t interval over the {n_seeds} seed(s)]")
+    lines = [f"{how[0].upper() + how[1:]}; n = seeds with status ok.\n",
+             "| " + " | ".join([*keys, "n", *metrics]) + " |",
              "|" + "---|" * (len(keys) + 1 + len(metrics))]
     for _, r in agg.iterrows():
         cells = [str(r[k]) for k in keys] + [str(int(r["n_seeds"]))]
@@ -728,9 +791,11 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
         else:
             failed = _run_in_process(todo, cfg, (train_data, train_source), sweep_dir)
     table = build_table(cells, cfg, sweep_dir, failed)
-    report = write_report(table, cfg, Path(report_dir) if report_dir else sweep_dir / "report", plots=plots)
+    episodes = read_episodes(table[table["status"] == "ok"], sweep_dir)
+    report = write_report(table, cfg, Path(report_dir) if report_dir else sweep_dir / "report", plots=plots,
+                          episodes=episodes)
     keys = list(short_names(list(cfg.grid)).values())
-    agg = aggregate(table, keys, [m for m in METRIC_COLUMNS + RUN_COLUMNS if m in table])
+    agg = aggregate(table, keys, [m for m in METRIC_COLUMNS + RUN_COLUMNS if m in table], episodes)
     counts = table["status"].value_counts().to_dict()
     shown = [m for m in ("success", "went_back", "collision", "time_in_oncoming") if m in table]
     print("\n" + format_summary(agg, keys, shown, len(cfg.seeds)))

@@ -1,4 +1,4 @@
-"""Training as a library function: :func:`train` (what ``train.py``, the sweep and the learning benchmark call).
+"""Training as a library function, :func:`train`, run by ``train.py``, the sweep and the learning benchmark.
 
     from agents.training import train
     run_dir = train(load_yaml("configs/train/ppo_rural.yaml"), source="configs/train/ppo_rural.yaml")
@@ -23,6 +23,7 @@ A run directory ``<out>/<name>/`` holds
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -47,7 +48,8 @@ from agents.factory import (
 )
 from overtake_env.envs.reward import REWARD_TERMS, is_success
 
-__all__ = ["EpisodeDiagnostics", "LiveStats", "Validation", "curriculum_callback", "plot_learning_curve",
+__all__ = ["EpisodeDiagnostics", "LiveStats", "Validation", "curriculum_callback", "plot_diagnostics",
+           "plot_learning_curve",
            "save_obs_normalization", "train"]
 
 #: How an episode ended, in the order of the diagnostics' ``episodes/end_*`` columns.
@@ -187,6 +189,24 @@ def EpisodeDiagnostics() -> Any:
     return _Diagnostics()
 
 
+def validate_model(model: Any, cfg: TrainConfig, obs_norm: Mapping[str, Any] | None = None
+                   ) -> dict[str, float]:
+    """Success, collision and off-road rates, mean return, passes per km and speed of the deterministic
+    ``model`` on the validation seeds ``eval_seed`` .. + ``eval_episodes`` of the full task (batched)."""
+    from agents.evaluate import rollout_batched
+
+    records, _ = rollout_batched(lambda obs: model.predict(normalize(obs, obs_norm), deterministic=True)[0],
+                                 cfg.env_id, dict(cfg.env_config),
+                                 range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes),
+                                 n_envs=min(cfg.eval_episodes, 20))
+    return {"success": float(np.mean([r["success"] for r in records])),
+            "collision": float(np.mean([r["collision"] for r in records])),
+            "offroad": float(np.mean([r["offroad"] for r in records])),
+            "return": float(np.mean([r["return"] for r in records])),
+            "passes_per_km": float(np.nanmean([r["passes_per_km"] for r in records])),
+            "mean_speed": float(np.nanmean([r["mean_speed"] for r in records]))}
+
+
 def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
     """Callback: every ``eval_freq`` env steps, the deterministic policy on the ``eval_episodes``
     validation seeds ``eval_seed``.. (the same episodes each time; batched, :func:`agents.evaluate.
@@ -194,7 +214,6 @@ def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
     ``eval/*`` to the logger, and keeps the best model (highest success, then fewest collisions, then
     highest return) as ``best_model.zip``. Validation time is not counted as training time
     (attribute ``seconds``)."""
-    from agents.evaluate import rollout_batched
 
     class _Validation(_callback_base()):
         def __init__(self) -> None:
@@ -212,17 +231,7 @@ def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
         def evaluate(self) -> dict[str, float]:
             t0 = time.perf_counter()
             obs_norm = obs_normalization(normalizer)
-            records, _ = rollout_batched(
-                lambda obs: self.model.predict(normalize(obs, obs_norm), deterministic=True)[0],
-                cfg.env_id, dict(cfg.env_config), range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes),
-                n_envs=min(cfg.eval_episodes, 20))
-            row = {"steps": int(self.num_timesteps),
-                   "success": float(np.mean([r["success"] for r in records])),
-                   "collision": float(np.mean([r["collision"] for r in records])),
-                   "offroad": float(np.mean([r["offroad"] for r in records])),
-                   "return": float(np.mean([r["return"] for r in records])),
-                   "passes_per_km": float(np.nanmean([r["passes_per_km"] for r in records])),
-                   "mean_speed": float(np.nanmean([r["mean_speed"] for r in records]))}
+            row = {"steps": int(self.num_timesteps), **validate_model(self.model, cfg, obs_norm)}
             self.rows.append(row)
             write_rows(run_dir / "learning_curve.csv", self.rows)
             for key in ("success", "collision", "offroad", "return"):
@@ -245,12 +254,12 @@ def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
     return _Validation()
 
 
-def curriculum_callback(cfg: TrainConfig, venv: Any, live: Any) -> Any:
+def curriculum_callback(cfg: TrainConfig, venv: Any) -> Any:
     """Callback of ``curriculum:``: the training envs start on ``levels[0]`` (env config overrides) and
     move to the next level at the end of a rollout once the success rate of the last ``window``
-    training episodes reaches ``advance_at`` after at least ``min_steps`` on the level. The last level
-    is the full task if it is ``{}``. Recorded as ``curriculum/level``; the levels reached are kept in
-    ``history`` (steps, level)."""
+    training episodes on the level reaches ``advance_at``, after at least ``min_steps`` on it. The
+    last level is the full task when it is ``{}``. Recorded as ``curriculum/level`` and
+    ``curriculum/success``; the levels reached are kept in ``history`` as (env steps, level)."""
     cur = cfg.curriculum
 
     class _Curriculum(_callback_base()):
@@ -259,31 +268,35 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, live: Any) -> Any:
             self.level = 0
             self.level_start = 0
             self.history: list[tuple[int, int]] = [(0, 0)]
-            self._episodes_at_start = 0
+            self.success: deque[float] = deque(maxlen=cur.window)
 
-        def _on_training_start(self) -> None:
-            venv.reconfigure(cur.levels[0])
+        def _set_level(self, level: int) -> None:
+            venv.reconfigure(cur.levels[level])
             self.model._last_obs = self.training_env.reset()
             self.model._last_episode_starts = np.ones(self.training_env.num_envs, dtype=bool)
 
+        def _on_training_start(self) -> None:
+            self._set_level(0)
+
         def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    self.success.append(float(is_success(info)))
             return True
 
         def _on_rollout_end(self) -> None:
+            rate = float(np.mean(self.success)) if self.success else 0.0
             self.logger.record("curriculum/level", self.level)
+            self.logger.record("curriculum/success", rate)
             if self.level >= len(cur.levels) - 1:
                 return
-            done_here = live.episodes - self._episodes_at_start
-            rates = live.rates()
-            if (self.num_timesteps - self.level_start >= cur.min_steps and done_here >= cur.window
-                    and rates["success_rate"] >= cur.advance_at):
+            if (self.num_timesteps - self.level_start >= cur.min_steps and len(self.success) == cur.window
+                    and rate >= cur.advance_at):
                 self.level += 1
                 self.level_start = self.num_timesteps
-                self._episodes_at_start = live.episodes
+                self.success.clear()
                 self.history.append((int(self.num_timesteps), self.level))
-                venv.reconfigure(cur.levels[self.level])
-                self.model._last_obs = self.training_env.reset()
-                self.model._last_episode_starts = np.ones(self.training_env.num_envs, dtype=bool)
+                self._set_level(self.level)
                 print(f"[train] curriculum: level {self.level} at {self.num_timesteps} steps "
                       f"({cur.levels[self.level]})", flush=True)
 
@@ -367,6 +380,77 @@ def plot_learning_curve(run_dir: Path, title: str = "") -> Path | None:
     return out
 
 
+def plot_diagnostics(run_dir: Path, title: str = "") -> Path | None:
+    """``diagnostics.png`` from ``logs/progress.csv`` (the :class:`EpisodeDiagnostics` columns): how
+    the training episodes ended, how far they got (oncoming lane, pass, return), the per-episode sum
+    of every reward term, and the value loss and entropy of the updates, against env steps."""
+    path = run_dir / "logs" / "progress.csv"
+    if not path.is_file():
+        return None
+    rows = [r for r in read_rows(path) if math.isfinite(r.get("episodes/count", math.nan))]
+    if not rows:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = np.array([r["time/total_timesteps"] for r in rows])
+    window = max(1, len(rows) // 40)  # a rollout holds few episodes: running means over ~2.5 % of training
+    counts = np.array([r["episodes/count"] for r in rows])
+
+    def col(name: str) -> np.ndarray:
+        """The column as a running mean weighted by the episodes of each rollout."""
+        values = np.array([r.get(name, math.nan) for r in rows])
+        ok = np.isfinite(values)
+        kernel = np.ones(window)
+        num = np.convolve(np.where(ok, values * counts, 0.0), kernel, mode="same")
+        den = np.convolve(np.where(ok, counts, 0.0), kernel, mode="same")
+        return np.where(den > 0, num / np.maximum(den, 1e-12), np.nan)
+
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8), sharex=True)
+    ax = axes[0, 0]
+    ends = [col(f"episodes/end_{k.replace('-', '_')}") for k in END_KINDS]
+    ax.stackplot(steps, *[np.nan_to_num(e) for e in ends], labels=END_KINDS, alpha=0.85,
+                 colors=["tab:red", "darkred", "salmon", "tab:orange", "tab:purple", "tab:gray"])
+    ax.set_ylim(0, 1)
+    ax.set_title("how training episodes ended", fontsize=10)
+    ax.legend(fontsize=7, loc="lower left")
+    ax = axes[0, 1]
+    for key, label in (("reached_oncoming", "entered the oncoming lane"), ("passed", "completed ≥ 1 pass"),
+                       ("went_back", "went back after a pass"), ("success", "success")):
+        ax.plot(steps, col(f"episodes/{key}"), label=label)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title("share of training episodes that ...", fontsize=10)
+    ax.legend(fontsize=7)
+    ax = axes[1, 0]
+    for term in REWARD_TERMS:
+        values = col(f"episodes/reward_{term}")
+        if np.any(np.nan_to_num(values) != 0):
+            ax.plot(steps, values, label=term)
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_title("reward terms summed per episode", fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_xlabel("env steps")
+    ax = axes[1, 1]
+    ax.plot(steps, col("train/value_loss"), color="tab:blue", label="value loss")
+    ax.set_yscale("log")
+    ax.set_xlabel("env steps")
+    ax.legend(fontsize=7, loc="upper left")
+    twin = ax.twinx()
+    twin.plot(steps, -col("train/entropy_loss"), color="tab:green", label="entropy")
+    twin.legend(fontsize=7, loc="upper right")
+    ax.set_title("value loss and policy entropy", fontsize=10)
+    for a in axes.flat:
+        a.grid(alpha=0.3)
+    fig.suptitle((title or run_dir.name) + f" (running means over {window} updates)", fontsize=11)
+    fig.tight_layout()
+    out = run_dir / "diagnostics.png"
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
 # ------------------------------------------------------------------------------------------ train
 def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] | None = None,
           out: str | os.PathLike[str] = "runs", run_name: str | None = None,
@@ -430,8 +514,10 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         pretrained = pretrain(model, cfg.pretrain, cfg.env_id, dict(cfg.env_config), seed=cfg.seed,
                               progress=cfg.progress_bar)
         model.save(run_dir / "cloned_model.zip")
+        ev = pretrained["eval_after_cloning"] = validate_model(model, cfg)
         print(f"[train] cloned in {pretrained['demo_seconds'] + pretrained['clone_seconds']:.0f} s (loss "
-              f"{pretrained['clone_loss_last']:.4f})", flush=True)
+              f"{pretrained['clone_loss_last']:.4f}); validation: success {ev['success']:.0%}, collisions "
+              f"{ev['collision']:.0%}", flush=True)
     if cfg.pretrain.demo_steps and cfg.pretrain.value_warmup > int(model.num_timesteps):
         from agents.pretrain import ActorWarmup
 
@@ -449,7 +535,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
 
             raise ConfigError("a curriculum needs the batched env", key="vec_env", value=cfg.vec_env,
                               expected="batched")
-        curriculum = curriculum_callback(cfg, adapter, live)
+        curriculum = curriculum_callback(cfg, adapter)
         callbacks.append(curriculum)
     validation = None
     if cfg.eval_freq:
@@ -495,10 +581,9 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         metrics["pretrain"] = pretrained
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
     env.close()
-    try:
+    with contextlib.suppress(ImportError):  # matplotlib is the plot extra
         plot_learning_curve(run_dir, title=f"{run_dir.name}: {cfg.algo.upper()} on {cfg.env_id}")
-    except ImportError:  # matplotlib is the plot extra
-        pass
+        plot_diagnostics(run_dir, title=f"{run_dir.name}: training episodes")
     ev = final_eval or {}
     print(f"[train] done: {metrics['num_timesteps']} steps in {wall:.0f} s ({metrics['steps_per_s']:.0f} "
           f"steps/s); validation of model.zip: return {ev.get('return', math.nan):.2f}, success "

@@ -1,211 +1,253 @@
-"""Learning benchmark: train the default PPO config on ``overtake/Rural-v0`` for a fixed budget, then
-evaluate it on held-out episodes beside the rule-based baseline and the random agent.
+"""Learning benchmark: the default train configs, several training seeds each, on held-out episodes.
 
-    python benchmarks/learning.py [--timesteps 800000] [--episodes 200] [--quick] [--config ppo_rural]
+    python benchmarks/learning.py [--configs ppo_rural ppo_rural_meta ppo_rural_bc] [--seeds 5]
+                                  [--episodes 200] [--jobs 2] [--quick]
 
-With ``pretrain.demo_steps`` > 0 in the config (the default configs), the policy is first cloned from
-the rule-based baseline (:mod:`agents.pretrain`), and the table shows the cloned policy before RL, the
-policy after RL, and (unless ``--no-scratch``) PPO trained from scratch on the same budget.
+Every config is trained with :func:`agents.training.train` (exactly what ``train.py`` runs) once per
+training seed 0 .. ``--seeds`` − 1 (``--jobs`` trainings side by side, one torch thread each), and
+each final ``model.zip`` is evaluated deterministically on the same ``--episodes`` held-out episodes
+(seeds 3 000 000.., disjoint from training 0.., validation 1 000 000.., ``agents.evaluate``'s default
+2 000 000.. and the demonstrations 500 000..). The rule-based baseline (on each action interface the
+configs use) and the random agent are evaluated on the same episodes.
 
-Prints a table of the overtake success, collision and go-back rates and the mean speed of each agent
-(95 % intervals in the JSON), the training throughput (env steps/s) and the share of the training
-wall time spent inside the environments: every worker's env is wrapped in a timer
-(:class:`agents.factory.EnvStepTimer`) around ``step``/``reset``; the times are summed over the
-workers and divided by (wall time × workers), i.e. the share of the workers' time spent in the env
-(the rest: IPC, policy inference, PPO updates, during which the workers wait). Writes
-``benchmarks/results/learning.json``.
+Printed and written to ``benchmarks/results/learning.json``: per config the mean and the spread (min,
+max, standard deviation) over the training seeds of success, collision (head-on), off-road, go-back
+rate, passes per km, speed and return, the pooled rate over all its episodes with a Wilson 95 %
+interval, the budget (env steps, demonstrations included) and the training throughput (env steps/s
+and the share of it spent in the env). ``docs/learning_curves.png`` shows the validation success and
+collision rates of every run against env steps (mean over seeds, band min-max).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-import yaml  # noqa: E402
 from common import RESULTS, table, write_json  # noqa: E402
 
-from agents.evaluate import evaluate_agent  # noqa: E402
-from agents.factory import (  # noqa: E402
-    held_out_eval_callback,
-    load_train_config,
-    make_model,
-    make_vec_env,
-    train_config_to_dict,
-)
-from agents.pretrain import ActorWarmup, pretrain  # noqa: E402
-
-#: Held out from training (0..), the periodic evaluations (1e6..) and agents.evaluate's default (2e6..).
+#: Held out from training (0..), validation (1e6..), agents.evaluate's default (2e6..), demonstrations (5e5..).
 EVAL_SEED = 3_000_000
+DEFAULT_CONFIGS = ("ppo_rural", "ppo_rural_meta", "ppo_rural_bc")
+METRICS = ("success", "collision", "collision_head_on", "offroad", "went_back", "passes_per_km", "mean_speed",
+           "return")
 
 
-def _time_batched(venv) -> None:
-    """Accumulate the wall time of a batched VecEnv's ``step_wait``/``reset`` in ``venv.env_time``."""
-    venv.env_time, venv.env_steps = 0.0, 0
-    step_wait, reset = venv.step_wait, venv.reset
+def _train_job(config: str, seed: int, out: str, overrides: list[str]) -> dict[str, Any]:
+    """One training run in a worker process; returns where it went and its metrics."""
+    import torch
 
-    def timed_step_wait():
-        t0 = time.perf_counter()
-        out = step_wait()
-        venv.env_time += time.perf_counter() - t0
-        venv.env_steps += venv.num_envs
-        return out
+    torch.set_num_threads(1)
+    from agents.factory import load_train_config  # noqa: F401  (imports before timing)
+    from agents.training import train
+    from overtake_env.config import find_config, load_yaml
 
-    def timed_reset():
-        t0 = time.perf_counter()
-        out = reset()
-        venv.env_time += time.perf_counter() - t0
-        return out
-
-    venv.step_wait, venv.reset = timed_step_wait, timed_reset
-
-
-def train_one(cfg, run_dir: Path, timesteps: int) -> dict:
-    """Train ``cfg`` (behaviour cloning first if ``pretrain.demo_steps``) with the env timed."""
-    run_dir.mkdir(parents=True, exist_ok=True)
-    batched = cfg.vec_env == "batched"
-    env = make_vec_env(cfg, timer=not batched)
-    if batched:  # one process steps all the envs: time its step/reset
-        _time_batched(env.venv)
-    model = make_model(cfg, env, tensorboard_log=str(run_dir / "tb"))
-    eval_env = make_vec_env(cfg, n_envs=1, first_seed=cfg.eval_seed, cycle=cfg.eval_episodes, kind="dummy")
-    callbacks, pre, cloned = [], None, None
-    validation = None
-    if cfg.eval_freq:  # validation on held-out seeds (cfg.eval_seed..), best model kept, as train.py does
-        validation = held_out_eval_callback(cfg, eval_env, run_dir)
-        validation.seconds, on_step = 0.0, validation._on_step
-
-        def timed_on_step() -> bool:  # validation time is left out of the training throughput
-            t0 = time.perf_counter()
-            out = on_step()
-            validation.seconds += time.perf_counter() - t0
-            return out
-
-        validation._on_step = timed_on_step
-        callbacks.append(validation)
-    if cfg.pretrain.demo_steps:
-        print(f"[learning] cloning {cfg.pretrain.demo_steps} steps of the baseline", flush=True)
-        pre = pretrain(model, cfg.pretrain, cfg.env_id, dict(cfg.env_config), seed=cfg.seed, progress=False)
-        cloned = run_dir / "cloned_model.zip"
-        model.save(cloned)
-        if cfg.pretrain.value_warmup:
-            callbacks.append(ActorWarmup(model, cfg.pretrain.value_warmup))
-    print(f"[learning] {cfg.algo.upper()}: {timesteps} steps on {cfg.n_envs} {cfg.vec_env} env(s) -> "
-          f"{run_dir}", flush=True)
-    if batched:
-        env.venv.env_time, env.venv.env_steps = 0.0, 0
+    source = str(find_config("train", config))
     t0 = time.perf_counter()
-    model.learn(total_timesteps=timesteps, progress_bar=False, tb_log_name="tb", callback=callbacks or None)
-    wall = time.perf_counter() - t0
-    validation_s = validation.seconds if validation is not None else 0.0
-    wall -= validation_s
-    env_times = [env.venv.env_time] if batched else env.get_attr("env_time")
-    env_steps = env.venv.env_steps if batched else sum(env.get_attr("env_steps"))
-    env.close()
-    eval_env.close()
-    best = run_dir / "best_model.zip"
-    model_path = run_dir / "model.zip"
-    model.save(model_path)
-    (run_dir / "config.yaml").write_text(yaml.safe_dump(train_config_to_dict(cfg), sort_keys=False))
-    steps = int(model.num_timesteps)
-    workers = 1 if batched else cfg.n_envs  # processes that step envs
-    env_share = sum(env_times) / (wall * workers)
-    print(f"[learning] trained {steps} steps in {wall:.0f} s: {steps / wall:.0f} steps/s, "
-          f"env share {env_share:.0%} of the workers' time", flush=True)
-    return {"model": model_path, "best": best if best.is_file() else None, "cloned": cloned, "steps": steps,
-            "wall": wall, "validation_s": validation_s, "env_times": env_times,
-            "env_steps": env_steps, "env_share": env_share, "workers": workers, "pretrain": pre}
+    run = train(load_yaml(source), source=source, overrides=[*overrides, f"seed={seed}", "progress_bar=false"],
+                out=out, run_name=f"{config}_seed{seed}")
+    metrics = json.loads((run / "metrics.json").read_text())
+    return {"config": config, "seed": seed, "run": str(run), "wall_s": time.perf_counter() - t0,
+            "metrics": metrics}
+
+
+def _evaluate_job(spec: str, episodes: int, env_id: str | None, overrides: dict[str, Any]) -> dict[str, Any]:
+    import torch
+
+    torch.set_num_threads(1)
+    from agents.evaluate import evaluate_agent
+
+    res = evaluate_agent(spec, episodes=episodes, seed=EVAL_SEED, env_id=env_id, overrides=overrides,
+                         verbose=False)
+    return {"spec": spec, "summary": res["summary"], "episodes": res["episodes"]}
+
+
+def pooled_rate(records: list[dict[str, Any]], metric: str) -> dict[str, Any]:
+    """A 0/1 metric pooled over the episodes of all seeds, with its Wilson 95 % interval."""
+    from agents.evaluate import wilson
+
+    values = [r[metric] for r in records if math.isfinite(r[metric])]
+    k, n = sum(values), len(values)
+    return {"rate": k / n if n else math.nan, "ci95": list(wilson(k, n)), "n": n}
+
+
+def aggregate(evals: list[dict[str, Any]]) -> dict[str, Any]:
+    """Mean and spread over training seeds of every metric, and pooled rates with Wilson intervals."""
+    import numpy as np
+
+    out: dict[str, Any] = {"seeds": len(evals)}
+    for m in METRICS:
+        per_seed = np.array([e["summary"][m]["mean"] for e in evals], dtype=float)
+        finite = per_seed[np.isfinite(per_seed)]
+        out[m] = {"per_seed": per_seed.tolist(),
+                  "mean": float(finite.mean()) if finite.size else math.nan,
+                  "std": float(finite.std(ddof=1)) if finite.size > 1 else 0.0,
+                  "min": float(finite.min()) if finite.size else math.nan,
+                  "max": float(finite.max()) if finite.size else math.nan}
+    records = [r for e in evals for r in e["episodes"]]
+    for m in ("success", "collision", "collision_head_on", "offroad"):
+        out[m]["pooled"] = pooled_rate(records, m)
+    return out
+
+
+def plot_curves(runs: dict[str, list[dict[str, Any]]], path: Path) -> Path:
+    """Validation success and collision rate against env steps, one colour per config (mean over seeds,
+    band min-max)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from agents.training import read_rows
+
+    fig, (ax_s, ax_c) = plt.subplots(1, 2, figsize=(13, 4.5), sharex=True)
+    for (config, jobs), colour in zip(runs.items(), plt.rcParams["axes.prop_cycle"].by_key()["color"],
+                                      strict=False):
+        curves = [read_rows(Path(j["run"]) / "learning_curve.csv") for j in jobs]
+        curves = [c for c in curves if c]
+        if not curves:
+            continue
+        n = min(len(c) for c in curves)
+        steps = np.array([r["steps"] for r in curves[0][:n]])
+        offset = max(j["metrics"].get("pretrain", {}).get("demo_steps", 0) for j in jobs)
+        for ax, key in ((ax_s, "success"), (ax_c, "collision")):
+            values = np.array([[r[key] for r in c[:n]] for c in curves])
+            ax.plot(steps + offset, values.mean(axis=0), color=colour,
+                    label=f"{config} ({len(curves)} seeds)" + (f", after {offset:.0e} demo steps" if offset else ""))
+            ax.fill_between(steps + offset, values.min(axis=0), values.max(axis=0), color=colour, alpha=0.2)
+    for ax, title in ((ax_s, "validation success"), (ax_c, "validation collisions")):
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("env steps (demonstrations included)")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+    ax_s.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--config", default="ppo_rural", help="train config (default ppo_rural)")
-    parser.add_argument("--timesteps", type=int, default=800_000,
-                        help="RL budget (default 800000: with the 200000 demonstration steps, 10⁶ env steps)")
-    parser.add_argument("--episodes", type=int, default=200, help="held-out evaluation episodes per agent")
+                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    parser.add_argument("--configs", nargs="+", default=list(DEFAULT_CONFIGS), help="train configs")
+    parser.add_argument("--seeds", type=int, default=5, help="training seeds per config (default 5)")
+    parser.add_argument("--episodes", type=int, default=200, help="held-out episodes per agent (default 200)")
+    parser.add_argument("--jobs", type=int, default=2, help="trainings side by side (default 2: the cores)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                        help="train config override (e.g. env_config.reward.K_overtake=2); repeatable")
-    parser.add_argument("--quick", action="store_true",
-                        help="smoke run: 4096 RL steps, 2000 demonstration steps, 5 episodes")
-    parser.add_argument("--no-scratch", dest="scratch", action="store_false",
-                        help="skip the comparison run without behaviour cloning")
+                        help="train config override for every run; repeatable")
+    parser.add_argument("--quick", action="store_true", help="smoke run: 2 seeds, 4096 steps, 10 episodes")
     parser.add_argument("--out", default=str(RESULTS / "learning.json"), help="JSON output path")
+    parser.add_argument("--figure", default=str(ROOT / "docs" / "learning_curves.png"), help="curves PNG")
+    parser.add_argument("--runs", default=None, help="run folder (default runs/learning_<time>)")
     args = parser.parse_args(argv)
+    if args.seeds < 1 or args.episodes < 1 or args.jobs < 1:
+        parser.error("--seeds, --episodes and --jobs must be >= 1")
+    overrides = list(args.overrides)
     if args.quick:
-        args.timesteps, args.episodes = 4096, 5
-        args.overrides = [*args.overrides, "pretrain.demo_steps=2000", "pretrain.epochs=2",
-                          "pretrain.value_warmup=1024"]
-    import torch
+        args.seeds, args.episodes = 2, 10
+        overrides += ["total_timesteps=4096", "eval_freq=2048", "eval_episodes=4", "pretrain.demo_steps=2000",
+                      "pretrain.epochs=2", "pretrain.value_warmup=1024", "curriculum.min_steps=0"]
+    from agents.factory import load_train_config
 
-    torch.set_num_threads(1)
-    overrides = [*args.overrides, f"total_timesteps={args.timesteps}", "progress_bar=false"]
-    cfg = load_train_config(args.config, overrides)
-    run_dir = ROOT / "runs" / f"learning_{time.strftime('%Y%m%d-%H%M%S')}"
-    run_dir.mkdir(parents=True, exist_ok=True)
-
-    trained = [train_one(cfg, run_dir / "ppo", args.timesteps)]
-    if args.scratch and cfg.pretrain.demo_steps:
-        scratch_cfg = load_train_config(args.config, [*overrides, "pretrain.demo_steps=0"])
-        trained.append(train_one(scratch_cfg, run_dir / "ppo_scratch", args.timesteps))
-
-    agents = []
-    for t in trained:
-        if t["cloned"] is not None:
-            agents.append((str(t["cloned"]), "cloned (BC only, 0 RL steps)"))
-        label = "ppo, BC + RL" if t["cloned"] is not None else "ppo from scratch"
-        agents.append((str(t["model"]), f"{label} ({t['steps'] // 1000}k RL steps)"))
-        if t["best"] is not None:
-            agents.append((str(t["best"]), f"{label}, best on validation seeds"))
-    agents += [("baseline", "baseline"), ("random", "random")]
-    main_run = trained[0]
-    steps, wall, env_share = main_run["steps"], main_run["wall"], main_run["env_share"]
-    workers = main_run["workers"]
-    rows, results = [], {}
-    for spec, name in agents:
-        t1 = time.perf_counter()
-        res = evaluate_agent(spec, episodes=args.episodes, seed=EVAL_SEED,
-                             out=run_dir / "eval" / name.split(" (")[0].replace(" ", "_").replace(",", ""),
-                             plots=1, name=name, verbose=False)
-        summ = res["summary"]
-        results[name] = {"summary": summ, "eval_wall_s": time.perf_counter() - t1}
-        rows.append({"agent": name, "success": summ["success"]["mean"],
-                     "collision": summ["collision"]["mean"],
-                     "offroad": summ["offroad"]["mean"], "go-back": summ["went_back"]["mean"],
-                     "passes/km": summ["passes_per_km"]["mean"], "speed [m/s]": summ["mean_speed"]["mean"],
-                     "return": summ["return"]["mean"],
-                     "success 95%": "[{:.2f}, {:.2f}]".format(*summ["success"]["ci95"]),
-                     "collision 95%": "[{:.2f}, {:.2f}]".format(*summ["collision"]["ci95"])})
-        print(f"[learning] evaluated {name}", flush=True)
-    cols = ["agent", "success", "success 95%", "collision", "collision 95%", "offroad", "go-back",
-            "passes/km", "speed [m/s]", "return"]
-    demos = f" after {cfg.pretrain.demo_steps} demonstration steps" if cfg.pretrain.demo_steps else ""
-    print(f"\n{args.episodes} held-out episodes per agent (seeds {EVAL_SEED}..), RL budget {steps} steps"
-          f"{demos}\n")
-    print(table(rows, cols))
-    print(f"\nRL training: {steps / wall:.0f} env steps/s, {cfg.n_envs} {cfg.vec_env} envs in {workers} "
-          f"process(es); {sum(main_run['env_times']):.0f} s in the env summed over them = {env_share:.0%} of "
-          f"their time ({wall:.0f} s wall)")
-    if main_run["pretrain"]:
-        pre = main_run["pretrain"]
-        print(f"behaviour cloning before it: {pre['demo_steps']} baseline steps in "
-              f"{pre['demo_seconds']:.0f} s, "
-              f"cloned in {pre['clone_seconds']:.0f} s (loss {pre['clone_loss_first']:.4f} -> "
-              f"{pre['clone_loss_last']:.4f})")
-    path = write_json(args.out, {
-        "config": args.config, "overrides": args.overrides, "timesteps": steps, "episodes": args.episodes,
-        "eval_seed": EVAL_SEED, "n_envs": cfg.n_envs, "vec_env": cfg.vec_env, "train_wall_s": wall,
-        "steps_per_s": steps / wall, "env_time_s": main_run["env_times"], "env_processes": workers,
-        "env_steps": main_run["env_steps"], "env_share": env_share, "pretrain": main_run["pretrain"],
-        "runs": [{k: (str(v) if isinstance(v, Path) else v) for k, v in t.items()} for t in trained],
-        "run_dir": str(run_dir.relative_to(ROOT)), "table": rows, "agents": results})
-    print(f"\n[learning] JSON: {path}")
+    cfgs = {c: load_train_config(c, overrides) for c in args.configs}  # every config valid before training
+    out_dir = Path(args.runs) if args.runs else ROOT / "runs" / f"learning_{time.strftime('%Y%m%d-%H%M%S')}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    jobs = [(c, s) for c in args.configs for s in range(args.seeds)]
+    t0 = time.perf_counter()
+    trained: dict[str, list[dict[str, Any]]] = {c: [] for c in args.configs}
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        futures = {pool.submit(_train_job, c, s, str(out_dir), overrides): (c, s) for c, s in jobs}
+        for fut in futures:
+            c, s = futures[fut]
+            res = fut.result()
+            trained[c].append(res)
+            m = res["metrics"]
+            print(f"[learning] {c} seed {s}: {m['num_timesteps']} steps, {m['steps_per_s']:.0f} steps/s, "
+                  f"validation success {m['final_eval']['success']:.0%}", flush=True)
+        # evaluation of every model and the reference agents on the same held-out episodes
+        eval_specs = [(str(Path(r["run"]) / "model.zip"), None, {}) for c in args.configs for r in trained[c]]
+        refs = []
+        for action_type in sorted({cfgs[c].env_config.get("action", {}).get("type", "continuous")
+                                   for c in args.configs}):
+            refs.append((f"baseline ({action_type})", "baseline", {"action.type": action_type}))
+        refs.append(("random", "random", {}))
+        futures_eval = [pool.submit(_evaluate_job, spec, args.episodes, env, ov) for spec, env, ov in eval_specs]
+        futures_eval += [pool.submit(_evaluate_job, spec, args.episodes, None, ov) for _, spec, ov in refs]
+        evals = [f.result() for f in futures_eval]
+    wall = time.perf_counter() - t0
+    by_config: dict[str, Any] = {}
+    rows = []
+    k = 0
+    for c in args.configs:
+        results = evals[k:k + len(trained[c])]
+        k += len(trained[c])
+        agg = aggregate(results)
+        steps = [r["metrics"]["num_timesteps"] + r["metrics"].get("pretrain", {}).get("demo_steps", 0)
+                 for r in trained[c]]
+        speed = [r["metrics"]["steps_per_s"] for r in trained[c]]
+        share = [r["metrics"]["env_share"] for r in trained[c] if r["metrics"].get("env_share") is not None]
+        agg.update({"budget_env_steps": max(steps), "steps_per_s": speed,
+                    "env_share": share, "runs": [r["run"] for r in trained[c]]})
+        by_config[c] = agg
+        rows.append(_row(c, agg, max(steps)))
+    references = {}
+    for (label, _, _), res in zip(refs, evals[k:], strict=True):
+        agg = aggregate([res])
+        references[label] = agg
+        rows.append(_row(label, agg, 0))
+    columns = ["agent", "budget", "success", "collisions", "head-on", "off-road", "go-back", "passes/km",
+               "speed [m/s]", "success (pooled, 95 %)", "collisions (pooled, 95 %)"]
+    print(f"\n{args.episodes} held-out episodes per agent (seeds {EVAL_SEED}..); learnt agents: mean over "
+          f"{args.seeds} training seeds [min, max]\n")
+    print(table(rows, columns))
+    for c in args.configs:
+        sp = by_config[c]["steps_per_s"]
+        print(f"{c}: {min(sp):.0f}-{max(sp):.0f} env steps/s per run ({args.jobs} side by side), "
+              f"env share {_fmt_list(by_config[c]['env_share'])}")
+    figure = plot_curves(trained, Path(args.figure))
+    path = write_json(args.out, {"configs": args.configs, "seeds": args.seeds, "episodes": args.episodes,
+                                 "eval_seed": EVAL_SEED, "overrides": overrides, "jobs": args.jobs,
+                                 "wall_s": wall, "results": by_config, "references": references,
+                                 "table": rows, "run_dir": str(out_dir)})
+    print(f"\n[learning] JSON: {path}; curves: {figure}; runs: {out_dir}")
     return 0
+
+
+def _fmt_list(values: list[float]) -> str:
+    return ", ".join(f"{v:.0%}" for v in values) if values else "-"
+
+
+def _row(label: str, agg: dict[str, Any], budget: int) -> dict[str, Any]:
+    def spread(m: str, pct: bool = True) -> str:
+        a = agg[m]
+        fmt = (lambda v: f"{v:.1%}") if pct else (lambda v: f"{v:.2f}")
+        if not math.isfinite(a["mean"]):
+            return "–"
+        if agg["seeds"] == 1:
+            return fmt(a["mean"])
+        return f"{fmt(a['mean'])} [{fmt(a['min'])}, {fmt(a['max'])}]"
+
+    def pooled(m: str) -> str:
+        p = agg[m]["pooled"]
+        return f"{p['rate']:.1%} [{p['ci95'][0]:.1%}, {p['ci95'][1]:.1%}]"
+
+    return {"agent": label, "budget": f"{budget:.2g}" if budget else "–", "success": spread("success"),
+            "collisions": spread("collision"), "head-on": spread("collision_head_on"),
+            "off-road": spread("offroad"), "go-back": spread("went_back"),
+            "passes/km": spread("passes_per_km", pct=False), "speed [m/s]": spread("mean_speed", pct=False),
+            "success (pooled, 95 %)": pooled("success"), "collisions (pooled, 95 %)": pooled("collision")}
 
 
 if __name__ == "__main__":

@@ -25,10 +25,12 @@ def info(**kw):
 
 def test_metrics_of_synthetic_episodes():
     records = [
-        episode_record(info(overtakes=2, returns_home=1, time_out_of_home=9.0, pass_durations=[6.0, 8.0],
-                            distance=1500.0, time=60.0), 5.0, 600, seed=0),
-        episode_record(info(overtakes=1, returns_home=1, collision=True, collision_kind="head-on",
-                            time_out_of_home=4.0, pass_durations=[5.0]), -8.0, 300, seed=1),
+        # two manoeuvres with a pass, one back home (the episode ended in the oncoming lane after the second)
+        episode_record(info(overtakes=2, returns_home=1, manoeuvres=2, time_out_of_home=9.0,
+                            pass_durations=[6.0, 8.0], distance=1500.0, time=60.0), 5.0, 600, seed=0),
+        episode_record(info(overtakes=1, returns_home=1, manoeuvres=1, collision=True,
+                            collision_kind="head-on", time_out_of_home=4.0, pass_durations=[5.0]), -8.0, 300,
+                       seed=1),
         episode_record(info(time_out_of_home=3.0), 2.0, 600, seed=2),        # pulled out, aborted
         episode_record(info(offroad=True, distance=100.0, time=5.0), -10.0, 50, seed=3),  # never left home
     ]
@@ -39,7 +41,10 @@ def test_metrics_of_synthetic_episodes():
     s = summarise(records)
     assert s["success"]["mean"] == 0.25 and s["collision"]["mean"] == 0.25 and s["offroad"]["mean"] == 0.25
     assert s["collision_head_on"]["mean"] == 0.25 and s["collision_rear_end"]["mean"] == 0.0
+    # go-back rate pooled over the manoeuvres with a pass: 2 returns of 3 manoeuvres (Wilson over 3)
+    assert records[0]["went_back"] == 0.5 and math.isnan(records[2]["went_back"])
     assert s["went_back"]["mean"] == pytest.approx(2 / 3) and s["went_back"]["n"] == 3
+    assert s["went_back"]["interval"] == "wilson over manoeuvres"
     assert s["pass_time"]["mean"] == pytest.approx(6.0) and s["return"]["mean"] == pytest.approx(-11 / 4)
     lo, hi = s["success"]["ci95"]
     assert s["success"]["interval"] == "wilson" and 0.0 < lo < 0.25 < hi < 1.0

@@ -64,7 +64,7 @@ def test_train_with_pretraining_records_it_and_freezes_the_actor_during_warmup(t
     metrics = json.loads((run / "metrics.json").read_text())
     info = metrics["pretrain"]
     assert info["demo_steps"] == 400 and info["clone_loss_last"] < info["clone_loss_first"]
-    assert 0.0 <= info["eval_after_cloning"]["success_rate"] <= 1.0
+    assert 0.0 <= info["eval_after_cloning"]["success"] <= 1.0
     assert metrics["num_timesteps"] >= 128
     assert (run / "cloned_model.zip").is_file() and not info["demo_cached"]
     again = json.loads((train.train(data, source="<test>", out=tmp_path, run_name="bc2") / "metrics.json")

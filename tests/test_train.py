@@ -38,10 +38,11 @@ def tiny_config(algo: str, steps: int = 256, **extra) -> dict:
 @pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "dqn"])
 def test_each_algorithm_trains_saves_loads_and_evaluates(algo, tmp_path):
     run = train.train(tiny_config(algo), source="<test>", out=tmp_path, run_name=algo)
-    for name in ("model.zip", "config.yaml", "metrics.json", "best_model.zip", "evaluations.npz"):
+    for name in ("model.zip", "config.yaml", "metrics.json", "best_model.zip", "learning_curve.csv",
+                 "learning_curve.png", "logs/progress.csv", "diagnostics.png"):
         assert (run / name).is_file(), name
     assert list((run / "checkpoints").glob("*.zip"))
-    assert list((run / "tb").iterdir())
+    assert list((run / "logs").glob("events.out.tfevents.*"))  # TensorBoard
     metrics = json.loads((run / "metrics.json").read_text())
     assert metrics["num_timesteps"] >= 256 and metrics["algo"] == algo
     resolved = yaml.safe_load((run / "config.yaml").read_text())
@@ -90,7 +91,9 @@ def test_bad_config_fails_with_config_error_before_training(change, key, tmp_pat
     def no_env(*args, **kwargs):
         raise AssertionError("an env was built before the config was validated")
 
-    monkeypatch.setattr(train, "make_vec_env", no_env)
+    import agents.training
+
+    monkeypatch.setattr(agents.training, "make_vec_env", no_env)
     cfg = {**tiny_config("ppo"), **change}
     with pytest.raises(ConfigError) as err:
         train.train(cfg, source="<test>", out=tmp_path)
@@ -109,8 +112,8 @@ def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys
     assert train.main(["--config", str(bad), "--out", str(tmp_path)]) == 2
     assert "algo_kwargs.n_step" in capsys.readouterr().err
     shipped = sorted(Path(factory.__file__).resolve().parents[1].glob("configs/train/*.yaml"))
-    assert {p.stem for p in shipped} >= {"ppo_rural", "ppo_rural_long", "sac_rural", "td3_rural", "dqn_rural",
-                                        "ppo_highway"}
+    assert {p.stem for p in shipped} >= {"ppo_rural", "ppo_rural_meta", "ppo_rural_bc", "sac_rural",
+                                        "td3_rural", "dqn_rural", "ppo_highway"}
     for path in shipped:
         cfg = factory.load_train_config(path)
         assert cfg.total_timesteps >= 1

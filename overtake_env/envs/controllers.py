@@ -139,19 +139,20 @@ def idm_target_speed(V, v_des, gap, v_leader, mc):
 
 
 @njit(cache=True, inline='always')
-def _nearest_slot(e, s_e, half, V, tr_s, tr_speed, tr_dir, tr_lane, tr_target, tr_len, tr_active, home_lane, mc,
-                  slot_s, slot_j):
+def _nearest_slot(e, s_e, half, V, tr_s, tr_speed, tr_dir, tr_lane, tr_target, tr_len, tr_active, home_lane,
+                  mc, slot_s, slot_j):
     """The free slot of the home lane nearest to the ego (a gap between two same-direction vehicles
     long enough for the ego plus ``merge_gap_rear`` (+ ``merge_time_rear`` · closing speed) behind and
     ``merge_gap_front`` ahead) on the ego's side of the nearest home-lane vehicle: ahead of it when the
-    ego's centre is ahead of its centre, else behind. Returns (Δ, g, v): how far the ego must move along the road to fit
+    ego's centre is ahead of its centre, else behind. Returns (Δ, g, v): how far the ego must move along
+    the road to fit
     it (0: it fits now, > 0 forward, < 0 back) [m], and the bumper gap to and speed of the slot's
     leader (inf, 0 for none)."""
     N = tr_s.shape[1]
     n = 0
     for j in range(N):
-        if (tr_active[e, j] and tr_dir[e, j] > 0 and (tr_lane[e, j] == home_lane or tr_target[e, j] == home_lane)
-                and abs(tr_s[e, j] - s_e) < 300.0):
+        in_home = tr_lane[e, j] == home_lane or tr_target[e, j] == home_lane
+        if tr_active[e, j] and tr_dir[e, j] > 0 and in_home and abs(tr_s[e, j] - s_e) < 300.0:
             slot_s[n] = tr_s[e, j]
             slot_j[n] = j
             n += 1
@@ -197,7 +198,8 @@ def _nearest_slot(e, s_e, half, V, tr_s, tr_speed, tr_dir, tr_lane, tr_target, t
 
 @njit(cache=True)
 def manoeuvre_kernel(x, fs, fd, fhe, lane, ego_L, modes, tr_s, tr_speed, tr_dir, tr_lane, tr_target, tr_len,
-                     tr_active, lane_centers, lane_width, home_lane, seg, p, L, K, max_steer, c, mc, commands):
+                     tr_active, lane_centers, lane_width, home_lane, seg, p, L, K, max_steer, c, mc,
+                     commands):
     """Commands (E, 2) of the manoeuvre actions: ``modes`` (E,) FOLLOW or PASS.
 
     PASS: to the passing lane (one left of the home lane) at v_pass = v_lim + ``pass_overspeed``,
@@ -239,8 +241,8 @@ def manoeuvre_kernel(x, fs, fd, fhe, lane, ego_L, modes, tr_s, tr_speed, tr_dir,
                     g_home, v_home = g, tr_speed[e, j]
                 if in_pass and g < g_pass:
                     g_pass, v_pass_lead = g, tr_speed[e, j]
-        in_home = lane[e] == home_lane and abs(d_e - lane_centers[home_lane]) < 0.5
-        if (modes[e] == PASS and pass_lane != home_lane and in_home and math.isfinite(g_home)
+        ego_home = lane[e] == home_lane and abs(d_e - lane_centers[home_lane]) < 0.5
+        if (modes[e] == PASS and pass_lane != home_lane and ego_home and math.isfinite(g_home)
                 and g_home > max(V - v_home, 0.0) * mc[M.PULL_OUT_TIME] + mc[M.PULL_OUT_GAP]):
             # a flying start: close up on the slower leader in the home lane at full acceleration
             d_target = lane_centers[home_lane]

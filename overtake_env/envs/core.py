@@ -252,7 +252,8 @@ class OvertakeSim:
         tr = self.traffic
         for e in rows:
             ds = tr.s[e] - self.frenet_s[e]
-            ahead = (tr.active[e] & (tr.direction[e] > 0) & (ds + 0.5 * tr.length[e] > -0.5 * self.params.length)
+            front_ahead_of_rear = ds + 0.5 * tr.length[e] > -0.5 * self.params.length
+            ahead = (tr.active[e] & (tr.direction[e] > 0) & front_ahead_of_rear
                      & (ds < self.cfg.reward.overtake_start_distance))
             self.passing[e] = ahead
             self.pass_lane[e] = np.where(ahead, self.lane[e], 0)
@@ -333,10 +334,11 @@ class OvertakeSim:
     def _controller_commands(self) -> None:
         if self.manoeuvre:
             tr = self.traffic
-            manoeuvre_kernel(self.x, self.frenet_s, self.frenet_d, self.heading_error, self.lane, self.ego.length,
-                             self.modes, tr.s, tr.speed, tr.direction, tr.lane, tr.target_lane, tr.length,
-                             tr.active, self.lane_centers, float(self.road.lane_width), int(self.road.home_lane),
-                             self.seg, self.p, self.params.wheelbase, self.K_understeer, self.params.max_steer,
+            manoeuvre_kernel(self.x, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
+                             self.ego.length, self.modes, tr.s, tr.speed, tr.direction, tr.lane,
+                             tr.target_lane, tr.length, tr.active, self.lane_centers,
+                             float(self.road.lane_width), int(self.road.home_lane), self.seg, self.p,
+                             self.params.wheelbase, self.K_understeer, self.params.max_steer,
                              self.controller_c, self.manoeuvre_c, self.commands)
             return
         controller_kernel(self.x, self.frenet_s, self.frenet_d, self.heading_error,
@@ -445,7 +447,8 @@ class OvertakeSim:
                 self.passes_this_excursion, self.excursion_start, self.time_oncoming, self.time_out_of_home,
                 self.min_ttc, self.peak_ay, self.peak_jerk, self.collision_kind, self.collided_with,
                 self.offroad, self.lost_control, self.returned_now, self.pass_time, self.manoeuvres,
-                self.return_lane, self.terms, self.reward_params, float(self.dt_traffic), float(self.road.half_width),
+                self.return_lane, self.terms, self.reward_params, float(self.dt_traffic),
+                float(self.road.half_width),
                 int(self.road.lanes_forward), int(self.road.home_lane), skip_mask)
             if n_returned:
                 for e in np.flatnonzero(self.returned_now):

@@ -61,6 +61,15 @@ class OvertakeEnv(gym.Env):
     and pedal at 20 Hz through the same vehicle model. LANE_LEFT on the rural road targets the
     oncoming lane.
 
+    ``action.type: manoeuvre``: ``Discrete(2)`` decisions, 0 FOLLOW, 1 PASS, executed by competent
+    controllers through the same vehicle model (:func:`~overtake_env.envs.controllers.manoeuvre_kernel`):
+    FOLLOW drives the home lane with IDM car-following (from the passing lane: back into the nearest
+    free slot, completing the pass or aborting behind the vehicle beside); PASS closes up on a slower
+    leader at full acceleration (a flying start), pulls out into the passing lane (one left of the home
+    lane) and passes at v_lim + ``pass_overspeed``. Oncoming traffic is not avoided: when to pass,
+    abort and go back is the agent's decision. The rule-based baseline on these actions succeeds in
+    ~95 % of rural episodes without a collision.
+
     ## Observation space
 
     ``Box(-1, 1, (8 + 6 K + 15,), float32)`` with K = ``observation.vehicles_count`` (8). Every feature is
@@ -104,22 +113,28 @@ class OvertakeEnv(gym.Env):
 
     ## Rewards
 
-    The sum of the terms of ``info["rewards"]`` (weights in ``reward:`` of the config):
-    ``overtake`` +K_overtake per vehicle passed; ``goback`` +K_goback on returning to the home lane
-    after a pass (once per manoeuvre); ``collision`` −K_collision; ``offroad`` −K_offroad;
-    ``lost_control`` −K_lost_control; ``speed`` +K_speed × clip(1 − |V − v_lim| / v_lim, 0, 1) per
-    second; ``oncoming`` −K_oncoming per second in the oncoming lane; ``comfort`` −K_comfort per
-    second × (excess |a_y| / threshold + excess |jerk| / threshold).
+    The sum of the terms of ``info["rewards"]`` (weights in ``reward:`` of the config;
+    :mod:`overtake_env.envs.reward`): ``overtake`` +K_overtake per vehicle passed, at the pass;
+    ``goback`` +K_goback on going back after a pass (once per manoeuvre), at the return;
+    ``collision`` −K_collision; ``offroad`` −K_offroad; ``lost_control`` −K_lost_control; ``speed``
+    +K_speed × clip(1 − |V − v_lim| / v_lim, 0, 1) per second; ``oncoming`` −K_oncoming per second in
+    the oncoming lane; ``comfort`` −K_comfort per second × (excess |a_y| / threshold + excess |jerk| /
+    threshold); ``progress`` the optional potential-based shaping γ K_progress Φ(s') − K_progress Φ(s)
+    (0 by default; Φ(terminal) = 0, so it leaves the optimal policy unchanged).
 
-    An overtake of vehicle j starts when the ego, following j in j's lane (within
-    ``overtake_start_distance``), leaves that lane; it completes when the ego's rear bumper is
-    ``overtake_margin`` ahead of j's front bumper and the ego is in a same-direction lane right of the
-    lane it passed in. Returning to j's lane while still behind aborts it.
+    Two events, paid each at its own step. A pass of vehicle j starts when the ego, following j in j's
+    lane (within ``overtake_start_distance``), leaves that lane; it completes, and pays K_overtake,
+    when the ego's rear bumper is ``overtake_margin`` ahead of j's front bumper, in whatever lane.
+    Falling back behind j in j's lane aborts it (nothing paid). Going back completes, and pays
+    K_goback once per manoeuvre, when the ego is back in the home lane (on the highway: a lane right
+    of the one it passed in) after at least one completed pass.
 
     ## Starting state
 
     The ego in the centre of the home lane, aligned with the road, at a speed uniform in
-    ``episode.initial_speed`` ([18, 24] m/s), with traffic at IDM equilibrium gaps around it.
+    ``episode.initial_speed`` ([18, 24] m/s), with traffic at IDM equilibrium gaps around it. With
+    ``episode.start_in_passing_lane`` p > 0 (a curriculum's start state), an episode starts with
+    probability p in the passing lane instead, the passes of the same-direction vehicles ahead under way.
 
     ## Episode end
 
@@ -129,7 +144,10 @@ class OvertakeEnv(gym.Env):
 
     ## Info
 
-    ``rewards`` (the terms of this step), ``overtakes``, ``returns_home``, ``collision``,
+    ``rewards`` (the terms of this step), ``episode_rewards`` (the terms summed over the episode),
+    ``overtakes`` (completed passes), ``returns_home`` (returns after a pass), ``manoeuvres``
+    (manoeuvres with at least one completed pass; go-back rate = returns_home / manoeuvres),
+    ``success`` (≥ 1 pass followed by going back, no collision, off-road or loss of control), ``collision``,
     ``collision_kind`` (``rear-end``, ``head-on``, ``side``, or ``none``), ``offroad``,
     ``lost_control``, ``time_in_oncoming`` [s], ``time_out_of_home`` [s], ``distance`` [m],
     ``min_ttc`` [s] (capped at 100), ``speed``, ``lane``, ``s``, ``d``, ``lateral_accel``,

@@ -53,7 +53,7 @@ class OvertakeSB3VecEnv(VecEnv):
         action_space, observation_space = make_spaces(self.config)
         self.render_mode = None  # the batched env does not render
         super().__init__(n_envs, observation_space, action_space)
-        self._overrides = dict(config or {})
+        self._base_overrides = dict(config or {})
         self.sim = OvertakeSim(self.config, n_envs=n_envs)
         self.episodes = BatchedEpisodes(n_envs)
         #: wall time spent in reset / step_wait [s] and env steps taken (summed over the sub-envs)
@@ -74,14 +74,15 @@ class OvertakeSB3VecEnv(VecEnv):
         return obs.copy()
 
     def reconfigure(self, overrides: Mapping[str, Any]) -> None:
-        """Apply env config ``overrides`` (merged over the current ones) to the next episodes of every
-        sub-environment, e.g. a curriculum level. The spaces may not change; the simulation is rebuilt,
-        so call :meth:`reset` next (the episodes under way end there)."""
-        merged = apply_overrides(self._overrides, overrides)
+        """Run the next episodes of every sub-environment on ``config`` (given at construction) plus
+        ``overrides``, e.g. a curriculum level; ``{}`` goes back to ``config`` itself (overrides do not
+        accumulate). The spaces may not change; the simulation is rebuilt, so call :meth:`reset` next
+        (the episodes under way end there)."""
+        merged = apply_overrides(self._base_overrides, overrides)
         config = load_env_config(overtake_env.ENV_IDS[self.env_id], merged)
         if make_spaces(config) != (self.action_space, self.observation_space):
             raise ValueError("a reconfiguration may not change the action or observation space")
-        self._overrides, self.config = merged, config
+        self.config = config
         self.sim = OvertakeSim(config, n_envs=self.num_envs)
 
     def step_async(self, actions: np.ndarray) -> None:

@@ -1,9 +1,8 @@
-# PPO on the rural road, full length: 2e5 demonstration steps + 8e5 RL steps = 1e6 env steps (~5 min on 2 cores).
-# The short default is ppo_rural.yaml. Keys: `python train.py --help`.
-#
-# The policy starts from a clone of the rule-based baseline (pretrain:, agents/pretrain.py) and PPO then
-# trains it on the env's reward. From a random start PPO never completed a pass in 10^6 steps (0 % success,
-# README "Training"): a pass pays only at its end, after seconds of coordinated steering past oncoming traffic.
+# PPO on the rural road started from a clone of the rule-based baseline (pretrain:, agents/pretrain.py),
+# then trained on the env's reward with a behaviour-cloning term kept during RL (pretrain.bc_weight,
+# DAPG-style): without it RL ended less safe than the clone (1 % -> 2-2.5 % collisions, README "Training").
+# 10^6 env steps in all: 2e5 of demonstrations + 8e5 of RL. Keys: `python train.py --help`.
+# The default, ppo_rural.yaml, learns from the reward alone.
 algo: ppo
 env_id: overtake/Rural-v0
 env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
@@ -16,8 +15,8 @@ vec_env: batched                # batched | subproc (n_envs processes) | dummy; 
 seed: 0                         # training episodes use seeds 0, 1, 2, ...
 eval_seed: 1000000              # held-out validation seeds 1000000 .. + eval_episodes - 1
 eval_freq: 100000               # [env steps] between validations (best model kept)
-eval_episodes: 50
-checkpoint_freq: 200000         # [env steps]
+eval_episodes: 20
+checkpoint_freq: 100000         # [env steps]
 normalize_reward: false
 pretrain:                       # behaviour cloning of the rule-based baseline before RL
   demo_steps: 200000              # [env steps] of baseline driving (~75 s, cached for the next runs); 100k: 27 % collisions
@@ -28,6 +27,9 @@ pretrain:                       # behaviour cloning of the rule-based baseline b
   learning_rate: 1.0e-3
   value_warmup: 100000            # [env steps] the actor stays frozen while the critic learns its values
   cache: true
+  bc_weight: 1.0                  # λ of the cloning term kept during RL (DAPG-style; 0: plain fine-tuning)
+  bc_decay_steps: 0               # [env steps] λ constant
+  bc_batches: 8                   # cloning minibatches after each PPO update
 policy_kwargs:
   net_arch: [64, 64]
   activation: tanh

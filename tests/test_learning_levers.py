@@ -1,0 +1,223 @@
+"""The levers that make the task learnable: progress shaping, manoeuvre actions, start states,
+batched evaluation, the success definition."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import overtake_env  # noqa: F401  (registers the ids)
+from agents.baseline import RuleBasedAgent
+from agents.evaluate import episode_record, make_batch_policy, rollout_batched, run_episode
+from overtake_env.envs.controllers import FOLLOW, PASS
+from overtake_env.envs.reward import is_success
+from overtake_env.traffic import TRUCK
+
+
+def isolate(env, **state):
+    """Only traffic vehicle 0 active, with ``state`` (s relative to the ego)."""
+    sim = env.unwrapped.sim
+    tr = sim.traffic
+    tr.active[0, :] = False
+    tr.spawn_end[0, :] = 0
+    tr.active[0, 0] = True
+    tr.lane_change_time[0, 0] = -1.0
+    tr.d_dot[0, 0] = 0.0
+    for name, value in state.items():
+        getattr(tr, name)[0, 0] = sim.frenet_s[0] + value if name == "s" else value
+    return sim
+
+
+TRUCK_AHEAD = {"s": 40.0, "d": -1.75, "lane": 0, "target_lane": 0, "speed": 15.0, "desired_speed": 15.0,
+               "direction": 1, "vehicle_class": TRUCK, "length": 12.0, "width": 2.5}
+
+
+def test_progress_shaping_telescopes_to_the_potential_difference():
+    """With γ = 1 the progress terms of an episode sum to Φ(end) − Φ(start) (Φ(terminal) = 0), and the
+    potential is continuous through a counted pass (no jump when the pass event takes over)."""
+    K = 2.0
+    env = gym.make("overtake/Rural-v0", config={
+        "action.type": "manoeuvre", "episode.initial_speed": [20.0, 20.0], "episode.duration": 30.0,
+        "reward": {"K_progress": K, "progress_gamma": 1.0, "progress_distance": 60.0}})
+    env.reset(seed=3)
+    sim = isolate(env, **TRUCK_AHEAD)
+    sim.potential[0] = K * sim._potential()[0]  # the scene was changed after the reset
+    start = sim.potential[0]
+    total, steps, jumps = 0.0, 0, []
+    while True:
+        _, _, term, trunc, info = env.step(PASS if steps < 60 else FOLLOW)
+        total += info["rewards"]["progress"]
+        jumps.append(abs(info["rewards"]["progress"]))
+        steps += 1
+        if term or trunc:
+            break
+    assert trunc and not term and info["overtakes"] == 1 and info["returns_home"] == 1
+    assert total == pytest.approx(sim.potential[0] - start, abs=1e-9)
+    assert sim.potential[0] == pytest.approx(K * 1.0)  # one pass counted, nothing left ahead
+    assert max(jumps) < 0.5 * K  # no unit jump at the pass: Φ is continuous through it
+    assert info["episode_rewards"]["progress"] == pytest.approx(total)
+
+
+def test_progress_shaping_is_off_by_default_and_costs_nothing():
+    env = gym.make("overtake/Rural-v0")
+    env.reset(seed=0)
+    for _ in range(20):
+        _, _, _, _, info = env.step(np.array([0.0, 0.3], dtype=np.float32))
+        assert info["rewards"]["progress"] == 0.0
+
+
+def test_progress_shaping_gives_back_its_potential_on_termination():
+    """Driving into the road edge: the episode's shaping sums to −Φ(start) (γ = 1)."""
+    K = 1.5
+    env = gym.make("overtake/Rural-v0", config={"reward": {"K_progress": K, "progress_gamma": 1.0}})
+    env.reset(seed=5)
+    sim = isolate(env, **TRUCK_AHEAD)
+    sim.potential[0] = K * sim._potential()[0]
+    start = sim.potential[0]
+    assert start > 0.0  # the truck is within D ahead
+    total = 0.0
+    for _ in range(300):
+        _, _, term, _, info = env.step(np.array([-1.0, 0.2], dtype=np.float32))
+        total += info["rewards"]["progress"]
+        if term:
+            break
+    assert term and info["offroad"]
+    assert total == pytest.approx(-start, abs=1e-9)
+
+
+def test_training_config_refuses_a_shaping_discount_other_than_the_agent_s():
+    from agents.factory import resolve_train_config
+    from overtake_env import ConfigError
+
+    data = {"algo": "ppo", "env_config": {"reward": {"K_progress": 1.0, "progress_gamma": 0.99}},
+            "algo_kwargs": {"gamma": 0.995}}
+    with pytest.raises(ConfigError, match="progress_gamma"):
+        resolve_train_config(data)
+    data["env_config"]["reward"]["progress_gamma"] = 0.995
+    resolve_train_config(data)
+
+
+# ------------------------------------------------------------------------ manoeuvre actions
+def test_manoeuvre_pass_then_follow_completes_a_pass_and_goes_back():
+    env = gym.make("overtake/Rural-v0", config={"action.type": "manoeuvre",
+                                                "episode.initial_speed": [20.0, 20.0]})
+    assert env.action_space == gym.spaces.Discrete(2)
+    env.reset(seed=1)
+    isolate(env, **TRUCK_AHEAD)
+    lanes = []
+    for step in range(200):
+        _, _, term, _, info = env.step(PASS if step < 70 else FOLLOW)
+        lanes.append(info["lane"])
+        assert not term, info
+    assert 1 in lanes[:70] and lanes[-1] == 0
+    assert info["overtakes"] == 1 and info["returns_home"] == 1 and info["success"]
+    assert abs(info["d"] + 1.75) < 0.2 and info["speed"] > 20.0  # back in the lane centre, at speed
+
+
+def test_manoeuvre_follow_from_the_passing_lane_behind_the_truck_aborts_behind_it():
+    """Pulled out, then FOLLOW while still behind the truck: the controller falls back and merges behind."""
+    env = gym.make("overtake/Rural-v0", config={"action.type": "manoeuvre",
+                                                "episode.initial_speed": [16.0, 16.0]})
+    env.reset(seed=2)
+    sim = isolate(env, **{**TRUCK_AHEAD, "s": 20.0})
+    for _ in range(40):  # a flying start: closing up in the home lane first, then out
+        env.step(PASS)
+        if sim.frenet_d[0] > 0.5:
+            break
+    assert sim.frenet_d[0] > 0.5 and sim.traffic.s[0, 0] > sim.frenet_s[0]
+    for _ in range(150):
+        _, _, term, _, info = env.step(FOLLOW)
+        assert not term, info
+    assert info["lane"] == 0 and sim.traffic.s[0, 0] > sim.frenet_s[0] + 10.0  # behind it, home
+    assert info["overtakes"] == 0 and not info["collision"]
+
+
+def test_manoeuvre_following_keeps_a_safe_gap():
+    env = gym.make("overtake/Rural-v0", config={"action.type": "manoeuvre",
+                                                "episode.initial_speed": [24.0, 24.0]})
+    env.reset(seed=4)
+    sim = isolate(env, **{**TRUCK_AHEAD, "s": 30.0})
+    gaps = []
+    for _ in range(300):
+        _, _, term, _, info = env.step(FOLLOW)
+        gaps.append(sim.traffic.s[0, 0] - sim.frenet_s[0] - 0.5 * (12.0 + sim.params.length))
+        assert not term
+    assert min(gaps) > 4.0 and info["lane"] == 0
+    assert abs(info["speed"] - 15.0) < 0.5  # settled behind the truck
+
+
+def test_rule_based_agent_drives_the_manoeuvre_actions():
+    records, _ = rollout_batched(make_batch_policy("baseline", _config("manoeuvre"), 10), "overtake/Rural-v0",
+                                 {"action.type": "manoeuvre"}, range(4_000_000, 4_000_020), n_envs=10)
+    assert sum(r["success"] for r in records) >= 16 and sum(r["collision"] for r in records) == 0
+
+
+def _config(action_type: str):
+    from overtake_env.envs.config import load_env_config
+
+    return load_env_config("rural", {"action.type": action_type})
+
+
+# ------------------------------------------------------------------------ start states
+def test_start_in_the_passing_lane_puts_the_passes_of_the_vehicles_ahead_under_way():
+    env = gym.make("overtake/Rural-v0", config={"action.type": "manoeuvre", "traffic.oncoming_density": 0.0,
+                                                "episode.start_in_passing_lane": 1.0})
+    _, info = env.reset(seed=7)
+    sim = env.unwrapped.sim
+    assert info["lane"] == 1 and abs(info["d"] - 1.75) < 1e-9
+    ahead = (sim.traffic.s[0] > sim.frenet_s[0]) & sim.traffic.active[0] & (
+        sim.traffic.s[0] - sim.frenet_s[0] < 120.0)
+    assert ahead.any() and np.all(sim.passing[0][ahead])
+    passes = 0
+    while True:
+        _, _, term, trunc, info = env.step(PASS if info["overtakes"] == 0 else FOLLOW)
+        if term or trunc:
+            break
+    assert info["overtakes"] >= 1 and info["returns_home"] >= 1 and not term
+    passes += info["overtakes"]
+    # the default start draws nothing more: the same episode as before the option existed
+    a, b = gym.make("overtake/Rural-v0"), gym.make("overtake/Rural-v0", config={
+        "episode.start_in_passing_lane": 0.0})
+    np.testing.assert_array_equal(a.reset(seed=3)[0], b.reset(seed=3)[0])
+
+
+# ------------------------------------------------------------------------ evaluation
+@pytest.mark.parametrize("action_type", ["continuous", "manoeuvre"])
+def test_batched_evaluation_equals_single_env_episodes(action_type):
+    seeds = list(range(6_000_000, 6_000_005))
+    env = gym.make("overtake/Rural-v0", config={"action.type": action_type, "episode.duration": 20.0})
+    single = [run_episode(env, RuleBasedAgent(env), s)[0] for s in seeds]
+    batched, _ = rollout_batched(make_batch_policy("baseline", env.unwrapped.config, 2), "overtake/Rural-v0",
+                                 {"action.type": action_type, "episode.duration": 20.0}, seeds, n_envs=2)
+    for a, b in zip(single, batched, strict=True):
+        assert a.keys() == b.keys()
+        for k in a:
+            assert a[k] == b[k] or (np.isnan(a[k]) and np.isnan(b[k])), (k, a[k], b[k])
+
+
+def test_success_needs_a_pass_a_return_and_a_clean_end():
+    base = {"overtakes": 1, "returns_home": 1, "collision": False, "offroad": False, "lost_control": False}
+    assert is_success(base)
+    assert not is_success({**base, "returns_home": 0})  # passed, stayed out
+    assert not is_success({**base, "offroad": True})  # passed, went back, then left the road
+    assert not is_success({**base, "lost_control": True})
+    assert not is_success({**base, "collision": True})
+    rec = episode_record({**base, "offroad": True, "manoeuvres": 1, "distance": 900.0, "time": 40.0},
+                         1.0, 400)
+    assert rec["success"] == 0.0 and rec["went_back"] == 1.0
+
+
+def test_reconfigure_applies_each_level_over_the_base_config_not_over_the_last_level():
+    """A curriculum's levels do not accumulate: {} after {oncoming_density: 0} is the full task again."""
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    venv = OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=2, config={"reward.K_overtake": 2.0}, seed=0)
+    full = venv.config.traffic.oncoming_density
+    venv.reconfigure({"traffic.oncoming_density": 0.0, "episode.start_in_passing_lane": 0.5})
+    assert venv.config.traffic.oncoming_density == 0.0 and venv.config.episode.start_in_passing_lane == 0.5
+    venv.reconfigure({"traffic.oncoming_density": 1.5})
+    assert venv.config.traffic.oncoming_density == 1.5 and venv.config.episode.start_in_passing_lane == 0.0
+    venv.reconfigure({})
+    assert venv.config.traffic.oncoming_density == full and venv.config.reward.K_overtake == 2.0
+    venv.reset()
