@@ -6,14 +6,13 @@ PY := .venv/bin/python
 setup:
 	@bash scripts/setup.sh
 
-run: setup  ## the main job: train the default PPO agent (short budget), evaluate it beside the baseline and random
-	$(PY) train.py --config configs/train/ppo_rural.yaml --name ppo_rural_default
-	$(PY) -m agents.evaluate --agent runs/ppo_rural_default/model.zip \
-		--agent runs/ppo_rural_default/cloned_model.zip --agent baseline --agent random \
-		--episodes 50 --out runs/ppo_rural_default/eval
-	@echo "Outputs: runs/ppo_rural_default/ (config.yaml, model.zip, best_model.zip, cloned_model.zip, checkpoints/, metrics.json, tb/ for tensorboard --logdir runs)"
-	@echo "         runs/ppo_rural_default/eval/ (comparison.md; <agent>/episodes.csv, summary.json, plots/*.png)"
-	@echo "Full-length training: $(PY) train.py --config configs/train/ppo_rural_long.yaml (2e5 demonstration + 8e5 RL steps)"
+run: setup  ## the main job: train the default agent from the reward alone, evaluate it beside the baseline and random
+	$(PY) train.py --config configs/train/ppo_rural_meta.yaml --name ppo_rural_meta_default
+	$(PY) -m agents.evaluate --agent runs/ppo_rural_meta_default/model.zip --agent baseline --agent random \
+		--set action.type=manoeuvre --set simulation.policy_frequency=2 --episodes 100 --out runs/ppo_rural_meta_default/eval
+	@echo "Outputs: runs/ppo_rural_meta_default/ (config.yaml, model.zip, best_model.zip, learning_curve.png, diagnostics.png, logs/ for tensorboard --logdir runs, metrics.json)"
+	@echo "         runs/ppo_rural_meta_default/eval/ (comparison.md; <agent>/episodes.csv, summary.json, plots/*.png)"
+	@echo "Continuous steering: $(PY) train.py --config configs/train/ppo_rural.yaml (from scratch) or ppo_rural_bc.yaml (from a clone)"
 
 test: setup  ## the default test suite (slow tests excluded; `make test-slow` runs them)
 	$(PY) -m pytest -q -m "not slow"
@@ -32,7 +31,7 @@ bench: setup  ## the speed benchmarks, tables printed and JSON in benchmarks/res
 	$(PY) benchmarks/traffic.py
 	$(PY) benchmarks/env.py
 
-bench-learning: setup  ## trains PPO for a fixed budget and evaluates it beside the baseline (long)
+bench-learning: setup  ## 5 seeds of each default train config on 200 held-out episodes (hours)
 	$(PY) benchmarks/learning.py
 
 validate: setup  ## DSTP vs full model on the ISO manoeuvres: docs/validation/report.md

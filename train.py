@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
                "  python train.py --resume runs/<run>/checkpoints/ppo_25000_steps.zip "
                "--set total_timesteps=100000")
     parser.add_argument("--config", default=None,
-                        help="train config: a YAML path or a name under configs/train/ (default: ppo_rural)")
+                        help="train config: a YAML path or a name under configs/train/ (default: ppo_rural_meta)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a config key (dotted, e.g. env_config.reward.K_goback=2); repeatable")
     parser.add_argument("--out", default=str(ROOT / "runs"), help="parent folder of run directories")
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             from overtake_env.config import find_config
 
-            source = str(find_config("train", args.config or "ppo_rural"))
+            source = str(find_config("train", args.config or "ppo_rural_meta"))
         load_train_config(source, args.overrides)  # fail early, with the file named
         train(load_yaml(source), source=source, overrides=args.overrides, out=args.out, run_name=args.name,
               resume=args.resume, verbose=args.verbose)

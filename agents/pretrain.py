@@ -265,7 +265,7 @@ def BCRegularizer(model: Any, demos: dict[str, np.ndarray], cfg: PretrainConfig)
                 self.updates += 1  # no update yet
                 return
             lam = self.weight()
-            if lam <= 0:
+            if lam <= 0 or not any(p.requires_grad for p in params):  # none, or the actor is frozen (warm-up)
                 return
             total = 0.0
             for _ in range(cfg.bc_batches):

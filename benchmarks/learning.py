@@ -35,7 +35,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from common import RESULTS, table, write_json  # noqa: E402
 
-#: Held out from training (0..), validation (1e6..), agents.evaluate's default (2e6..), demonstrations (5e5..).
+#: Held out from training (0..), validation (1e6..), agents.evaluate's default (2e6..) and the
+#: demonstrations (5e5..).
 EVAL_SEED = 3_000_000
 DEFAULT_CONFIGS = ("ppo_rural", "ppo_rural_meta", "ppo_rural_bc")
 METRICS = ("success", "collision", "collision_head_on", "offroad", "went_back", "passes_per_km", "mean_speed",
@@ -53,8 +54,9 @@ def _train_job(config: str, seed: int, out: str, overrides: list[str]) -> dict[s
 
     source = str(find_config("train", config))
     t0 = time.perf_counter()
-    run = train(load_yaml(source), source=source, overrides=[*overrides, f"seed={seed}", "progress_bar=false"],
-                out=out, run_name=f"{config}_seed{seed}")
+    run = train(load_yaml(source), source=source,
+                overrides=[*overrides, f"seed={seed}", "progress_bar=false"], out=out,
+                run_name=f"{config}_seed{seed}")
     metrics = json.loads((run / "metrics.json").read_text())
     return {"config": config, "seed": seed, "run": str(run), "wall_s": time.perf_counter() - t0,
             "metrics": metrics}
@@ -122,8 +124,8 @@ def plot_curves(runs: dict[str, list[dict[str, Any]]], path: Path) -> Path:
         offset = max(j["metrics"].get("pretrain", {}).get("demo_steps", 0) for j in jobs)
         for ax, key in ((ax_s, "success"), (ax_c, "collision")):
             values = np.array([[r[key] for r in c[:n]] for c in curves])
-            ax.plot(steps + offset, values.mean(axis=0), color=colour,
-                    label=f"{config} ({len(curves)} seeds)" + (f", after {offset:.0e} demo steps" if offset else ""))
+            label = f"{config} ({len(curves)} seeds)" + (f", after {offset:.0e} demo steps" if offset else "")
+            ax.plot(steps + offset, values.mean(axis=0), color=colour, label=label)
             ax.fill_between(steps + offset, values.min(axis=0), values.max(axis=0), color=colour, alpha=0.2)
     for ax, title in ((ax_s, "validation success"), (ax_c, "validation collisions")):
         ax.set_title(title, fontsize=10)
@@ -183,7 +185,8 @@ def main(argv: list[str] | None = None) -> int:
                                    for c in args.configs}):
             refs.append((f"baseline ({action_type})", "baseline", {"action.type": action_type}))
         refs.append(("random", "random", {}))
-        futures_eval = [pool.submit(_evaluate_job, spec, args.episodes, env, ov) for spec, env, ov in eval_specs]
+        futures_eval = [pool.submit(_evaluate_job, spec, args.episodes, env, ov)
+                        for spec, env, ov in eval_specs]
         futures_eval += [pool.submit(_evaluate_job, spec, args.episodes, None, ov) for _, spec, ov in refs]
         evals = [f.result() for f in futures_eval]
     wall = time.perf_counter() - t0

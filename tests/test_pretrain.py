@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -105,3 +106,21 @@ def test_bad_pretrain_config_fails_before_training(change, key):
     with pytest.raises(ConfigError) as err:
         factory.resolve_train_config(data)
     assert key in str(err.value)
+
+
+def test_bc_term_during_rl_pulls_the_actor_toward_the_demonstrations(tmp_path):
+    """pretrain.bc_weight keeps a cloning term after every PPO update; with epochs 0 it is guidance alone
+    (no initial cloning) and its loss falls as λ decays."""
+    data = tiny_config("ppo", steps=512, eval_freq=0,
+                       algo_kwargs={"n_steps": 128, "batch_size": 64, "n_epochs": 1},
+                       pretrain={"demo_steps": 400, "epochs": 0, "value_warmup": 128, "bc_weight": 5.0,
+                                 "bc_decay_steps": 1000, "bc_batches": 20})  # waits for the warm-up
+    run = train.train(data, source="<test>", out=tmp_path, run_name="guided")
+    rows = [line.split(",") for line in (run / "logs" / "progress.csv").read_text().splitlines()]
+    head, body = rows[0], rows[1:]
+    loss = [float(r[head.index("train/bc_loss")]) for r in body if r[head.index("train/bc_loss")]]
+    weight = [float(r[head.index("train/bc_weight")]) for r in body if r[head.index("train/bc_weight")]]
+    assert len(loss) >= 2 and loss[-1] < loss[0]
+    assert weight == sorted(weight, reverse=True) and weight[0] < 5.0
+    info = json.loads((run / "metrics.json").read_text())["pretrain"]
+    assert math.isnan(info["clone_loss_last"])  # no initial cloning

@@ -262,16 +262,20 @@ def test_aggregate_pools_episodes_with_a_bootstrap_over_seeds_and_episodes():
     table = pd.DataFrame({"cell_id": ["a0", "a1", "a2", "b0"], "K_overtake": [1.0, 1.0, 1.0, 2.0],
                           "seed": [0, 1, 2, 0], "success": [0.0] * 4, "status": ["ok"] * 4})
     episodes = {
-        "a0": pd.DataFrame({"success": np.zeros(50), "returns_home": np.zeros(50), "manoeuvres": np.zeros(50)}),
+        "a0": pd.DataFrame({"success": np.zeros(50), "returns_home": np.zeros(50),
+                            "manoeuvres": np.zeros(50)}),
         "a1": pd.DataFrame({"success": (rng.random(50) < 0.1).astype(float), "returns_home": np.ones(50),
                             "manoeuvres": np.ones(50)}),
-        "a2": pd.DataFrame({"success": np.zeros(50), "returns_home": np.ones(50), "manoeuvres": 2 * np.ones(50)}),
+        "a2": pd.DataFrame({"success": np.zeros(50), "returns_home": np.ones(50),
+                            "manoeuvres": 2 * np.ones(50)}),
         "b0": pd.DataFrame({"success": np.ones(20), "returns_home": np.ones(20), "manoeuvres": np.ones(20)}),
     }
     agg = sweep.aggregate(table, ["K_overtake"], ["success", "went_back"], episodes).set_index("K_overtake")
     k = episodes["a1"]["success"].sum()
-    assert agg.loc[1.0, "success_mean"] == pytest.approx(k / 150) and agg.loc[1.0, "success_n"] == 150
-    assert 0.0 <= agg.loc[1.0, "success_lo"] < agg.loc[1.0, "success_mean"] < agg.loc[1.0, "success_hi"] <= 1.0
+    assert agg.loc[1.0, "success_mean"] == pytest.approx(k / 150)
+    assert agg.loc[1.0, "success_n"] == 150
+    lo, mean, hi = agg.loc[1.0, ["success_lo", "success_mean", "success_hi"]]
+    assert 0.0 <= lo < mean < hi <= 1.0
     assert agg.loc[1.0, "went_back_mean"] == pytest.approx(100 / 150)  # 100 returns of 150 manoeuvres
     assert agg.loc[1.0, "went_back_n"] == 150
     assert agg.loc[2.0, "success_mean"] == 1.0 and agg.loc[2.0, "success_hi"] == 1.0  # never above 1

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -117,7 +118,7 @@ def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys
     for path in shipped:
         cfg = factory.load_train_config(path)
         assert cfg.total_timesteps >= 1
-    assert factory.load_train_config("ppo_rural").total_timesteps <= 300_000  # make run stays short
+    assert factory.load_train_config("ppo_rural_meta").total_timesteps <= 1_000_000  # make run: minutes
 
 
 def test_batched_vec_env_trains_when_available(tmp_path):
@@ -126,3 +127,34 @@ def test_batched_vec_env_trains_when_available(tmp_path):
     run = train.train(tiny_config("ppo", steps=128, n_envs=2, vec_env="batched"), source="<test>",
                       out=tmp_path, run_name="b")
     assert json.loads((run / "metrics.json").read_text())["num_timesteps"] >= 128
+
+
+def test_curriculum_advances_through_its_levels_and_validation_uses_the_full_task(tmp_path):
+    """Levels advance once the training success rate reaches advance_at (0 here: at every rollout end);
+    the run records them; the validation ran on the full task (its config has no level override)."""
+    cfg = tiny_config("ppo", steps=512, n_envs=2, vec_env="batched", eval_freq=256,
+                      curriculum={"levels": [{"traffic.oncoming_density": 0.0}, {"episode.duration": 4.0},
+                                             {}], "advance_at": 0.0, "window": 1, "min_steps": 0})
+    run = train.train(cfg, source="<test>", out=tmp_path, run_name="cur")
+    metrics = json.loads((run / "metrics.json").read_text())
+    assert [level for _, level in metrics["curriculum"]] == [0, 1, 2]
+    progress = (run / "logs" / "progress.csv").read_text().splitlines()
+    assert "curriculum/level" in progress[0]
+
+
+def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):
+    from agents.base import SB3Agent, normalization_file
+
+    cfg = tiny_config("ppo", steps=256, n_envs=2, vec_env="batched", normalize_observation=True,
+                      normalize_reward=True)
+    run = train.train(cfg, source="<test>", out=tmp_path, run_name="norm")
+    stats = normalization_file(run / "model.zip")
+    assert stats == run / "obs_normalization.npz" and (run / "vecnormalize.pkl").is_file()
+    agent = SB3Agent.load(run / "model.zip")
+    assert agent.normalization is not None and np.any(agent.normalization["var"] != 1.0)
+    obs = np.zeros((3, agent.normalization["mean"].size), dtype=np.float32)
+    raw, _ = agent.model.predict(obs, deterministic=True)
+    seen = np.clip((obs - agent.normalization["mean"]) / np.sqrt(agent.normalization["var"] + 1e-8), -10, 10)
+    expected, _ = agent.model.predict(seen.astype(np.float32), deterministic=True)
+    np.testing.assert_array_equal(agent.act(obs), expected)
+    assert not np.array_equal(raw, expected)  # the statistics change what the policy sees

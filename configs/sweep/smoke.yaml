@@ -1,6 +1,6 @@
 # Smoke sweep: a 2 x 2 grid x 1 seed with tiny budgets (a few minutes on 2 cores; the tests use it).
 # `python -m agents.sweep --smoke` (or --config smoke). Keys: `python -m agents.sweep --help`.
-train_config: ppo_rural
+train_config: ppo_rural_bc
 grid:
   env_config.reward.K_overtake: [0.5, 5.0]
   env_config.reward.K_goback: [0.0, 3.0]
