@@ -37,7 +37,8 @@ def main(argv: list[str] | None = None) -> int:
                "  python train.py --resume runs/<run>/checkpoints/ppo_25000_steps.zip "
                "--set total_timesteps=100000")
     parser.add_argument("--config", default=None,
-                        help="train config: a YAML path or a name under configs/train/ (default: ppo_rural_meta)")
+                        help="train config: a YAML path or a name under configs/train/ "
+                             "(default: ppo_rural_meta)")
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a config key (dotted, e.g. env_config.reward.K_goback=2); repeatable")
     parser.add_argument("--out", default=str(ROOT / "runs"), help="parent folder of run directories")

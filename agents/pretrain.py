@@ -137,6 +137,18 @@ def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, 
             "successes": np.int64(successes), "seconds": np.float64(time.perf_counter() - t0)}
 
 
+def actor_loss(policy: Any, obs: Any, labels: Any) -> Any:
+    """The cloning loss of an SB3 actor-critic ``policy`` on a minibatch: MSE of the Gaussian mean to the
+    labels (continuous), or cross-entropy of the logits (meta-actions: integer labels)."""
+    import torch
+
+    features = policy.extract_features(obs, policy.pi_features_extractor)
+    out = policy.action_net(policy.mlp_extractor.forward_actor(features))
+    if labels.ndim == 1:
+        return torch.nn.functional.cross_entropy(out, labels)
+    return ((out - labels) ** 2).mean()
+
+
 def clone(model: Any, obs: np.ndarray, actions: np.ndarray, *, epochs: int, batch_size: int,
           learning_rate: float, seed: int = 0, progress: bool = True) -> list[float]:
     """Fit the actor of an SB3 PPO ``model`` to (obs, actions): MSE on the Gaussian mean, or
@@ -153,7 +165,6 @@ def clone(model: Any, obs: np.ndarray, actions: np.ndarray, *, epochs: int, batc
         list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
     opt = torch.optim.Adam(params, lr=learning_rate)
     X = torch.as_tensor(obs, device=policy.device)
-    discrete = actions.ndim == 1
     Y = torch.as_tensor(actions, device=policy.device)
     gen = torch.Generator().manual_seed(seed)
     n = len(X)
@@ -165,12 +176,7 @@ def clone(model: Any, obs: np.ndarray, actions: np.ndarray, *, epochs: int, batc
         total = 0.0
         for i in range(0, n, batch_size):
             idx = perm[i:i + batch_size]
-            features = policy.extract_features(X[idx], policy.pi_features_extractor)
-            out = policy.action_net(policy.mlp_extractor.forward_actor(features))
-            if discrete:
-                loss = torch.nn.functional.cross_entropy(out, Y[idx])
-            else:
-                loss = ((out - Y[idx]) ** 2).mean()
+            loss = actor_loss(policy, X[idx], Y[idx])
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -239,7 +245,6 @@ def BCRegularizer(model: Any, demos: dict[str, np.ndarray], cfg: PretrainConfig)
     policy = model.policy
     X = torch.as_tensor(demos["obs"], device=policy.device)
     Y = torch.as_tensor(demos["actions"], device=policy.device)
-    discrete = Y.ndim == 1
     params = list(policy.mlp_extractor.policy_net.parameters()) + list(policy.action_net.parameters())
     opt = torch.optim.Adam(params, lr=cfg.learning_rate * 0.1)
     gen = torch.Generator().manual_seed(0)
@@ -270,12 +275,7 @@ def BCRegularizer(model: Any, demos: dict[str, np.ndarray], cfg: PretrainConfig)
             total = 0.0
             for _ in range(cfg.bc_batches):
                 idx = torch.randint(0, len(X), (cfg.batch_size,), generator=gen)
-                features = policy.extract_features(X[idx], policy.pi_features_extractor)
-                out = policy.action_net(policy.mlp_extractor.forward_actor(features))
-                if discrete:
-                    loss = torch.nn.functional.cross_entropy(out, Y[idx])
-                else:
-                    loss = ((out - Y[idx]) ** 2).mean()
+                loss = actor_loss(policy, X[idx], Y[idx])
                 opt.zero_grad()
                 (lam * loss).backward()
                 opt.step()

@@ -212,8 +212,8 @@ def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
     validation seeds ``eval_seed``.. (the same episodes each time; batched, :func:`agents.evaluate.
     rollout_batched`) on the full task (no curriculum). Appends a row to ``learning_curve.csv`` and
     ``eval/*`` to the logger, and keeps the best model (highest success, then fewest collisions, then
-    highest return) as ``best_model.zip``. Validation time is not counted as training time
-    (attribute ``seconds``)."""
+    highest return; the policy at the start of RL, e.g. a clone, included) as ``best_model.zip``.
+    Validation time is not counted as training time (attribute ``seconds``)."""
 
     class _Validation(_callback_base()):
         def __init__(self) -> None:
@@ -237,7 +237,7 @@ def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
             for key in ("success", "collision", "offroad", "return"):
                 self.logger.record(f"eval/{key}", row[key])
             score = (row["success"], -row["collision"], row["return"])
-            if self.num_timesteps > 0 and (self.best is None or score > self.best):
+            if self.best is None or score > self.best:  # step 0 too: a cloned start is a candidate
                 self.best = score
                 self.model.save(run_dir / "best_model.zip")
                 if obs_norm is not None:
@@ -575,8 +575,8 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         "best_eval": None, "curriculum": curriculum.history if curriculum is not None else None,
     }
     if validation is not None and validation.best is not None:
-        best_rows = [r for r in validation.rows if r["steps"] > 0]
-        metrics["best_eval"] = max(best_rows, key=lambda r: (r["success"], -r["collision"], r["return"]))
+        metrics["best_eval"] = max(validation.rows,
+                                   key=lambda r: (r["success"], -r["collision"], r["return"]))
     if pretrained is not None:
         metrics["pretrain"] = pretrained
     (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))

@@ -5,13 +5,15 @@
 
 Every config is trained with :func:`agents.training.train` (exactly what ``train.py`` runs) once per
 training seed 0 .. ``--seeds`` − 1 (``--jobs`` trainings side by side, one torch thread each), and
-each final ``model.zip`` is evaluated deterministically on the same ``--episodes`` held-out episodes
+each model is evaluated deterministically on the same ``--episodes`` held-out episodes
 (seeds 3 000 000.., disjoint from training 0.., validation 1 000 000.., ``agents.evaluate``'s default
 2 000 000.. and the demonstrations 500 000..). The rule-based baseline (on each action interface the
 configs use) and the random agent are evaluated on the same episodes.
 
-Printed and written to ``benchmarks/results/learning.json``: per config the mean and the spread (min,
-max, standard deviation) over the training seeds of success, collision (head-on), off-road, go-back
+Both the final ``model.zip`` and the ``best_model.zip`` of each run (best on its validation seeds
+1 000 000.., never on the held-out ones) are evaluated. Printed and written to
+``benchmarks/results/learning.json``: per config and model the mean and the spread (min, max,
+standard deviation) over the training seeds of success, collision (head-on), off-road, go-back
 rate, passes per km, speed and return, the pooled rate over all its episodes with a Wilson 95 %
 interval, the budget (env steps, demonstrations included) and the training throughput (env steps/s
 and the share of it spent in the env). ``docs/learning_curves.png`` shows the validation success and
@@ -153,9 +155,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=str(RESULTS / "learning.json"), help="JSON output path")
     parser.add_argument("--figure", default=str(ROOT / "docs" / "learning_curves.png"), help="curves PNG")
     parser.add_argument("--runs", default=None, help="run folder (default runs/learning_<time>)")
+    parser.add_argument("--eval-only", action="store_true",
+                        help="evaluate the runs an earlier invocation left in --runs instead of training")
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.episodes < 1 or args.jobs < 1:
         parser.error("--seeds, --episodes and --jobs must be >= 1")
+    if args.eval_only and not args.runs:
+        parser.error("--eval-only needs the --runs folder of the training")
     overrides = list(args.overrides)
     if args.quick:
         args.seeds, args.episodes = 2, 10
@@ -170,23 +176,35 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     trained: dict[str, list[dict[str, Any]]] = {c: [] for c in args.configs}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = {pool.submit(_train_job, c, s, str(out_dir), overrides): (c, s) for c, s in jobs}
-        for fut in futures:
-            c, s = futures[fut]
-            res = fut.result()
-            trained[c].append(res)
-            m = res["metrics"]
-            print(f"[learning] {c} seed {s}: {m['num_timesteps']} steps, {m['steps_per_s']:.0f} steps/s, "
-                  f"validation success {m['final_eval']['success']:.0%}", flush=True)
-        # evaluation of every model and the reference agents on the same held-out episodes
-        eval_specs = [(str(Path(r["run"]) / "model.zip"), None, {}) for c in args.configs for r in trained[c]]
-        refs = []
-        for action_type in sorted({cfgs[c].env_config.get("action", {}).get("type", "continuous")
-                                   for c in args.configs}):
-            refs.append((f"baseline ({action_type})", "baseline", {"action.type": action_type}))
+        if args.eval_only:  # the runs of an earlier invocation with the same --runs
+            for c, s in jobs:
+                run = out_dir / f"{c}_seed{s}"
+                trained[c].append({"config": c, "seed": s, "run": str(run),
+                                   "metrics": json.loads((run / "metrics.json").read_text())})
+        else:
+            futures = {pool.submit(_train_job, c, s, str(out_dir), overrides): (c, s) for c, s in jobs}
+            for fut in futures:
+                c, s = futures[fut]
+                res = fut.result()
+                trained[c].append(res)
+                m = res["metrics"]
+                print(f"[learning] {c} seed {s}: {m['num_timesteps']} steps, {m['steps_per_s']:.0f} steps/s, "
+                      f"validation success {m['final_eval']['success']:.0%}", flush=True)
+        # every final model and every model best on the validation seeds, and the reference agents, on
+        # the same held-out episodes
+        models = [(c, which, str(Path(r["run"]) / name)) for c in args.configs
+                  for which, name in (("final", "model.zip"), ("best on validation", "best_model.zip"))
+                  for r in trained[c]]
+        refs, seen = [], set()
+        for c in args.configs:  # the baseline on each config's own env (action interface, decision rate)
+            env_cfg = {k: v for k, v in cfgs[c].env_config.items() if k != "reward"}
+            key = json.dumps(env_cfg, sort_keys=True)
+            if key not in seen:
+                seen.add(key)
+                action = env_cfg.get("action", {}).get("type", "continuous")
+                refs.append((f"baseline ({action}, env of {c})", "baseline", env_cfg))
         refs.append(("random", "random", {}))
-        futures_eval = [pool.submit(_evaluate_job, spec, args.episodes, env, ov)
-                        for spec, env, ov in eval_specs]
+        futures_eval = [pool.submit(_evaluate_job, spec, args.episodes, None, {}) for _, _, spec in models]
         futures_eval += [pool.submit(_evaluate_job, spec, args.episodes, None, ov) for _, spec, ov in refs]
         evals = [f.result() for f in futures_eval]
     wall = time.perf_counter() - t0
@@ -194,17 +212,18 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     k = 0
     for c in args.configs:
-        results = evals[k:k + len(trained[c])]
-        k += len(trained[c])
-        agg = aggregate(results)
         steps = [r["metrics"]["num_timesteps"] + r["metrics"].get("pretrain", {}).get("demo_steps", 0)
                  for r in trained[c]]
         speed = [r["metrics"]["steps_per_s"] for r in trained[c]]
         share = [r["metrics"]["env_share"] for r in trained[c] if r["metrics"].get("env_share") is not None]
-        agg.update({"budget_env_steps": max(steps), "steps_per_s": speed,
-                    "env_share": share, "runs": [r["run"] for r in trained[c]]})
-        by_config[c] = agg
-        rows.append(_row(c, agg, max(steps)))
+        for which in ("final", "best on validation"):
+            results = evals[k:k + len(trained[c])]
+            k += len(trained[c])
+            agg = aggregate(results)
+            agg.update({"model": which, "budget_env_steps": max(steps), "steps_per_s": speed,
+                        "env_share": share, "runs": [r["run"] for r in trained[c]]})
+            by_config[f"{c} ({which})"] = agg
+            rows.append(_row(f"{c} ({which})", agg, max(steps)))
     references = {}
     for (label, _, _), res in zip(refs, evals[k:], strict=True):
         agg = aggregate([res])
@@ -216,9 +235,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.seeds} training seeds [min, max]\n")
     print(table(rows, columns))
     for c in args.configs:
-        sp = by_config[c]["steps_per_s"]
+        sp = by_config[f"{c} (final)"]["steps_per_s"]
         print(f"{c}: {min(sp):.0f}-{max(sp):.0f} env steps/s per run ({args.jobs} side by side), "
-              f"env share {_fmt_list(by_config[c]['env_share'])}")
+              f"env share {_fmt_list(by_config[f'{c} (final)']['env_share'])}")
     figure = plot_curves(trained, Path(args.figure))
     path = write_json(args.out, {"configs": args.configs, "seeds": args.seeds, "episodes": args.episodes,
                                  "eval_seed": EVAL_SEED, "overrides": overrides, "jobs": args.jobs,

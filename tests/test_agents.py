@@ -127,3 +127,16 @@ def test_agent_labels_tell_the_models_of_one_run_apart():
     assert agent_label("runs/a/best_model.zip") == "a/best_model"
     assert agent_label("runs/a/checkpoints/ppo_1000_steps.zip") == "a/ppo_1000_steps"
     assert agent_label("model.zip") == "model"
+
+
+def test_evaluate_refuses_zero_episodes_and_titles_say_how_the_episode_ended(tmp_path, capsys):
+    from agents.evaluate import outcome_text
+
+    assert main(["--agent", "baseline", "--episodes", "0", "--out", str(tmp_path)]) == 2
+    assert "--episodes = 0" in capsys.readouterr().err
+    off = episode_record(info(offroad=True, distance=100.0, time=5.0), -10.0, 50)
+    assert outcome_text(off) == "0 pass(es), 0 return(s), left the road"
+    won = episode_record(info(overtakes=1, returns_home=1, manoeuvres=1), 3.0, 600)
+    assert outcome_text(won) == "1 pass(es), 1 return(s), time-out, success"
+    hit = episode_record(info(collision=True, collision_kind="head-on"), -100.0, 60)
+    assert outcome_text(hit).endswith("head-on collision")

@@ -89,7 +89,9 @@ def test_smoke_grid_writes_table_aggregate_and_figures(smoke_sweep):
     agg = pd.read_csv(smoke_sweep / "report" / "aggregate.csv")
     assert len(agg) == 4 and (agg["n_seeds"] == 1).all()
     assert {"success_mean", "success_lo", "success_hi", "went_back_mean", "time_in_oncoming_hi"} <= set(agg)
-    assert agg["success_lo"].isna().all()  # one seed: no interval over seeds
+    # one seed: the interval is the bootstrap over its episodes, inside [0, 1]
+    assert ((agg["success_lo"] >= 0) & (agg["success_lo"] <= agg["success_mean"])
+            & (agg["success_mean"] <= agg["success_hi"]) & (agg["success_hi"] <= 1)).all()
     for name in ("vs_K_overtake.png", "vs_K_goback.png", "heatmaps.png"):
         assert (smoke_sweep / "report" / "figures" / name).stat().st_size > 5000
     for cell in (smoke_sweep / "cells").iterdir():
@@ -131,7 +133,7 @@ def test_resume_with_a_different_sweep_config_is_refused(smoke_sweep):
 def test_cells_train_from_a_snapshot_of_the_train_config(tmp_path):
     """An edit of the train config file after the sweep started does not reach a resumed cell."""
     train_file = tmp_path / "train.yaml"
-    train_file.write_text((ROOT / "configs" / "train" / "ppo_rural.yaml").read_text())
+    train_file.write_text((ROOT / "configs" / "train" / "ppo_rural_bc.yaml").read_text())
     data = {**load_yaml(ROOT / "configs" / "sweep" / "smoke.yaml"), "train_config": str(train_file),
             "grid": {"env_config.reward.K_overtake": [1.0]}, "eval_episodes": 1}
     cfg = sweep.resolve_sweep_config(data, ["train_overrides.total_timesteps=256",
