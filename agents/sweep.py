@@ -3,6 +3,7 @@
     python -m agents.sweep --config configs/sweep/default.yaml            # local, this machine's cores
     python -m agents.sweep --config smoke                                  # 2 x 2 x 1 grid, tiny budgets
     python -m agents.sweep --config default --resume                       # finish an interrupted sweep
+    python -m agents.sweep --config default --report-only                  # report the cells done so far
     python -m agents.sweep --config default --address ray://head:10001     # on an existing Ray cluster
     python -m agents.sweep --config default --set seeds=[0,1,2] --set train_overrides.total_timesteps=100000
 
@@ -33,9 +34,12 @@ Order of work (the driver):
 5. the report (``<sweep dir>/report/`` or ``--report-dir``): ``table.csv`` / ``table.parquet``
    (one row per cell and seed: the swept values, seed, every metric of ``agents.evaluate`` — the
    mean over the evaluation episodes —, training steps, wall times, status, message),
-   ``aggregate.csv`` / ``.parquet`` (per combination of grid values: mean over the seeds and the
-   95 % Student-t interval ``mean ± t(0.975, n − 1) · sd / √n`` over the ``n`` seeds), and the
-   figures of :mod:`agents.sweep_plots`.
+   ``aggregate.csv`` / ``.parquet`` (per combination of grid values: mean over the seeds and a 95 %
+   interval, for the rates a hierarchical bootstrap over seeds and their evaluation episodes, which
+   stays inside [0, 1]; see :func:`aggregate`), and the figures of :mod:`agents.sweep_plots`.
+
+The cells run seed-major (every grid point's first seed before any second seed), so a sweep stopped
+part-way covers the whole grid; ``--report-only`` rebuilds the report from the finished cells.
 """
 
 from __future__ import annotations
@@ -267,6 +271,13 @@ def make_cells(cfg: SweepConfig, train_data: Mapping[str, Any], train_source: st
             status, message = "invalid", str(err)
         cells.append(Cell(cell_id, index, values, int(seed), overrides, status, message))
     return cells
+
+
+def work_order(cells: Sequence[Cell], seeds: Sequence[int]) -> list[Cell]:
+    """``cells`` in the order they are run: seed-major (every grid point's first seed before any grid
+    point's second), so a sweep stopped part-way, read with ``--report-only``, covers the whole grid
+    with fewer seeds instead of part of the grid with all of them."""
+    return sorted(cells, key=lambda c: (list(seeds).index(c.seed), c.index))
 
 
 # ------------------------------------------------------------------------------------------- trials
@@ -738,7 +749,8 @@ def _freeze_env_config(data: dict[str, Any]) -> dict[str, Any]:
 
 def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path | None = None,
               address: str | None = None, resume: bool = False, use_ray: bool = True,
-              report_dir: str | Path | None = None, plots: bool = True, verbose: int = 1) -> dict[str, Any]:
+              report_dir: str | Path | None = None, plots: bool = True, verbose: int = 1,
+              run: bool = True) -> dict[str, Any]:
     """Run (or resume) a sweep; see the module docstring.
 
     :param cfg: the validated sweep config.
@@ -750,6 +762,8 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     :param report_dir: where the table, aggregate and figures go (default ``<sweep dir>/report``).
     :param plots: draw the figures.
     :param verbose: Ray Tune verbosity (0 silent, 1 status table, 2 + trial results).
+    :param run: False trains nothing: the report is rebuilt from the cells finished so far (the others
+        are ``not run``); implies ``resume``.
     :returns: ``{"sweep_dir", "table" (DataFrame), "aggregate" (DataFrame), "report" (paths), "counts"}``.
     :raises ConfigError: for a bad train config reference, or an existing sweep folder without ``resume``.
     """
@@ -757,6 +771,7 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     default_dir = ROOT / "runs" / "sweep" / (source.stem if source else "sweep")
     sweep_dir = Path(out) if out is not None else default_dir
     t_start = time.perf_counter()
+    resume = resume or not run
     if (sweep_dir / "cells").exists() and any((sweep_dir / "cells").iterdir()) and not resume:
         raise ConfigError("the sweep folder already holds results; pass --resume to finish it or --out to "
                           "start a new one", source=str(sweep_dir))
@@ -780,7 +795,9 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
         if cell.status != "invalid" and result_file.exists() and \
                 json.loads(result_file.read_text()).get("status") == "ok":
             done.add(cell.cell_id)
-    todo = [c for c in cells if c.status != "invalid" and c.cell_id not in done]
+    todo = work_order([c for c in cells if c.status != "invalid" and c.cell_id not in done], cfg.seeds)
+    if not run:
+        todo = []
     print(f"[sweep] {len(cells)} cells ({' x '.join(str(len(v)) for v in cfg.grid.values())} grid x "
           f"{len(cfg.seeds)} seed(s)): {len(done)} already done, {len(invalid)} invalid, {len(todo)} to run "
           f"-> {sweep_dir}", flush=True)
@@ -827,6 +844,9 @@ def main(argv: list[str] | None = None) -> int:
                              "locally on this machine's cores")
     parser.add_argument("--resume", action="store_true",
                         help="continue the sweep in --out: skip cells whose result is ok, re-run the others")
+    parser.add_argument("--report-only", action="store_true",
+                        help="train nothing: rebuild the report of the sweep in --out from the cells "
+                             "finished so far (e.g. while it runs, or after stopping it part-way)")
     parser.add_argument("--out", default=None, help="sweep folder (default runs/sweep/<config name>)")
     parser.add_argument("--report-dir", default=None, help="folder of the table, aggregate and figures "
                                                           "(default <sweep dir>/report)")
@@ -841,7 +861,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg, source = load_sweep_config("smoke" if args.smoke else (args.config or "default"), args.overrides)
         result = run_sweep(cfg, source=source, out=args.out, address=args.address, resume=args.resume,
                            use_ray=not args.no_ray, report_dir=args.report_dir, plots=not args.no_plots,
-                           verbose=args.verbose)
+                           verbose=args.verbose, run=not args.report_only)
     except ConfigError as err:
         print(f"agents.sweep: configuration error: {err}", file=sys.stderr)
         return 2

@@ -176,11 +176,16 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     trained: dict[str, list[dict[str, Any]]] = {c: [] for c in args.configs}
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        if args.eval_only:  # the runs of an earlier invocation with the same --runs
-            for c, s in jobs:
-                run = out_dir / f"{c}_seed{s}"
-                trained[c].append({"config": c, "seed": s, "run": str(run),
-                                   "metrics": json.loads((run / "metrics.json").read_text())})
+        if args.eval_only:  # the finished runs (metrics.json written) of earlier invocations in --runs
+            for c in args.configs:
+                for run in sorted(out_dir.glob(f"{c}_seed*"), key=lambda p: int(p.name.rsplit("seed", 1)[1])):
+                    if (run / "metrics.json").exists():
+                        trained[c].append({"config": c, "seed": int(run.name.rsplit("seed", 1)[1]),
+                                           "run": str(run),
+                                           "metrics": json.loads((run / "metrics.json").read_text())})
+                if not trained[c]:
+                    parser.error(f"--eval-only: no finished run of {c} in {out_dir} "
+                                 f"(expected {c}_seed<N>/metrics.json)")
         else:
             futures = {pool.submit(_train_job, c, s, str(out_dir), overrides): (c, s) for c, s in jobs}
             for fut in futures:
@@ -229,17 +234,18 @@ def main(argv: list[str] | None = None) -> int:
         agg = aggregate([res])
         references[label] = agg
         rows.append(_row(label, agg, 0))
-    columns = ["agent", "budget", "success", "collisions", "head-on", "off-road", "go-back", "passes/km",
-               "speed [m/s]", "success (pooled, 95 %)", "collisions (pooled, 95 %)"]
+    columns = ["agent", "seeds", "budget", "success", "collisions", "head-on", "off-road", "go-back",
+               "passes/km", "speed [m/s]", "success (pooled, 95 %)", "collisions (pooled, 95 %)"]
+    n_seeds = {c: len(trained[c]) for c in args.configs}
     print(f"\n{args.episodes} held-out episodes per agent (seeds {EVAL_SEED}..); learnt agents: mean over "
-          f"{args.seeds} training seeds [min, max]\n")
+          f"their training seeds [min, max] ({', '.join(f'{c}: {n}' for c, n in n_seeds.items())})\n")
     print(table(rows, columns))
     for c in args.configs:
         sp = by_config[f"{c} (final)"]["steps_per_s"]
-        print(f"{c}: {min(sp):.0f}-{max(sp):.0f} env steps/s per run ({args.jobs} side by side), "
+        print(f"{c}: {min(sp):.0f}-{max(sp):.0f} env steps/s per run, "
               f"env share {_fmt_list(by_config[f'{c} (final)']['env_share'])}")
     figure = plot_curves(trained, Path(args.figure))
-    path = write_json(args.out, {"configs": args.configs, "seeds": args.seeds, "episodes": args.episodes,
+    path = write_json(args.out, {"configs": args.configs, "seeds": n_seeds, "episodes": args.episodes,
                                  "eval_seed": EVAL_SEED, "overrides": overrides, "jobs": args.jobs,
                                  "wall_s": wall, "results": by_config, "references": references,
                                  "table": rows, "run_dir": str(out_dir)})
@@ -265,7 +271,8 @@ def _row(label: str, agg: dict[str, Any], budget: int) -> dict[str, Any]:
         p = agg[m]["pooled"]
         return f"{p['rate']:.1%} [{p['ci95'][0]:.1%}, {p['ci95'][1]:.1%}]"
 
-    return {"agent": label, "budget": f"{budget:.2g}" if budget else "–", "success": spread("success"),
+    return {"agent": label, "seeds": str(agg["seeds"]) if budget else "–",
+            "budget": f"{budget:.2g}" if budget else "–", "success": spread("success"),
             "collisions": spread("collision"), "head-on": spread("collision_head_on"),
             "off-road": spread("offroad"), "go-back": spread("went_back"),
             "passes/km": spread("passes_per_km", pct=False), "speed [m/s]": spread("mean_speed", pct=False),

@@ -173,6 +173,14 @@ def test_killed_sweep_resumes_and_trains_every_cell_exactly_once(tmp_path):
         proc.wait(timeout=60)
     finished = {p.parent.name for p in out.glob("cells/*/result.json")}
     assert 1 <= len(finished) < 4
+    # --report-only trains nothing and reports the finished cells, the others as not run
+    report = run_cli("--smoke", "--out", str(out), "--report-only", *TINY)
+    assert report.returncode == 1, report.stdout[-3000:] + report.stderr[-3000:]
+    table = pd.read_csv(out / "report" / "table.csv")
+    assert sorted(table.loc[table["status"] == "ok", "cell_id"]) == sorted(finished)
+    assert set(table.loc[table["status"] != "ok", "status"]) <= {"not run", "interrupted"}
+    assert table.loc[table["status"] == "ok", "success"].notna().all()
+    assert all(attempts(out / "cells" / name)[-1] == "done" for name in finished)
     resumed = run_cli("--smoke", "--out", str(out), "--resume", *TINY)
     assert resumed.returncode == 0, resumed.stdout[-3000:] + resumed.stderr[-3000:]
     assert f"{len(finished)} already done" in resumed.stdout
@@ -228,6 +236,16 @@ def test_sweep_config_errors_name_file_key_and_value(tmp_path):
     with pytest.raises(ConfigError, match=r"train_config = 'no_such_config'"):
         sweep.run_sweep(cfg, source=path, out=tmp_path / "never")
     assert not (tmp_path / "never").exists()
+
+
+def test_cells_run_seed_major_so_a_partial_sweep_covers_the_grid():
+    cfg = sweep.resolve_sweep_config(load_yaml(ROOT / "configs" / "sweep" / "smoke.yaml"), ["seeds=[3,1]"])
+    cells = sweep.make_cells(cfg, load_yaml(ROOT / "configs" / "train" / "ppo_rural_bc.yaml"))
+    assert [c.seed for c in cells] == [3, 1, 3, 1, 3, 1, 3, 1]  # ids: grid-major, seeds innermost
+    order = sweep.work_order(cells, cfg.seeds)
+    assert [c.seed for c in order] == [3, 3, 3, 3, 1, 1, 1, 1]
+    assert [c.index for c in order] == [0, 2, 4, 6, 1, 3, 5, 7]
+    assert len({tuple(c.values.items()) for c in order[:4]}) == 4  # the first four: the whole grid
 
 
 def test_cells_are_validated_up_front_and_overrides_nest(tmp_path):
