@@ -816,8 +816,10 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     counts = table["status"].value_counts().to_dict()
     shown = [m for m in ("success", "went_back", "collision", "time_in_oncoming") if m in table]
     print("\n" + format_summary(agg, keys, shown, len(cfg.seeds)))
-    for _, r in table[table["status"] != "ok"].iterrows():
+    for _, r in table[~table["status"].isin(["ok", "not run"])].iterrows():
         print(f"[sweep] {r['cell_id']}: {r['status']}: {r['message']}")
+    if counts.get("not run"):
+        print(f"[sweep] {counts['not run']} cell(s) not run yet (--resume runs them)")
     print(f"\n[sweep] {counts} in {time.perf_counter() - t_start:.0f} s; table {report['table']}, aggregate "
           f"{report['aggregate']}" + (f", figures {report['aggregate'].parent / 'figures'}" if len(report) > 2
                                       else ""), flush=True)
