@@ -585,8 +585,9 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         plot_learning_curve(run_dir, title=f"{run_dir.name}: {cfg.algo.upper()} on {cfg.env_id}")
         plot_diagnostics(run_dir, title=f"{run_dir.name}: training episodes")
     ev = final_eval or {}
+    shown = (f"validation of model.zip: return {ev['return']:.2f}, success {ev['success']:.0%}, "
+             f"collisions {ev['collision']:.0%}") if ev else "no validation (eval_freq 0)"
     print(f"[train] done: {metrics['num_timesteps']} steps in {wall:.0f} s ({metrics['steps_per_s']:.0f} "
-          f"steps/s); validation of model.zip: return {ev.get('return', math.nan):.2f}, success "
-          f"{ev.get('success', math.nan):.0%}, collisions {ev.get('collision', math.nan):.0%}", flush=True)
+          f"steps/s); {shown}", flush=True)
     print(f"[train] run directory: {run_dir}", flush=True)
     return run_dir
