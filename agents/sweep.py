@@ -660,7 +660,9 @@ def write_report(table: Any, cfg: SweepConfig, report_dir: Path, plots: bool = T
     if plots and (agg["n_seeds"] > 0).any():
         from agents.sweep_plots import plot_sweep
 
-        out.update(plot_sweep(agg, keys, list(cfg.metrics), report_dir / "figures"))
+        interval = ("95 % bootstrap interval over seeds and episodes" if episodes
+                    else "95 % t-interval over seeds")
+        out.update(plot_sweep(agg, keys, list(cfg.metrics), report_dir / "figures", interval))
     return out
 
 

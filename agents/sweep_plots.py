@@ -4,7 +4,9 @@ From the aggregate table of :func:`agents.sweep.aggregate` (columns ``<metric>_m
 per combination of the grid keys):
 
 - ``vs_<key>.png`` for every grid key: one panel per metric, the metric against that key, one line
-  per value of the other key(s); error bars are the 95 % Student-t interval over the seeds;
+  per value of the other key(s); error bars are the aggregate's 95 % interval (named by
+  ``interval``: the bootstrap over seeds and episodes of a sweep report, or a Student-t interval
+  over the seeds);
 - ``heatmaps.png`` when the grid has exactly two keys: one panel per metric, the mean over the seeds
   on the grid (first key across, second key up), each square labelled with its value ("–": the
   metric is undefined there, e.g. the go-back rate of agents that never left the home lane).
@@ -60,7 +62,8 @@ def _panels(n: int, width: float = 3.4, height: float = 2.7) -> tuple[Any, Any, 
     return plt, fig, axes.flat
 
 
-def plot_lines(agg: Any, x_key: str, keys: Sequence[str], metrics: Sequence[str], path: Path) -> Path:
+def plot_lines(agg: Any, x_key: str, keys: Sequence[str], metrics: Sequence[str], path: Path,
+               interval: str = "95 % t-interval over seeds") -> Path:
     """Each metric against ``x_key``, one line per combination of the other ``keys``, with error bars."""
     others = [k for k in keys if k != x_key]
     ok = agg[agg["n_seeds"] > 0]
@@ -97,8 +100,7 @@ def plot_lines(agg: Any, x_key: str, keys: Sequence[str], metrics: Sequence[str]
     if others and groups:
         axes[0].legend(fontsize=7, loc="best")
     n = int(ok["n_seeds"].max()) if len(ok) else 0
-    fig.suptitle(f"Sensitivity to {x_key}: mean over {n} seed(s), bars = 95 % t-interval over seeds",
-                 fontsize=10)
+    fig.suptitle(f"Sensitivity to {x_key}: mean over {n} seed(s), bars = {interval}", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI)
@@ -141,12 +143,13 @@ def plot_heatmaps(agg: Any, keys: Sequence[str], metrics: Sequence[str], path: P
     return path
 
 
-def plot_sweep(agg: Any, keys: Sequence[str], metrics: Sequence[str], out_dir: Path) -> dict[str, Path]:
+def plot_sweep(agg: Any, keys: Sequence[str], metrics: Sequence[str], out_dir: Path,
+               interval: str = "95 % t-interval over seeds") -> dict[str, Path]:
     """Every figure of the module docstring under ``out_dir``; returns name -> path."""
     metrics = [m for m in metrics if f"{m}_mean" in agg]
     out = {}
     for key in keys:
-        out[f"vs_{key}"] = plot_lines(agg, key, keys, metrics, out_dir / f"vs_{key}.png")
+        out[f"vs_{key}"] = plot_lines(agg, key, keys, metrics, out_dir / f"vs_{key}.png", interval)
     if len(keys) == 2:
         out["heatmaps"] = plot_heatmaps(agg[agg["n_seeds"] > 0], keys, metrics, out_dir / "heatmaps.png")
     return out
