@@ -1,7 +1,7 @@
 # The sensitivity study of overtaking-task.md on agents that learn from the reward alone: PPO on the
 # manoeuvre decisions (configs/train/ppo_rural_meta.yaml, no demonstrations) trained over
 # K_overtake x K_goback x 5 seeds, every agent evaluated on the same 200 held-out episodes
-# (seeds 2000000..2000199). 4 x 3 x 5 = 60 agents of 5e5 env steps each: ~2.5 h on this 2-core machine
+# (seeds 2000000..2000199). 4 x 3 x 5 = 60 agents of 5e5 env steps each: ~3 h on this 2-core machine
 # (two at a time). `python -m agents.sweep --config default [--resume] [--address ADDR]`;
 # keys: `python -m agents.sweep --help`. The earlier sweeps are in docs/sweep/cloned/ (fine-tuned clones of
 # the rule-based baseline) and docs/sweep/scratch/ (from scratch before the two-event reward: no agent passed).

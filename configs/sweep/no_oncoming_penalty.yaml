@@ -1,6 +1,6 @@
 # A slice of the study with K_oncoming = 0: time in the oncoming lane costs nothing, so only K_goback pays
 # for going back after a pass. K_goback {0, 1, 3} x 3 seeds at K_overtake 1, the agents of default.yaml
-# otherwise (ppo_rural_meta, 5e5 env steps, the same 200 held-out episodes). ~40 min on 2 cores.
+# otherwise (ppo_rural_meta, 5e5 env steps, the same 200 held-out episodes). ~30 min on 2 cores.
 train_config: ppo_rural_meta
 grid:
   env_config.reward.K_goback: [0.0, 1.0, 3.0]
