@@ -207,7 +207,9 @@ class OvertakeSim:
                 d0[k] = float(self.road.lane_center(passing_lane))
             rng.random(out=uniforms[k])
         if len(idx):
-            pose = np.array([kern.to_global_point(s0, d, self.seg) for d in d0])  # (n, 3): X, Y, θ
+            # (n, 3): X, Y, θ; one projection per distinct start lane (at most two), not per env
+            lanes, which = np.unique(d0, return_inverse=True)
+            pose = np.array([kern.to_global_point(s0, float(d), self.seg) for d in lanes])[which]
             rows = self.model.initial_state(self.params, speeds, np.ascontiguousarray(pose[:, 2]))
             rows[:, 0] = pose[:, 0]
             rows[:, 1] = pose[:, 1]
