@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, write_json  # noqa: E402
+from common import RESULTS, write_json
 
 SCENARIOS = ("overtake/Rural-v0", "overtake/Highway-v0")
 ACTION_TYPES = ("continuous", "discrete", "manoeuvre")
@@ -144,7 +144,8 @@ def fingerprints(steps: int) -> dict[str, str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--steps", type=int, default=800, help="policy steps per rollout (default 800: every kind includes episode ends)")
+    ap.add_argument("--steps", type=int, default=800,
+                    help="policy steps per rollout (default 800: every kind includes episode ends)")
     ap.add_argument("--out", default=str(RESULTS / "fingerprint.json"), help="JSON written")
     ap.add_argument("--check", metavar="FILE", help="compare with the fingerprints of FILE instead")
     args = ap.parse_args(argv)

@@ -7,8 +7,18 @@ import pytest
 
 from overtake_env.config import config_to_dict
 from overtake_env.envs import kernels
+from overtake_env.envs.observation import OB, lane_features_kernel
 from overtake_env.envs.reward import REWARD_TERMS, RW
-from overtake_env.traffic import EgoState, Road, ego_collision, init_traffic, load_road_config, load_scenario
+from overtake_env.envs.state import EB, EF, EI, VB, VF, G, episode_tables, tracker_tables
+from overtake_env.traffic import (
+    EgoState,
+    Road,
+    TrafficState,
+    ego_collision,
+    init_traffic,
+    load_road_config,
+    load_scenario,
+)
 
 
 @pytest.fixture(scope="module")
@@ -50,68 +60,79 @@ def test_collision_kernel_matches_reference_ego_collision():
         tr.d_dot[0] = rng.uniform(-1, 1, N)
         ego = EgoState.make(300.0, rng.uniform(-2, 2), 20.0, rng.uniform(-0.4, 0.4), 4.3, 1.8)
         j_ref, kind_ref = ego_collision(tr, ego)
-        # One evaluation step of the kernel on the same scene.
-        E = 1
-        z = np.zeros
-        x = z((1, 7))
-        x[0, 3] = 20.0
-        done = z(E, dtype=np.bool_)
-        collision_kind = z(E, dtype=np.int64)
-        collided_with = np.full(E, -1, dtype=np.int64)
+        # One evaluation step of the kernel on the same scene: the ego at rest in its tables, its
+        # Frenet pose that of `ego`, the tracker saying every vehicle was where it is now.
+        ef, ei, eb = episode_tables(1)
+        ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR] = ego.s, ego.d, ego.heading
+        vf, vi, vb = tracker_tables(1, N)
+        vf[VF.OLD_S] = tr.s
+        vb[VB.OLD_ACTIVE] = tr.active
+        x = np.zeros((1, 7))
+        x[0, 3] = 20.0  # u [m/s]
         rp = np.ones(len(RW))
         rp[RW.MAX_SIDESLIP] = rp[RW.MAX_HEADING_ERROR] = 10.0
         rp[RW.SPEED_LIMIT] = 25.0
         rp[RW.TTC_CAP] = 100.0
         rp[RW.RECYCLE_JUMP] = 30.0
-        kernels.evaluate_kernel(
-            x, z((1, 7)), ego.s, ego.d, ego.heading, z(E, dtype=np.int64), ego.length, ego.width,
-            ego.speed, ego.heading, tr.s, tr.d, tr.speed, tr.direction, tr.lane, tr.length, tr.width,
-            tr.d_dot, tr.active, tr.s.copy(), tr.active.copy(), z((1, N), dtype=np.bool_),
-            z((1, N), dtype=np.bool_), z((1, N), dtype=np.int64), done, z(E, dtype=np.int64), z(E), z(E),
-            z(E, dtype=np.int64), z(E, dtype=np.int64), z(E, dtype=np.int64), np.full(E, -1.0), z(E), z(E),
-            np.full(E, 100.0), z(E), z(E), collision_kind, collided_with, z(E, dtype=np.bool_),
-            z(E, dtype=np.bool_), z(E, dtype=np.bool_), z(E), z(E, dtype=np.int64), z(E, dtype=np.int64),
-            z((1, len(REWARD_TERMS))), rp, 0.05, 4.0, 1, 0,
-            z(E, dtype=np.bool_))
-        assert collided_with[0] == j_ref[0], trial
-        assert collision_kind[0] == kind_ref[0], trial
-        assert done[0] == (j_ref[0] >= 0)
+        geo = _geo(dt=0.05, half_width=4.0, lanes_forward=1, home_lane=0)
+        kernels.evaluate_kernel(x, np.zeros((1, 7)), ef, ei, eb, ego.t, tr.f, tr.i, tr.b, vf, vi, vb,
+                                np.zeros((1, len(REWARD_TERMS))), rp, geo, np.zeros(1, dtype=np.bool_))
+        assert ei[EI.COLLIDED_WITH, 0] == j_ref[0], trial
+        assert ei[EI.COLLISION_KIND, 0] == kind_ref[0], trial
+        assert eb[EB.DONE, 0] == (j_ref[0] >= 0)
         hits += j_ref[0] >= 0
     assert 50 < hits < 290  # both outcomes well represented
 
 
+def _geo(dt: float = 0.1, half_width: float = 4.0, lanes_forward: int = 1, home_lane: int = 0,
+         n_lanes: int = 2, lane_width: float = 3.5) -> np.ndarray:
+    geo = np.zeros(len(G))
+    geo[G.N_LANES], geo[G.LANE_WIDTH], geo[G.HALF_WIDTH] = n_lanes, lane_width, half_width
+    geo[G.LANES_FORWARD], geo[G.HOME_LANE], geo[G.DT_TRAFFIC] = lanes_forward, home_lane, dt
+    return geo
+
+
+def _lane_features(ego_s: float, ego_lane: int, ego_v: float, vehicles: list[dict], n_lanes: int = 2,
+                   obs_range: float = 400.0, gap_scale: float = 30.0, ttc_scale: float = 2.0) -> np.ndarray:
+    """The 15 lane features of one ego (heading along the road, 4.5 m long) among ``vehicles``
+    (keys s, speed, direction, lane, length, active)."""
+    ef, ei, _ = episode_tables(1)
+    ef[EF.FRENET_S] = ego_s
+    ei[EI.LANE] = ego_lane
+    ego = EgoState.make(ego_s, 0.0, ego_v, 0.0, 4.5, 1.8)
+    tr = TrafficState.empty(1, len(vehicles))
+    for j, veh in enumerate(vehicles):
+        tr.s[0, j], tr.speed[0, j], tr.length[0, j] = veh["s"], veh["speed"], veh["length"]
+        tr.direction[0, j], tr.lane[0, j] = veh["direction"], veh["lane"]
+        tr.target_lane[0, j] = veh["lane"]
+        tr.active[0, j] = veh.get("active", True)
+    oc = np.zeros(len(OB))
+    oc[OB.LONGITUDINAL_RANGE], oc[OB.GAP_SCALE], oc[OB.TTC_SCALE] = obs_range, gap_scale, ttc_scale
+    out = np.full((1, 15), np.nan)
+    lane_features_kernel(ef, ei, ego.t, tr.f, tr.i, tr.b, oc, _geo(n_lanes=n_lanes), out, 0, np.array([0]))
+    return out[0]
+
+
 def test_lane_features_kernel_gaps_and_closing_rates():
     """Hand-computed features: a truck ahead in the ego's lane, an oncoming car in the left lane."""
-    fs = np.array([100.0])
-    lane = np.array([0])
-    ego_v, ego_psi, ego_L = np.array([20.0]), np.array([0.0]), np.array([4.5])
-    #            truck ahead   oncoming car   car behind, far  inactive
-    tr_s = np.array([[130.0, 200.0, 100.0 - 450.0, 105.0]])
-    tr_speed = np.array([[15.0, 20.0, 25.0, 10.0]])
-    tr_dir = np.array([[1.0, -1.0, 1.0, 1.0]])
-    tr_lane = np.array([[0, 1, 0, 0]])
-    tr_len = np.array([[12.0, 4.5, 4.5, 4.5]])
-    tr_active = np.array([[True, True, True, False]])
-    out = np.full((1, 15), np.nan)
-    kernels.lane_features_kernel(fs, lane, ego_v, ego_psi, ego_L, tr_s, tr_speed, tr_dir, tr_lane, tr_lane,
-                                 tr_len, tr_active, 2, 400.0, 30.0, 2.0, out, np.array([0]))
-    g_truck = 30.0 - 6.0 - 2.25
+    out = _lane_features(100.0, 0, 20.0, [
+        dict(s=130.0, speed=15.0, direction=1, lane=0, length=12.0),                # truck ahead
+        dict(s=200.0, speed=20.0, direction=-1, lane=1, length=4.5),                # oncoming car
+        dict(s=100.0 - 450.0, speed=25.0, direction=1, lane=0, length=4.5),         # behind, too far
+        dict(s=105.0, speed=10.0, direction=1, lane=0, length=4.5, active=False)])  # inactive
+    g_truck = 30.0 - 6.0 - 2.25  # bumper gap [m]: Δs − L_truck / 2 − L_ego / 2
     g_car = 100.0 - 2.25 - 2.25
     expected = [1.0, g_truck / (g_truck + 30.0), 5.0 * 2.0 / g_truck, 1.0, 0.0,  # own lane (behind: too far)
                 1.0, g_car / (g_car + 30.0), 40.0 * 2.0 / g_car, 1.0, 0.0,    # left: the oncoming lane
                 0.0, 0.0, 0.0, 0.0, 0.0]                                     # right: no lane
-    np.testing.assert_allclose(out[0], expected, rtol=1e-12)
+    np.testing.assert_allclose(out, expected, rtol=1e-12)
 
 
 def test_lane_features_alongside_is_negative_and_clipped():
     """A vehicle overlapping the ego has a negative gap; a closing rate above ttc_scale / 1 s is clipped."""
-    out = np.zeros((1, 15))
-    kernels.lane_features_kernel(np.array([0.0]), np.array([1]), np.array([30.0]), np.array([0.0]),
-                                 np.array([4.5]), np.array([[3.0]]), np.array([[10.0]]), np.array([[1.0]]),
-                                 np.array([[0]]), np.array([[0]]), np.array([[12.0]]), np.array([[True]]),
-                                 2, 400.0, 30.0, 2.0, out, np.array([0]))
-    right = out[0, 10:15]  # the ego is in lane 1: lane 0 is on its right
+    out = _lane_features(0.0, 1, 30.0, [dict(s=3.0, speed=10.0, direction=1, lane=0, length=12.0)])
+    right = out[10:15]  # the ego is in lane 1: lane 0 is on its right
     assert right[0] == 1.0
     assert -1.0 < right[1] < 0.0
     assert right[2] == 1.0  # (30 - 10) * 2 / max(g, 1) clipped
-    assert np.all(out[0, 5:10] == 0.0)  # no lane 2
+    assert np.all(out[5:10] == 0.0)  # no lane 2

@@ -315,7 +315,7 @@ def _trajectory(seed: int) -> list[np.ndarray]:
     for _ in range(600):
         st = step_traffic(st, road, cfg, ego, DT, rng)
         ego.s = ego.s + 33.0 * DT
-    return [getattr(st, f.name) for f in dataclasses.fields(st)]
+    return st.columns()
 
 
 def test_same_seed_same_traffic_bit_for_bit():

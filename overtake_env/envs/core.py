@@ -30,6 +30,14 @@ from overtake_env.envs.controllers import (
     manoeuvre_constants,
     manoeuvre_kernel,
 )
+from overtake_env.envs.observation import (
+    EGO_FEATURES,
+    LANE_FEATURES,
+    VEHICLE_FEATURES,
+    observation_dim,
+    observation_vector,
+    observe_kernel,
+)
 from overtake_env.envs.reward import (
     REWARD_TERMS,
     TTC_CAP,
@@ -38,6 +46,8 @@ from overtake_env.envs.reward import (
     reward_vector,
     success_array,
 )
+from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, episode_tables, road_vector, tracker_tables
+from overtake_env.tables import with_columns
 from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
 from overtake_env.traffic import kernels as traffic_kernels
 from overtake_env.traffic.simulation import _cfg_array, _init_constants, _init_rows, _lane_counts
@@ -46,28 +56,9 @@ from overtake_env.vehicle import get_model, load_vehicle
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
            "StepResult", "observation_dim"]
 
-#: Names of the ego features of the observation, in order.
-EGO_FEATURES = ("speed", "yaw_rate", "sideslip", "lane_offset", "heading_error", "steer", "lane",
-                "road_position")
-#: Names of the features of each observed vehicle, in order.
-VEHICLE_FEATURES = ("presence", "ds", "dd", "dv", "length", "oncoming")
-#: Names of the features of each lane described by ``observation.lane_features`` (the ego's lane,
-#: the one to its left, the one to its right, in that order).
-LANE_FEATURES = ("exists", "front_gap", "front_closing", "rear_gap", "rear_closing")
-YAW_RATE_SCALE = 0.5  # [rad/s] observation scale
-HEADING_SCALE = math.pi / 4  # [rad]
-LENGTH_SCALE = 15.0  # [m]
-
 # Discrete meta-actions (highway-env's order).
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 META_ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
-
-
-def observation_dim(cfg: EnvConfig) -> int:
-    """Length of the observation vector of a configuration."""
-    obs = cfg.observation
-    dim = len(EGO_FEATURES) + len(VEHICLE_FEATURES) * obs.vehicles_count
-    return dim + (kern.LANE_SLOTS * len(LANE_FEATURES) if obs.lane_features else 0)
 
 
 @dataclass
@@ -82,12 +73,19 @@ class StepResult:
     terms: np.ndarray
 
 
+@with_columns(ef=EF, ei=EI, eb=EB, vf=VF, vi=VI, vb=VB)
 class OvertakeSim:
     """E overtaking environments stepped together as arrays.
+
+    The state beyond the vehicle model's ``x`` (E, n_states) and the traffic is in the tables of
+    :mod:`overtake_env.envs.state`: ``ef``, ``ei``, ``eb`` (episode) and ``vf``, ``vi``, ``vb``
+    (the overtake tracker, per traffic vehicle); every column is also an attribute
+    (``sim.frenet_s`` is the (E,) view ``sim.ef[EF.FRENET_S]``).
 
     :param config: the validated environment configuration.
     :param n_envs: E.
     """
+
 
     def __init__(self, config: EnvConfig, n_envs: int = 1) -> None:
         self.cfg = config
@@ -117,6 +115,8 @@ class OvertakeSim:
         self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
         self.lane_dirs = np.ascontiguousarray(self.road.lane_directions)
         self.reward_params = reward_vector(config)
+        self.geo = road_vector(self.road, self.params.length, self.params.width, self.dt_traffic)
+        self.obs_c = observation_vector(config, self.params.max_steer)
         self.progress_weight = float(config.reward.K_progress)
         self._traffic_counts = _lane_counts(self.road, config.traffic, config.traffic_vehicles)  # per lane
         self._traffic_consts = _init_constants(config.traffic)
@@ -125,7 +125,6 @@ class OvertakeSim:
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(E)]
         self.traffic: TrafficState | None = None
         self.commands = np.zeros((E, 2))
-        self.t = np.zeros(E)
         self.ego = EgoState.make(0.0, 0.0, 0.0, 0.0, self.params.length, self.params.width, n_envs=E)
         self.terms = np.zeros((E, len(REWARD_TERMS)))
         self._obs = np.zeros((E, self.obs_dim))
@@ -136,42 +135,13 @@ class OvertakeSim:
     # ------------------------------------------------------------------ state
     def _alloc_episode_arrays(self) -> None:
         E = self.E
-        z = np.zeros
-        self.done = z(E, dtype=np.bool_)
-        self.frenet_s = z(E)
-        self.frenet_d = z(E)
-        self.heading_error = z(E)
-        self.lane = z(E, dtype=np.int64)
-        self.prev_lane = z(E, dtype=np.int64)
-        self.start_s = z(E)
-        self.prev_ay = z(E)
-        self.target_lane = z(E, dtype=np.int64)
-        self.target_speed = z(E, dtype=np.int64)
-        self.modes = z(E, dtype=np.int64)  # manoeuvre decision of the last step
-        # Episode metrics.
-        self.overtakes = z(E, dtype=np.int64)
-        self.returns_home = z(E, dtype=np.int64)
-        self.manoeuvres = z(E, dtype=np.int64)  # manoeuvres with at least one completed pass
-        self.return_lane = z(E, dtype=np.int64)  # going back: a lane right of this one (or home)
-        self.potential = z(E)  # K_progress · Φ of the progress shaping at the last step
-        self.episode_terms = z((E, len(REWARD_TERMS)))  # reward terms summed over the episode
-        self.passes_this_excursion = z(E, dtype=np.int64)
-        self.excursion_start = np.full(E, -1.0)
-        self.time_oncoming = z(E)
-        self.time_out_of_home = z(E)
-        self.min_ttc = np.full(E, TTC_CAP)
-        self.peak_ay = z(E)
-        self.peak_jerk = z(E)
-        self.collision_kind = z(E, dtype=np.int64)
-        self.collided_with = np.full(E, -1, dtype=np.int64)
-        self.offroad = z(E, dtype=np.bool_)
-        self.lost_control = z(E, dtype=np.bool_)
-        self.returned_now = z(E, dtype=np.bool_)
-        self.pass_time = z(E)
+        self.ef, self.ei, self.eb = episode_tables(E)
+        self._alloc_tracker(0)
+        self.episode_terms = np.zeros((E, len(REWARD_TERMS)))  # reward terms summed over the episode
         self.pass_durations: list[list[float]] = [[] for _ in range(E)]
-        self.passing = z((E, 0), dtype=np.bool_)
-        self.pass_lane = z((E, 0), dtype=np.int64)
-        self.follow = z((E, 0), dtype=np.bool_)
+
+    def _alloc_tracker(self, n_vehicles: int) -> None:
+        self.vf, self.vi, self.vb = tracker_tables(self.E, n_vehicles)
 
     def reset(self, mask: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:
         """Start new episodes in the environments where ``mask`` is True (all by default).
@@ -261,27 +231,21 @@ class OvertakeSim:
             self.pass_lane[e] = np.where(ahead, self.lane[e], 0)
 
     def _merge_traffic(self, idx: np.ndarray, new: TrafficState) -> None:
-        fields = TrafficState.__dataclass_fields__
         if len(idx) == self.E:
-            self.traffic = TrafficState(**{f: np.ascontiguousarray(getattr(new, f)) for f in fields})
+            self.traffic = new
         elif self.traffic is None:
             raise RuntimeError("the first reset must reset every environment")
         else:
-            for f in fields:
-                getattr(self.traffic, f)[idx] = getattr(new, f)
+            self.traffic.set_rows(idx, new)
         N = self.traffic.n_vehicles
         if self.passing.shape != (self.E, N):
-            self.passing = np.zeros((self.E, N), dtype=np.bool_)
-            self.pass_lane = np.zeros((self.E, N), dtype=np.int64)
-            self.follow = np.zeros((self.E, N), dtype=np.bool_)
-            self._old_s = np.zeros((self.E, N))
-            self._old_active = np.zeros((self.E, N), dtype=np.bool_)
+            self._alloc_tracker(N)
         self.passing[idx] = False
         self.pass_lane[idx] = 0
         self.follow[idx] = False
 
     def _reset_episode_rows(self, idx: np.ndarray) -> None:
-        for name in ("overtakes", "returns_home", "manoeuvres", "return_lane", "passes_this_excursion",
+        for name in ("overtakes", "returns_home", "manoeuvres", "return_lane", "passes_excursion",
                      "time_oncoming",
                      "time_out_of_home", "peak_ay", "peak_jerk", "prev_ay", "collision_kind", "pass_time"):
             getattr(self, name)[idx] = 0
@@ -302,9 +266,7 @@ class OvertakeSim:
 
     def _project(self) -> None:
         eg = self.ego
-        kern.project_kernel(self.x, self.seg, self.road.n_lanes, self.road.lane_width, self.params.length,
-                         self.params.width, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
-                         eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width, self._no_skip)
+        kern.project_kernel(self.x, self.seg, self.geo, self.ef, self.ei, eg.t, self._no_skip)
 
     def set_commands(self, e: int, steer: float, pedal: float) -> None:
         """Continuous action of environment ``e`` (already finite): clipped, scaled commands."""
@@ -349,18 +311,15 @@ class OvertakeSim:
                           self.controller_c, self.commands)
 
     # ------------------------------------------------------------------ step
-    # Per-environment state: every array with a leading axis E (for snapshot / restore).
-    _ROW_ARRAYS = ("x", "deriv", "commands", "t", "done", "frenet_s", "frenet_d", "heading_error", "lane",
-                   "prev_lane", "start_s", "prev_ay", "target_lane", "target_speed", "modes", "overtakes",
-                   "returns_home", "passes_this_excursion", "excursion_start", "time_oncoming",
-                   "time_out_of_home", "min_ttc", "peak_ay", "peak_jerk", "collision_kind", "collided_with",
-                   "offroad", "lost_control", "returned_now", "pass_time", "passing", "pass_lane", "follow",
-                   "terms", "_obs", "manoeuvres", "return_lane", "potential", "episode_terms")
+    # Per-environment state: every array with a leading axis E, and every column of the tables
+    # (for snapshot / restore).
+    _ROW_ARRAYS = ("x", "deriv", "commands", "terms", "_obs", "episode_terms")
 
     def _rows(self) -> list[np.ndarray]:
         rows = [getattr(self, name) for name in self._ROW_ARRAYS]
-        rows += [getattr(self.ego, f) for f in EgoState.__dataclass_fields__]
-        rows += [getattr(self.traffic, f) for f in TrafficState.__dataclass_fields__]
+        for table in (self.ef, self.ei, self.eb, self.vf, self.vi, self.vb):
+            rows += list(table)
+        rows += self.ego.columns() + self.traffic.columns()
         return rows
 
     def snapshot(self, idx: np.ndarray) -> list[np.ndarray]:
@@ -437,21 +396,9 @@ class OvertakeSim:
                 self._controller_commands()
             self.model.step_many(self.x, self.commands, self.p, self.dt, per_traffic, self.deriv, self.nsub)
             n_returned = kern.interval_kernel(
-                self.x, self.deriv, self.seg, self.road.n_lanes, float(self.road.lane_width),
-                self.params.length, self.params.width, self.frenet_s, self.frenet_d, self.heading_error,
-                self.lane, eg.s, eg.d, eg.speed, eg.heading, eg.length, eg.width,
-                tr.s, tr.d, tr.speed, tr.direction, tr.lane, tr.target_lane, tr.lane_change_time,
-                tr.lane_change_from, tr.d_dot, tr.cooldown, tr.vehicle_class, tr.length, tr.width,
-                tr.desired_speed, tr.delta, tr.time_headway, tr.acceleration, tr.active, tr.spawn_end,
-                self.lane_centers, self.lane_dirs, self.traffic_cfg, uniforms[k],
-                self._old_s, self._old_active, self.follow, self.passing, self.pass_lane,
-                self.done, self.prev_lane, self.prev_ay, self.t, self.overtakes, self.returns_home,
-                self.passes_this_excursion, self.excursion_start, self.time_oncoming, self.time_out_of_home,
-                self.min_ttc, self.peak_ay, self.peak_jerk, self.collision_kind, self.collided_with,
-                self.offroad, self.lost_control, self.returned_now, self.pass_time, self.manoeuvres,
-                self.return_lane, self.terms, self.reward_params, float(self.dt_traffic),
-                float(self.road.half_width),
-                int(self.road.lanes_forward), int(self.road.home_lane), skip_mask)
+                self.x, self.deriv, self.seg, self.geo, self.ef, self.ei, self.eb, eg.t, tr.f, tr.i, tr.b,
+                self.vf, self.vi, self.vb, self.lane_centers, self.lane_dirs, self.traffic_cfg, uniforms[k],
+                self.terms, self.reward_params, skip_mask)
             if n_returned:
                 for e in np.flatnonzero(self.returned_now):
                     if skip is None or not skip[e]:
@@ -496,24 +443,10 @@ class OvertakeSim:
         :param rows: environments whose state changed since the last call (all by default); the
             other rows are those of the last call.
         """
-        cfg = self.cfg.observation
         tr = self.traffic
-        road = self.road
         sel = self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
-        kern.observe_kernel(self.x, self.steer_index, self.frenet_s, self.frenet_d, self.heading_error,
-                         self.lane, self.ego.speed, self.ego.heading, tr.s, tr.d, tr.speed, tr.direction,
-                         tr.length, tr.active, cfg.vehicles_count, cfg.longitudinal_range,
-                         cfg.lateral_scale, cfg.speed_scale, cfg.relative_speed_scale,
-                         self.cfg.episode.max_sideslip,
-                         self.params.max_steer, road.lane_width, road.n_lanes, road.half_width,
-                         self.lane_centers, self._obs, sel)
-        if cfg.lane_features:
-            base = len(EGO_FEATURES) + len(VEHICLE_FEATURES) * cfg.vehicles_count
-            kern.lane_features_kernel(self.frenet_s, self.lane, self.ego.speed, self.ego.heading,
-                                      self.ego.length, tr.s, tr.speed, tr.direction, tr.lane,
-                                      tr.target_lane, tr.length, tr.active, road.n_lanes,
-                                      cfg.longitudinal_range, cfg.gap_scale,
-                                      cfg.ttc_scale, self._obs[:, base:], sel)
+        observe_kernel(self.x, self.steer_index, self.ef, self.ei, self.ego.t, tr.f, tr.i, tr.b, self.obs_c,
+                       self.geo, self.lane_centers, self._obs, sel)
         return self._obs.astype(np.float32)
 
     # ------------------------------------------------------------------ info

@@ -23,12 +23,12 @@ import numpy as np
 from numba import njit
 
 from overtake_env.envs.reward import RW, Term
+from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, G
 from overtake_env.traffic.collision import HEAD_ON, REAR_END, SIDE
-from overtake_env.traffic.kernels import insertion_sort
+from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
 
-__all__ = ["evaluate_kernel", "frenet_point", "interval_kernel", "observe_kernel", "project_kernel",
-           "to_global_point"]
+__all__ = ["evaluate_kernel", "frenet_point", "interval_kernel", "project_kernel", "to_global_point"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -137,14 +137,21 @@ def lane_of(d, n_lanes, lane_width):
 
 
 @njit(cache=True)
-def project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width,
-                   fs, fd, fhe, lane, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, skip):
-    """Project every ego onto the road and fill the ego arrays the traffic step reads.
+def project_kernel(x, seg, geo, ef, ei, eg, skip):
+    """Project every ego onto the road and fill the ego table the traffic step reads.
 
-    Writes the Frenet pose (``fs``, ``fd``, ``fhe``), the lane, and the traffic's view of the ego:
-    s, d, speed, the direction of its velocity relative to the road (ψ − θ + β), length, width;
-    not in the environments where ``skip`` (E,) is True.
+    Writes the Frenet pose (``ef`` columns FRENET_S, FRENET_D, HEADING_ERROR), the lane (``ei``
+    LANE), and the traffic's view of the ego (``eg``, :class:`~overtake_env.traffic.EgoState`): s,
+    d, speed, the direction of its velocity relative to the road (ψ − θ + β), length, width; not in
+    the environments where ``skip`` (E,) is True. ``geo`` is the :class:`G` vector.
     """
+    fs, fd, fhe, lane = ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR], ei[EI.LANE]
+    ego_s, ego_d, ego_v, ego_psi = eg[EG.S], eg[EG.D], eg[EG.SPEED], eg[EG.HEADING]
+    ego_L, ego_W = eg[EG.LENGTH], eg[EG.WIDTH]
+    n_lanes = int(geo[G.N_LANES])
+    lane_width = geo[G.LANE_WIDTH]
+    ego_length = geo[G.EGO_LENGTH]
+    ego_width = geo[G.EGO_WIDTH]
     for e in range(x.shape[0]):
         if skip[e]:
             continue
@@ -187,14 +194,10 @@ def _overlap(s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2):
 
 
 @njit(cache=True)
-def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
-                    tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_len, tr_wid, tr_ddot, tr_active,
-                    old_s, old_active, follow, passing, pass_lane,
-                    done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
-                    excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
-                    collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                    manoeuvres, return_lane, terms, rp, dt, half_width, lanes_forward, home_lane, skip):
-    """Everything evaluated once per traffic interval ``dt`` [s], for every environment.
+def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp, geo, skip):
+    """Everything evaluated once per traffic interval dt [s] (``geo[G.DT_TRAFFIC]``), for every
+    environment: the state tables of :mod:`overtake_env.envs.state` (``ef`` … ``vb``), the ego
+    table ``eg`` and the traffic tables ``tf``, ``ti``, ``tb``; ``rp`` the reward vector (:class:`RW`).
 
     Collisions (oriented rectangles; kind rear-end, head-on or side), road departure, loss of
     control, the per-second reward terms, time-to-collision and the overtake and go-back events of
@@ -203,6 +206,26 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
     Returns the number of environments that returned home in this interval. The environments
     where ``skip`` (E,) is True are left as they are.
     """
+    fs, fd, fhe, t = ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR], ef[EF.T]
+    prev_ay, excursion_start, pass_time = ef[EF.PREV_AY], ef[EF.EXCURSION_START], ef[EF.PASS_TIME]
+    time_oncoming, time_out_of_home = ef[EF.TIME_ONCOMING], ef[EF.TIME_OUT_OF_HOME]
+    min_ttc, peak_ay, peak_jerk = ef[EF.MIN_TTC], ef[EF.PEAK_AY], ef[EF.PEAK_JERK]
+    lane, prev_lane, overtakes = ei[EI.LANE], ei[EI.PREV_LANE], ei[EI.OVERTAKES]
+    returns_home, passes_excursion = ei[EI.RETURNS_HOME], ei[EI.PASSES_EXCURSION]
+    collision_kind, collided_with = ei[EI.COLLISION_KIND], ei[EI.COLLIDED_WITH]
+    manoeuvres, return_lane = ei[EI.MANOEUVRES], ei[EI.RETURN_LANE]
+    done, offroad, lost_control = eb[EB.DONE], eb[EB.OFFROAD], eb[EB.LOST_CONTROL]
+    returned_now = eb[EB.RETURNED_NOW]
+    ego_L, ego_W, ego_v, ego_psi = eg[EG.LENGTH], eg[EG.WIDTH], eg[EG.SPEED], eg[EG.HEADING]
+    tr_s, tr_d, tr_speed, tr_len = tf[TF.S], tf[TF.D], tf[TF.SPEED], tf[TF.LENGTH]
+    tr_wid, tr_ddot = tf[TF.WIDTH], tf[TF.D_DOT]
+    tr_dir, tr_lane, tr_active = ti[TI.DIRECTION], ti[TI.LANE], tb[TB.ACTIVE]
+    old_s, pass_lane = vf[VF.OLD_S], vi[VI.PASS_LANE]
+    passing, follow, old_active = vb[VB.PASSING], vb[VB.FOLLOW], vb[VB.OLD_ACTIVE]
+    dt = geo[G.DT_TRAFFIC]
+    half_width = geo[G.HALF_WIDTH]
+    lanes_forward = int(geo[G.LANES_FORWARD])
+    home_lane = int(geo[G.HOME_LANE])
     E = x.shape[0]
     N = tr_s.shape[1]
     n_returned = 0
@@ -349,160 +372,18 @@ def evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
 
 
 @njit(cache=True)
-def observe_kernel(x, steer_index, fs, fd, fhe, lane, ego_v, ego_psi, tr_s, tr_d, tr_speed, tr_dir,
-                   tr_len, tr_active, K, obs_range, lat_scale, speed_scale, rel_speed_scale, max_beta,
-                   max_steer, lane_width, n_lanes, half_width, lane_centers, out, rows):
-    """Fill the ``rows`` of ``out`` (E, 8 + 6 K) with the observation (see :class:`OvertakeEnv` for
-    the features); the other rows are left as they are."""
-    N = tr_s.shape[1]
-    W = out.shape[1]
-    n_obs = min(8 + 6 * K, W)
-    cand_d = np.empty(N)
-    cand_j = np.empty(N, dtype=np.int64)
-    for e in rows:
-        u = x[e, 3]
-        v = x[e, 4]
-        for i in range(W):
-            out[e, i] = 0.0
-        out[e, 0] = u / speed_scale
-        out[e, 1] = x[e, 5] / 0.5
-        out[e, 2] = math.atan2(v, max(u, 1e-9)) / max_beta
-        out[e, 3] = (fd[e] - lane_centers[lane[e]]) / (0.5 * lane_width)
-        out[e, 4] = fhe[e] / (0.25 * math.pi)
-        out[e, 5] = x[e, steer_index] / max_steer
-        out[e, 6] = lane[e] / max(n_lanes - 1, 1)
-        out[e, 7] = fd[e] / half_width
-        v_along = ego_v[e] * math.cos(ego_psi[e])
-        # The K nearest active vehicles within obs_range, nearest first, ties in index order: a
-        # stable sort of the candidates by distance (what K passes of "the nearest one not yet
-        # chosen" pick).
-        s_e = fs[e]
-        n = 0
-        for j in range(N):
-            if not tr_active[e, j]:
-                continue
-            dist = abs(tr_s[e, j] - s_e)
-            if dist <= obs_range:
-                cand_d[n] = dist
-                cand_j[n] = j
-                n += 1
-        insertion_sort(cand_d, cand_j, n)
-        for k in range(min(K, n)):
-            best = cand_j[k]
-            base = 8 + 6 * k
-            out[e, base] = 1.0
-            out[e, base + 1] = (tr_s[e, best] - s_e) / obs_range
-            out[e, base + 2] = (tr_d[e, best] - fd[e]) / lat_scale
-            out[e, base + 3] = (tr_dir[e, best] * tr_speed[e, best] - v_along) / rel_speed_scale
-            out[e, base + 4] = tr_len[e, best] / 15.0
-            out[e, base + 5] = 1.0 if tr_dir[e, best] < 0 else 0.0
-        for i in range(n_obs):  # the other columns are 0
-            value = out[e, i]
-            if not math.isfinite(value):
-                value = 0.0
-            out[e, i] = min(max(value, -1.0), 1.0)
-
-
-@njit(cache=True)
-def interval_kernel(x, deriv, seg, n_lanes, lane_width, ego_length, ego_width, fs, fd, fhe, lane,
-                    ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
-                    tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_target, tr_lc_time, tr_lc_from, tr_ddot,
-                    tr_cooldown, tr_class, tr_len, tr_wid, tr_v0, tr_delta, tr_T, tr_acc, tr_active,
-                    tr_spawn_end, lane_centers, lane_dirs, traffic_cfg, uniforms,
-                    old_s, old_active, follow, passing, pass_lane,
-                    done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
-                    excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
-                    collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                    manoeuvres, return_lane, terms, rp, dt, half_width, lanes_forward, home_lane, skip):
+def interval_kernel(x, deriv, seg, geo, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, lane_centers, lane_dirs,
+                    traffic_cfg, uniforms, terms, rp, skip):
     """One traffic interval after the vehicle-model steps: :func:`project_kernel`, the traffic's
     IDM/MOBIL step (:func:`overtake_env.traffic.kernels.step_kernel`) and :func:`evaluate_kernel`
     in a single compiled call, none of which touches the environments where ``skip`` (E,) is True.
     Returns the number of environments that returned home."""
-    project_kernel(x, seg, n_lanes, lane_width, ego_length, ego_width, fs, fd, fhe, lane,
-                   ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W, skip)
-    old_s[:] = tr_s
-    old_active[:] = tr_active
-    traffic_step_kernel(tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_target, tr_lc_time, tr_lc_from,
-                        tr_ddot, tr_cooldown, tr_class, tr_len, tr_wid, tr_v0, tr_delta, tr_T, tr_acc,
-                        tr_active, tr_spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
-                        lane_centers, lane_dirs, lane_width, traffic_cfg, uniforms, dt, skip)
-    return evaluate_kernel(x, deriv, fs, fd, fhe, lane, ego_L, ego_W, ego_v, ego_psi,
-                           tr_s, tr_d, tr_speed, tr_dir, tr_lane, tr_len, tr_wid, tr_ddot, tr_active,
-                           old_s, old_active, follow, passing, pass_lane,
-                           done, prev_lane, prev_ay, t, overtakes, returns_home, passes_excursion,
-                           excursion_start, time_oncoming, time_out_of_home, min_ttc, peak_ay, peak_jerk,
-                           collision_kind, collided_with, offroad, lost_control, returned_now, pass_time,
-                           manoeuvres, return_lane, terms, rp, dt, half_width, lanes_forward, home_lane,
-                           skip)
-
-
-#: Lanes described by the lane features, in order: the ego's lane, the one to its left, to its right.
-LANE_SLOTS = 3
-#: Features of each described lane, in order (see :class:`~overtake_env.envs.OvertakeEnv`).
-LANE_FEATURE_COUNT = 5
-
-
-@njit(cache=True)
-def lane_features_kernel(fs, lane, ego_v, ego_psi, ego_L, tr_s, tr_speed, tr_dir, tr_lane, tr_target,
-                         tr_len, tr_active, n_lanes, obs_range, gap_scale, ttc_scale, out, rows):
-    """Fill the ``rows`` of ``out`` (E, 15) with the gap and closing-rate features of the ego's lane and
-    its neighbours.
-
-    For the ego's lane ℓ, ℓ + 1 (left) and ℓ − 1 (right), five features each: the lane exists (1 / 0);
-    the bumper gap g to the nearest vehicle ahead as g / (|g| + g₀) (1: nothing within
-    ``obs_range``; < 0: overlapping, i.e. alongside); its closing rate as ``ttc_scale`` / TTC
-    = (V_ego − V_j) · ttc_scale / max(g, 1 m), where V are velocities along the road (oncoming vehicles
-    close at V_ego + V_j); the same two for the nearest vehicle behind (closing = V_j − V_ego). A
-    vehicle changing lanes counts in both lanes. Everything is clipped to [−1, 1].
-
-    :param gap_scale: g₀ [m]. :param ttc_scale: [s].
-    """
-    N = tr_s.shape[1]
-    for e in rows:
-        v_ego = ego_v[e] * math.cos(ego_psi[e])
-        half_ego = 0.5 * ego_L[e]
-        for slot in range(3):
-            lane_k = lane[e] + (0, 1, -1)[slot]
-            base = 5 * slot
-            if lane_k < 0 or lane_k >= n_lanes:
-                for i in range(5):
-                    out[e, base + i] = 0.0
-                continue
-            front_gap = np.inf
-            front_v = 0.0
-            rear_gap = np.inf
-            rear_v = 0.0
-            for j in range(N):
-                if not tr_active[e, j] or (tr_lane[e, j] != lane_k and tr_target[e, j] != lane_k):
-                    continue
-                ds = tr_s[e, j] - fs[e]
-                if abs(ds) > obs_range:
-                    continue
-                if ds >= 0.0:
-                    gap = ds - 0.5 * tr_len[e, j] - half_ego
-                    if gap < front_gap:
-                        front_gap = gap
-                        front_v = tr_dir[e, j] * tr_speed[e, j]
-                else:
-                    gap = -ds - 0.5 * tr_len[e, j] - half_ego
-                    if gap < rear_gap:
-                        rear_gap = gap
-                        rear_v = tr_dir[e, j] * tr_speed[e, j]
-            out[e, base] = 1.0
-            if math.isfinite(front_gap):
-                out[e, base + 1] = front_gap / (abs(front_gap) + gap_scale)
-                out[e, base + 2] = (v_ego - front_v) * ttc_scale / max(front_gap, 1.0)
-            else:
-                out[e, base + 1] = 1.0
-                out[e, base + 2] = 0.0
-            if math.isfinite(rear_gap):
-                out[e, base + 3] = rear_gap / (abs(rear_gap) + gap_scale)
-                out[e, base + 4] = (rear_v - v_ego) * ttc_scale / max(rear_gap, 1.0)
-            else:
-                out[e, base + 3] = 1.0
-                out[e, base + 4] = 0.0
-            for i in range(5):
-                value = out[e, base + i]
-                if not math.isfinite(value):
-                    value = 0.0
-                out[e, base + i] = min(max(value, -1.0), 1.0)
+    project_kernel(x, seg, geo, ef, ei, eg, skip)
+    old_s, old_active, tr_s, tr_active = vf[VF.OLD_S], vb[VB.OLD_ACTIVE], tf[TF.S], tb[TB.ACTIVE]
+    for e in range(x.shape[0]):  # where every vehicle was before the traffic step
+        if not skip[e]:
+            old_s[e] = tr_s[e]
+            old_active[e] = tr_active[e]
+    traffic_step_kernel(tf, ti, tb, eg, lane_centers, lane_dirs, geo[G.LANE_WIDTH], traffic_cfg, uniforms,
+                        geo[G.DT_TRAFFIC], skip)
+    return evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp, geo, skip)

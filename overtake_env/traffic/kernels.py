@@ -15,6 +15,8 @@ import math
 import numba
 import numpy as np
 
+from overtake_env.traffic.columns import EG, TB, TF, TI
+
 K_MAX_ACCELERATION = 0
 K_COMFORTABLE_DECELERATION = 1
 K_MIN_GAP = 2
@@ -156,18 +158,27 @@ def _ego_lanes_overlap(ego_d: float, ego_psi: float, ego_L: float, ego_W: float,
 
 
 @numba.njit(cache=True)
-def step_kernel(s, d, v, direction, lane, target_lane, lc_time, lc_from, d_dot, cooldown,
-                vehicle_class, length, width, desired_speed, delta, time_headway, acceleration,
-                active, spawn_end, ego_s, ego_d, ego_v, ego_psi, ego_L, ego_W,
-                lane_c, lane_dir, lane_w, cfg, uniforms, dt, skip):  # pragma: no cover - compiled
-    """Advance E environments by dt [s], in place. Arrays are (E, N); ego arrays (E,); the
-    environments where ``skip`` (E,) is True are left as they are.
+def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, skip):  # pragma: no cover
+    """Advance E environments by dt [s], in place: the traffic tables ``tf``, ``ti``, ``tb``
+    (columns :class:`TF`, :class:`TI`, :class:`TB`, each (E, N)) with the ego table ``eg``
+    (columns :class:`EG`, each (E,)); the environments where ``skip`` (E,) is True are left as they
+    are.
 
     Order within a step: lane occupancy and sorting, IDM accelerations (the minimum over the lanes
     a vehicle occupies; a lane-changing vehicle occupies its source and target lanes), MOBIL
     decisions, integration (v ← max(v + a dt, 0), s ← s + dir (v + v') dt / 2, quintic lateral
     profile), then recycling of vehicles out of range and up to ``uniforms.shape[1]`` spawns.
     """
+    s, d, v = tf[TF.S], tf[TF.D], tf[TF.SPEED]
+    lc_time, lc_from, d_dot = tf[TF.LANE_CHANGE_TIME], tf[TF.LANE_CHANGE_FROM], tf[TF.D_DOT]
+    cooldown, length, width = tf[TF.COOLDOWN], tf[TF.LENGTH], tf[TF.WIDTH]
+    desired_speed, delta, time_headway = tf[TF.DESIRED_SPEED], tf[TF.DELTA], tf[TF.TIME_HEADWAY]
+    acceleration = tf[TF.ACCELERATION]
+    direction, lane, target_lane = ti[TI.DIRECTION], ti[TI.LANE], ti[TI.TARGET_LANE]
+    vehicle_class, spawn_end = ti[TI.VEHICLE_CLASS], ti[TI.SPAWN_END]
+    active = tb[TB.ACTIVE]
+    ego_s, ego_d, ego_v, ego_psi = eg[EG.S], eg[EG.D], eg[EG.SPEED], eg[EG.HEADING]
+    ego_L, ego_W = eg[EG.LENGTH], eg[EG.WIDTH]
     E, N = s.shape
     n_lanes = lane_c.shape[0]
     NP = N + 1

@@ -17,7 +17,6 @@ Conventions (``overtaking-task.md``, Traffic):
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -25,17 +24,20 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from overtake_env.tables import Column, new_table
 from overtake_env.traffic import kernels
+from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.params import CAR, TRUCK, TrafficConfig
 from overtake_env.traffic.road import Road
 
-__all__ = ["EgoRelative", "EgoState", "TrafficState", "equilibrium_gap", "equilibrium_speed",
-           "init_traffic", "relative_to_ego", "step_traffic"]
+__all__ = ["EG", "TB", "TF", "TI", "EgoRelative", "EgoState", "TrafficState", "equilibrium_gap",
+           "equilibrium_speed", "init_traffic", "relative_to_ego", "step_traffic"]
 
 
-@dataclass
 class TrafficState:
-    """Traffic of E environments with N vehicles each; every field is an (E, N) array.
+    """Traffic of E environments with N vehicles each, as three state tables
+    (:mod:`overtake_env.tables`): ``f`` (len(TF), E, N) float64, ``i`` (len(TI), E, N) int64 and
+    ``b`` (len(TB), E, N) bool. Each column is also an attribute, an (E, N) view:
 
     :ivar s: arc length of the vehicle centre [m].
     :ivar d: lateral offset of the centre, left positive [m].
@@ -52,35 +54,67 @@ class TrafficState:
         ahead of / behind the ego, 0: nothing pending.
     """
 
-    s: np.ndarray
-    d: np.ndarray
-    speed: np.ndarray
-    direction: np.ndarray
-    lane: np.ndarray
-    target_lane: np.ndarray
-    lane_change_time: np.ndarray
-    lane_change_from: np.ndarray
-    d_dot: np.ndarray
-    cooldown: np.ndarray
-    vehicle_class: np.ndarray
-    length: np.ndarray
-    width: np.ndarray
-    desired_speed: np.ndarray
-    delta: np.ndarray
-    time_headway: np.ndarray
-    acceleration: np.ndarray
-    active: np.ndarray
-    spawn_end: np.ndarray
+    #: every column's attribute name, in the order of the former per-field arrays
+    FIELDS = ("s", "d", "speed", "direction", "lane", "target_lane", "lane_change_time",
+              "lane_change_from", "d_dot", "cooldown", "vehicle_class", "length", "width",
+              "desired_speed", "delta", "time_headway", "acceleration", "active", "spawn_end")
+
+    s = Column("f", TF.S)
+    d = Column("f", TF.D)
+    speed = Column("f", TF.SPEED)
+    lane_change_time = Column("f", TF.LANE_CHANGE_TIME)
+    lane_change_from = Column("f", TF.LANE_CHANGE_FROM)
+    d_dot = Column("f", TF.D_DOT)
+    cooldown = Column("f", TF.COOLDOWN)
+    length = Column("f", TF.LENGTH)
+    width = Column("f", TF.WIDTH)
+    desired_speed = Column("f", TF.DESIRED_SPEED)
+    delta = Column("f", TF.DELTA)
+    time_headway = Column("f", TF.TIME_HEADWAY)
+    acceleration = Column("f", TF.ACCELERATION)
+    direction = Column("i", TI.DIRECTION)
+    lane = Column("i", TI.LANE)
+    target_lane = Column("i", TI.TARGET_LANE)
+    vehicle_class = Column("i", TI.VEHICLE_CLASS)
+    spawn_end = Column("i", TI.SPAWN_END)
+    active = Column("b", TB.ACTIVE)
+
+    def __init__(self, f: np.ndarray, i: np.ndarray, b: np.ndarray) -> None:
+        shape = f.shape[1:]
+        for name, table, cols, dtype in (("f", f, TF, np.float64), ("i", i, TI, np.int64),
+                                         ("b", b, TB, np.bool_)):
+            if table.shape != (len(cols), *shape) or table.dtype != dtype or table.ndim != 3:
+                raise ValueError(f"TrafficState.{name}: expected a {np.dtype(dtype)} table of shape "
+                                 f"{(len(cols), *shape)}, got {table.dtype} {table.shape}")
+        self.f = np.ascontiguousarray(f)
+        self.i = np.ascontiguousarray(i)
+        self.b = np.ascontiguousarray(b)
+
+    @classmethod
+    def empty(cls, n_envs: int, n_vehicles: int) -> TrafficState:
+        """E × N vehicles, all inactive, not changing lanes (lane_change_time −1)."""
+        shape = (int(n_envs), int(n_vehicles))
+        return cls(new_table(TF, shape, fill={TF.LANE_CHANGE_TIME: -1.0}),
+                   new_table(TI, shape, np.int64), new_table(TB, shape, np.bool_))
+
+    @property
+    def tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(f, i, b)."""
+        return self.f, self.i, self.b
+
+    def columns(self) -> list[np.ndarray]:
+        """The (E, N) views of every column, in :attr:`FIELDS` order."""
+        return [getattr(self, name) for name in self.FIELDS]
 
     @property
     def n_envs(self) -> int:
         """E."""
-        return self.s.shape[0]
+        return self.f.shape[1]
 
     @property
     def n_vehicles(self) -> int:
         """N (fixed for an episode)."""
-        return self.s.shape[1]
+        return self.f.shape[2]
 
     @property
     def heading(self) -> np.ndarray:
@@ -94,20 +128,23 @@ class TrafficState:
 
     def copy(self) -> TrafficState:
         """Deep copy."""
-        return TrafficState(**{f.name: getattr(self, f.name).copy()
-                               for f in dataclasses.fields(self)})
+        return TrafficState(self.f.copy(), self.i.copy(), self.b.copy())
 
     def where(self, env_mask: np.ndarray, other: TrafficState) -> TrafficState:
         """Rows of ``other`` for the environments where ``env_mask`` (E,) is True, else own rows
         (for resetting some environments of a batch; both must have the same N)."""
-        m = np.asarray(env_mask, dtype=bool)[:, None]
-        return TrafficState(**{f.name: np.where(m, getattr(other, f.name), getattr(self, f.name))
-                               for f in dataclasses.fields(self)})
+        m = np.asarray(env_mask, dtype=bool)[None, :, None]
+        return TrafficState(*(np.where(m, a, b) for a, b in zip(other.tables, self.tables, strict=True)))
+
+    def set_rows(self, rows: np.ndarray, other: TrafficState) -> None:
+        """Environments ``rows`` of this state := the environments of ``other`` (in order)."""
+        for mine, theirs in zip(self.tables, other.tables, strict=True):
+            mine[:, rows] = theirs
 
 
-@dataclass
 class EgoState:
-    """The ego as the traffic sees it, one row per environment (arrays of shape (E,)).
+    """The ego as the traffic sees it: one table ``t`` (len(EG), E) float64; each column is an (E,)
+    attribute:
 
     :ivar s: arc length of the ego's centre [m]; ``d`` its lateral offset, left positive [m].
     :ivar speed: speed [m/s]; its component along the road is speed · cos(heading).
@@ -115,12 +152,20 @@ class EgoState:
     :ivar length: body length [m]; ``width`` body width [m].
     """
 
-    s: np.ndarray
-    d: np.ndarray
-    speed: np.ndarray
-    heading: np.ndarray
-    length: np.ndarray
-    width: np.ndarray
+    FIELDS = ("s", "d", "speed", "heading", "length", "width")
+
+    s = Column("t", EG.S)
+    d = Column("t", EG.D)
+    speed = Column("t", EG.SPEED)
+    heading = Column("t", EG.HEADING)
+    length = Column("t", EG.LENGTH)
+    width = Column("t", EG.WIDTH)
+
+    def __init__(self, t: np.ndarray) -> None:
+        if t.ndim != 2 or t.shape[0] != len(EG) or t.dtype != np.float64:
+            raise ValueError(f"EgoState.t: expected a float64 table of shape ({len(EG)}, E), "
+                             f"got {t.dtype} {t.shape}")
+        self.t = np.ascontiguousarray(t)
 
     @classmethod
     def make(cls, s, d, speed, heading=0.0, length=4.5, width=1.8, n_envs: int | None = None
@@ -129,8 +174,11 @@ class EgoState:
         vals = [np.atleast_1d(np.asarray(x, dtype=np.float64))
                 for x in (s, d, speed, heading, length, width)]
         E = n_envs if n_envs is not None else max(v.shape[0] for v in vals)
-        vals = [np.array(np.broadcast_to(v, (E,)), dtype=np.float64) for v in vals]  # writable
-        return cls(*vals)
+        return cls(np.array([np.broadcast_to(v, (E,)) for v in vals], dtype=np.float64))
+
+    def columns(self) -> list[np.ndarray]:
+        """The (E,) views of every column, in :attr:`FIELDS` order."""
+        return [getattr(self, name) for name in self.FIELDS]
 
 
 @dataclass
@@ -341,13 +389,6 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator | None
     ego_d = np.ascontiguousarray(np.broadcast_to(np.asarray(ego_d, dtype=np.float64), (E,)))
     counts = _lane_counts(road, cfg, n_vehicles)
     N = int(counts.sum())
-    f = {name: np.zeros((E, N)) for name in ("s", "d", "speed", "lane_change_from", "d_dot",
-                                            "cooldown", "length", "width", "desired_speed",
-                                            "delta", "time_headway", "acceleration")}
-    f["lane_change_time"] = np.full((E, N), -1.0)
-    for name in ("direction", "lane", "target_lane", "vehicle_class", "spawn_end"):
-        f[name] = np.zeros((E, N), dtype=np.int64)
-    f["active"] = np.zeros((E, N), dtype=bool)
     # Five uniforms per vehicle, lane after lane, environment after environment.
     if uniforms is None:
         if rng is None:
@@ -355,7 +396,7 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator | None
         uniforms = rng.random((E, N, 5))
     elif uniforms.shape != (E, N, 5):
         raise ValueError(f"init_traffic: uniforms must have shape {(E, N, 5)}, got {uniforms.shape}")
-    state = TrafficState(**f)
+    state = TrafficState.empty(E, N)
     _init_rows(state, np.arange(E), uniforms, counts,
                np.ascontiguousarray(road.lane_centers, dtype=np.float64),
                np.ascontiguousarray(road.lane_directions), float(road.lane_width), ego_s, ego_d, ego_v,
@@ -370,18 +411,22 @@ def _init_rows(state: TrafficState, rows: np.ndarray, uniforms: np.ndarray, coun
     k-th from ``uniforms[k]`` and the k-th ego values; ``counts`` are the vehicles per lane
     (:func:`_lane_counts`), ``consts`` :func:`_init_constants`."""
     _init_kernel(uniforms, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length,
-                 consts, rows, state.s, state.d, state.lane_change_from, state.speed, state.direction,
-                 state.lane, state.target_lane, state.vehicle_class, state.length, state.width,
-                 state.desired_speed, state.delta, state.time_headway, state.active, state.spawn_end,
-                 state.d_dot, state.cooldown, state.acceleration, state.lane_change_time)
+                 consts, rows, state.f, state.i, state.b)
 
 
 @njit(cache=True)
 def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length, c, rows,
-                 s_out, d_out, lcf_out, v_out, dir_out, lane_out, target_out, cls_out, len_out, wid_out,
-                 v0_out, delta_out, T_out, active_out, spawn_out, ddot_out, cool_out, acc_out, lct_out):
+                 tf, ti, tb):
     """Placement of :func:`init_traffic`, per environment and lane (see its docstring): environment
-    e (row e of ``U`` and the ego arrays) fills row ``rows[e]`` of every output, all N columns."""
+    e (row e of ``U`` and the ego arrays) fills row ``rows[e]`` of every column of the traffic
+    tables ``tf``, ``ti``, ``tb`` (:class:`TrafficState`), all N vehicles."""
+    s_out, d_out, lcf_out, v_out = tf[TF.S], tf[TF.D], tf[TF.LANE_CHANGE_FROM], tf[TF.SPEED]
+    len_out, wid_out, v0_out = tf[TF.LENGTH], tf[TF.WIDTH], tf[TF.DESIRED_SPEED]
+    delta_out, T_out, ddot_out = tf[TF.DELTA], tf[TF.TIME_HEADWAY], tf[TF.D_DOT]
+    cool_out, acc_out, lct_out = tf[TF.COOLDOWN], tf[TF.ACCELERATION], tf[TF.LANE_CHANGE_TIME]
+    dir_out, lane_out, target_out = ti[TI.DIRECTION], ti[TI.LANE], ti[TI.TARGET_LANE]
+    cls_out, spawn_out = ti[TI.VEHICLE_CLASS], ti[TI.SPAWN_END]
+    active_out = tb[TB.ACTIVE]
     E = U.shape[0]
     n_lanes = counts.shape[0]
     s0 = c[16]
@@ -499,13 +544,9 @@ def step_traffic(state: TrafficState, road: Road, cfg: TrafficConfig, ego: EgoSt
         if rng is None:
             raise ValueError("step_traffic needs `rng` or `uniforms`")
         uniforms = rng.random((new.n_envs, cfg.max_spawns_per_step, kernels.N_SPAWN_UNIFORMS))
-    kernels.step_kernel(
-        new.s, new.d, new.speed, new.direction, new.lane, new.target_lane, new.lane_change_time,
-        new.lane_change_from, new.d_dot, new.cooldown, new.vehicle_class, new.length, new.width,
-        new.desired_speed, new.delta, new.time_headway, new.acceleration, new.active,
-        new.spawn_end, ego.s, ego.d, ego.speed, ego.heading, ego.length, ego.width,
-        road.lane_centers, road.lane_directions, float(road.lane_width), _cfg_array(cfg),
-        uniforms, float(dt), np.zeros(new.n_envs, dtype=np.bool_))
+    kernels.step_kernel(new.f, new.i, new.b, ego.t, road.lane_centers, road.lane_directions,
+                        float(road.lane_width), _cfg_array(cfg), uniforms, float(dt),
+                        np.zeros(new.n_envs, dtype=np.bool_))
     return new
 
 
