@@ -47,16 +47,14 @@ import numpy as np
 
 from agents.base import Agent
 from overtake_env.envs.controllers import lane_steering, speed_pedal
+from overtake_env.envs.observation import decode as decode_observation
+from overtake_env.traffic.geometry import lane_of
 from overtake_env.vehicle import load_vehicle
 
 __all__ = ["BaselineParams", "RuleBasedAgent"]
 
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 FOLLOW, PASS = range(2)
-EGO_FEATURES = 8
-VEHICLE_FEATURES = 6
-LENGTH_SCALE = 15.0  # [m] observation scale of vehicle length
-HEADING_SCALE = math.pi / 4  # [rad]
 
 
 @dataclass(frozen=True)
@@ -117,7 +115,6 @@ class RuleBasedAgent(Agent):
         self.n_lanes = road.lanes_forward + road.lanes_oncoming
         self.lanes_forward = road.lanes_forward
         self.lane_width = road.lane_width
-        self.half_width = 0.5 * self.n_lanes * road.lane_width + road.shoulder_width
         self.lane_centers = (np.arange(self.n_lanes) + 0.5 - 0.5 * self.n_lanes) * road.lane_width
         curv = tuple(road.segment_curvatures)
         self.curvature = float(curv[0]) if len(set(curv)) == 1 else 0.0  # cannot see s: straight assumed
@@ -165,23 +162,15 @@ class RuleBasedAgent(Agent):
     # ------------------------------------------------------------------ perception
     def decode(self, obs: np.ndarray) -> tuple[dict[str, float], list[_Vehicle]]:
         """Ego quantities and the observed vehicles, in SI units, from the observation vector."""
-        oc = self.cfg.observation
-        obs = np.asarray(obs, dtype=np.float64).reshape(-1)
-        ego = {"V": obs[0] * oc.speed_scale, "heading_error": obs[4] * HEADING_SCALE,
-               "lane": round(obs[6] * max(self.n_lanes - 1, 1)), "d": obs[7] * self.half_width}
-        rows = obs[EGO_FEATURES:EGO_FEATURES + VEHICLE_FEATURES * oc.vehicles_count]
-        rows = rows.reshape(-1, VEHICLE_FEATURES)  # lane features, if any, follow: not read
+        ego, rows = decode_observation(obs, self.cfg)
         vehicles = []
-        for present, ds, dd, dv, length, oncoming in rows:
-            if present < 0.5:
-                continue
-            d = ego["d"] + dd * oc.lateral_scale
-            lane = int(np.clip(math.floor(d / self.lane_width + 0.5 * self.n_lanes), 0, self.n_lanes - 1))
-            v = ego["V"] + dv * oc.relative_speed_scale
-            if abs(dv) > 0.999:  # Δv clipped at ±relative_speed_scale: assume the fastest the config allows
+        for ds, dd, dv, length, oncoming, dv_clipped in rows:
+            d = ego["d"] + dd
+            lane = int(lane_of(d, self.n_lanes, self.lane_width))
+            v = ego["V"] + dv
+            if dv_clipped:  # Δv clipped at ±relative_speed_scale: assume the fastest the config allows
                 v = -self.oncoming_max_speed if oncoming > 0.5 else (v if dv < 0 else self.v_des + 5.0)
-            vehicles.append(_Vehicle(ds * oc.longitudinal_range, d, v, length * LENGTH_SCALE, lane,
-                                     oncoming > 0.5))
+            vehicles.append(_Vehicle(ds, d, v, length, lane, oncoming > 0.5))
         return ego, vehicles
 
     # ------------------------------------------------------------------ decisions

@@ -1,4 +1,5 @@
-"""State tables: the simulation's state as a few arrays, one per dtype, with named columns.
+"""State tables and config vectors: the simulation's state as a few arrays, one per dtype, with
+named columns, and the constants of every config block as one float vector with named entries.
 
 A table is an array whose *leading* axis is the column, named by an ``IntEnum`` (as the vehicle's
 ``P`` parameters and the DSTP state ``S`` are), and whose other axes are the batch: the traffic's
@@ -9,16 +10,22 @@ arrays: the arithmetic, and so every result, is the same bit for bit; numba unbo
 instead of thirty.
 
 Python code reads and writes the same columns by attribute through :class:`Column`.
+
+A config vector is what a kernel reads of a config block: an ``IntEnum`` names its entries, and
+:func:`pack` fills it from a mapping entry -> where the value comes from (a dotted path into the
+config, or a number). Every block (traffic, reward, controllers, observation, road) is packed so, and
+a kernel reads ``cfg[TK.POLITENESS]``, never a bare position.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from enum import IntEnum
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Column", "column_names", "new_table", "with_columns"]
+__all__ = ["Column", "column_names", "new_table", "pack", "with_columns"]
 
 
 class Column:
@@ -74,3 +81,28 @@ def with_columns(**tables: type[IntEnum]) -> Any:
         return cls
 
     return decorate
+
+
+def pack(columns: type[IntEnum], sources: Mapping[IntEnum, Any], obj: Any = None) -> np.ndarray:
+    """The float64 config vector of ``columns``: entry c is ``sources[c]``, either a number or a
+    dotted path into ``obj`` (``"reward.K_overtake"``, ``"car_size.0"`` for an item of a tuple).
+
+    :raises KeyError: an entry has no source, or a source names no entry of ``columns``.
+    """
+    missing = [c.name for c in columns if c not in sources]
+    extra = [str(k) for k in sources if not (isinstance(k, columns) and k in columns)]
+    if missing or extra:
+        raise KeyError(f"pack({columns.__name__}): no source for {missing}, unknown entries {extra}")
+    out = np.empty(len(columns), dtype=np.float64)
+    for c in columns:
+        value = sources[c]
+        if isinstance(value, str):
+            value = _resolve(obj, value)
+        out[c] = float(value)
+    return out
+
+
+def _resolve(obj: Any, path: str) -> Any:
+    for part in path.split("."):
+        obj = obj[int(part)] if part.isdigit() else getattr(obj, part)
+    return obj

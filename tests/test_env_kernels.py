@@ -19,6 +19,7 @@ from overtake_env.traffic import (
     load_road_config,
     load_scenario,
 )
+from overtake_env.traffic.geometry import frenet_point, to_global_point
 
 
 @pytest.fixture(scope="module")
@@ -28,22 +29,50 @@ def curved_road() -> Road:
                                   "segment_curvatures": [0.0, 1 / 250.0, 0.0, -1 / 180.0]}))
 
 
-def test_frenet_point_matches_road_to_frenet(curved_road):
+def _reference_to_global(road: Road, s: float, d: float) -> tuple[float, float]:
+    """(X, Y) of the Frenet point (s, d), walking the configured segments one by one (straight
+    before s = 0 and after the end): independent of the segment table the kernels read."""
+    x, y, th = (float(v) for v in road.config.origin)
+    lengths, kappas = road.config.segment_lengths, road.config.segment_curvatures
+    if s < 0.0:
+        u = s
+    else:
+        u = s
+        for L, k in zip(lengths, kappas, strict=True):
+            step = min(u, L)
+            if k == 0.0:
+                x, y = x + step * np.cos(th), y + step * np.sin(th)
+            else:  # an arc of radius 1/k about the centre on the left (k > 0) of the heading
+                cx, cy = x - np.sin(th) / k, y + np.cos(th) / k
+                th += k * step
+                x, y = cx + np.sin(th) / k, cy - np.cos(th) / k
+            u -= step
+            if u <= 0.0:
+                break
+    x, y = x + u * np.cos(th), y + u * np.sin(th)  # the rest: straight (u < 0 before the start)
+    return x - d * np.sin(th), y + d * np.cos(th)
+
+
+def test_frenet_kernels_against_the_segment_walk(curved_road):
+    """to_global_point agrees with an independent walk along the segments, and frenet_point inverts
+    it (the road's nearest point), on a road of straights and left and right arcs."""
     rng = np.random.default_rng(0)
     seg = curved_road.segment_table
     s = rng.uniform(-100.0, curved_road.length + 100.0, 2000)
     d = rng.uniform(-4.0, 4.0, 2000)
-    X, Y, th = curved_road.to_global(s, d)
-    yaw = th + rng.uniform(-0.5, 0.5, 2000)
-    s_ref, d_ref, he_ref = curved_road.to_frenet(X, Y, yaw)
     for i in range(len(s)):
-        sk, dk, hk = kernels.frenet_point(X[i], Y[i], yaw[i], seg)
-        assert sk == pytest.approx(s_ref[i], abs=1e-9)
-        assert dk == pytest.approx(d_ref[i], abs=1e-9)
-        assert hk == pytest.approx(he_ref[i], abs=1e-9)
+        X, Y, th = to_global_point(s[i], d[i], seg)
+        X_ref, Y_ref = _reference_to_global(curved_road, s[i], d[i])
+        assert pytest.approx(X_ref, abs=1e-7) == X and pytest.approx(Y_ref, abs=1e-7) == Y
+        yaw = th + rng.uniform(-0.5, 0.5)
+        sk, dk, hk = frenet_point(X, Y, yaw, seg)
         assert sk == pytest.approx(s[i], abs=1e-6) and dk == pytest.approx(d[i], abs=1e-6)
-        Xk, Yk, _ = kernels.to_global_point(s[i], d[i], seg)
-        assert (Xk, Yk) == (pytest.approx(X[i], abs=1e-9), pytest.approx(Y[i], abs=1e-9))
+        assert hk == pytest.approx(yaw - th, abs=1e-9)
+    # the Road's array methods are these kernels over arrays
+    X, Y, th = curved_road.to_global(s, d)
+    s_back, d_back, _ = curved_road.to_frenet(X, Y, th)
+    np.testing.assert_allclose(s_back, s, atol=1e-6)
+    np.testing.assert_allclose(d_back, d, atol=1e-6)
 
 
 def test_collision_kernel_matches_reference_ego_collision():

@@ -20,18 +20,23 @@ from __future__ import annotations
 
 import enum
 import math
+from types import SimpleNamespace
 
 import numpy as np
 from numba import njit
 
 from overtake_env.envs.config import ActionConfig
-from overtake_env.envs.kernels import curvature_at
+from overtake_env.envs.state import EF, EI, G
+from overtake_env.tables import pack
+from overtake_env.traffic.columns import EG, TB, TF, TI
+from overtake_env.traffic.geometry import curvature_at
 from overtake_env.traffic.kernels import insertion_sort
 from overtake_env.vehicle.params import VehicleParams
 from overtake_env.vehicle.powertrain import steady_pedal_p
 
 __all__ = [
     "FOLLOW",
+    "LC",
     "MANOEUVRES",
     "PASS",
     "M",
@@ -71,16 +76,45 @@ def speed_pedal_scalar(speed, target, p, gain, max_brake):
     return min(max(steady_pedal_p(target, p) + gain * (target - speed), -max_brake), 1.0)
 
 
-@njit(cache=True)
-def controller_kernel(x, fs, fd, fhe, d_target, v_target, seg, p, L, K, max_steer, c, commands):
-    """Commands (E, 2) of the lane and speed controllers for every environment.
+class LC(enum.IntEnum):
+    """Entries of the lane and speed controllers' constant vector (:func:`controller_constants`)."""
 
-    ``c`` holds (τ_lat, v_lat,max, τ_ψ, a_y,max, k_v, max brake pedal) of :class:`ActionConfig`.
-    """
+    TAU_LAT = 0            # τ_lat [s]
+    MAX_LATERAL_SPEED = 1  # v_lat,max [m/s]
+    TAU_PSI = 2            # τ_ψ [s]
+    MAX_LATERAL_ACCEL = 3  # a_y,max [m/s²]
+    SPEED_GAIN = 4         # k_v [1/(m/s)]
+    MAX_BRAKE_PEDAL = 5
+    WHEELBASE = 6          # L [m] (the ego's)
+    UNDERSTEER = 7         # K [s²/m²] (the ego's understeer gradient)
+    MAX_STEER = 8          # δ_max [rad]
+
+
+#: Where each :class:`LC` entry comes from: the ``action`` block, or the ego's parameters.
+_LC_SOURCE = {LC.TAU_LAT: "action.lateral_time_constant", LC.MAX_LATERAL_SPEED: "action.max_lateral_speed",
+              LC.TAU_PSI: "action.heading_time_constant", LC.MAX_LATERAL_ACCEL: "action.max_lateral_accel",
+              LC.SPEED_GAIN: "action.speed_gain", LC.MAX_BRAKE_PEDAL: "action.max_brake_pedal",
+              LC.WHEELBASE: "params.wheelbase", LC.UNDERSTEER: "params.understeer_gradient",
+              LC.MAX_STEER: "params.max_steer"}
+
+
+@njit(cache=True, inline='always')
+def _lane_command(e, x, fs, fd, fhe, d_target, v_target, seg, p, c, commands):
+    """[δ command, pedal] of environment e toward ``d_target`` [m] at ``v_target`` [m/s]."""
+    commands[e, 0] = lane_steering_scalar(fd[e], d_target, fhe[e], x[e, 3], curvature_at(fs[e], seg),
+                                          c[LC.WHEELBASE], c[LC.UNDERSTEER], c[LC.MAX_STEER], c[LC.TAU_LAT],
+                                          c[LC.MAX_LATERAL_SPEED], c[LC.TAU_PSI], c[LC.MAX_LATERAL_ACCEL])
+    commands[e, 1] = speed_pedal_scalar(x[e, 3], v_target, p, c[LC.SPEED_GAIN], c[LC.MAX_BRAKE_PEDAL])
+
+
+@njit(cache=True)
+def controller_kernel(x, ef, d_target, v_target, seg, p, c, commands):
+    """Commands (E, 2) of the lane and speed controllers for every environment: toward the lateral
+    offsets ``d_target`` (E,) [m] at the speeds ``v_target`` (E,) [m/s]; ``ef`` the episode table
+    (Frenet pose), ``p`` the vehicle vector, ``c`` the :class:`LC` vector."""
+    fs, fd, fhe = ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR]
     for e in range(x.shape[0]):
-        commands[e, 0] = lane_steering_scalar(fd[e], d_target[e], fhe[e], x[e, 3], curvature_at(fs[e], seg),
-                                              L, K, max_steer, c[0], c[1], c[2], c[3])
-        commands[e, 1] = speed_pedal_scalar(x[e, 3], v_target[e], p, c[4], c[5])
+        _lane_command(e, x, fs, fd, fhe, d_target[e], v_target[e], seg, p, c, commands)
 
 
 class M(enum.IntEnum):
@@ -106,23 +140,19 @@ FOLLOW, PASS = range(2)
 MANOEUVRES = ("FOLLOW", "PASS")
 
 
+#: Where each :class:`M` entry comes from in the ``action`` block (and the road's v_lim).
+_M_SOURCE = {M.PASS_OVERSPEED: "action.pass_overspeed", M.TIME_HEADWAY: "action.follow_time_headway",
+             M.MIN_GAP: "action.follow_min_gap", M.MAX_ACCEL: "action.follow_max_accel",
+             M.COMFORT_DECEL: "action.follow_comfortable_decel", M.SPEED_HORIZON: "action.speed_horizon",
+             M.MERGE_GAP_FRONT: "action.merge_gap_front", M.MERGE_GAP_REAR: "action.merge_gap_rear",
+             M.MERGE_TIME_REAR: "action.merge_time_rear", M.ABORT_SPEED_DROP: "action.abort_speed_drop",
+             M.SPEED_LIMIT: "speed_limit", M.PULL_OUT_TIME: "action.pull_out_time",
+             M.PULL_OUT_GAP: "action.pull_out_gap"}
+
+
 def manoeuvre_constants(cfg: ActionConfig, speed_limit: float) -> np.ndarray:
     """The vector of :class:`M` entries from an :class:`ActionConfig` and the road's v_lim [m/s]."""
-    out = np.empty(len(M))
-    out[M.PASS_OVERSPEED] = cfg.pass_overspeed
-    out[M.TIME_HEADWAY] = cfg.follow_time_headway
-    out[M.MIN_GAP] = cfg.follow_min_gap
-    out[M.MAX_ACCEL] = cfg.follow_max_accel
-    out[M.COMFORT_DECEL] = cfg.follow_comfortable_decel
-    out[M.SPEED_HORIZON] = cfg.speed_horizon
-    out[M.MERGE_GAP_FRONT] = cfg.merge_gap_front
-    out[M.MERGE_GAP_REAR] = cfg.merge_gap_rear
-    out[M.MERGE_TIME_REAR] = cfg.merge_time_rear
-    out[M.ABORT_SPEED_DROP] = cfg.abort_speed_drop
-    out[M.SPEED_LIMIT] = speed_limit
-    out[M.PULL_OUT_TIME] = cfg.pull_out_time
-    out[M.PULL_OUT_GAP] = cfg.pull_out_gap
-    return out
+    return pack(M, _M_SOURCE, SimpleNamespace(action=cfg, speed_limit=speed_limit))
 
 
 @njit(cache=True, inline='always')
@@ -197,10 +227,8 @@ def _nearest_slot(e, s_e, half, V, tr_s, tr_speed, tr_dir, tr_lane, tr_target, t
 
 
 @njit(cache=True)
-def manoeuvre_kernel(x, fs, fd, fhe, lane, ego_L, modes, tr_s, tr_speed, tr_dir, tr_lane, tr_target, tr_len,
-                     tr_active, lane_centers, lane_width, home_lane, seg, p, L, K, max_steer, c, mc,
-                     commands):
-    """Commands (E, 2) of the manoeuvre actions: ``modes`` (E,) FOLLOW or PASS.
+def manoeuvre_kernel(x, ef, ei, eg, tf, ti, tb, lane_centers, geo, seg, p, c, mc, commands):
+    """Commands (E, 2) of the manoeuvre actions: the ``ei`` column MODES (E,), FOLLOW or PASS.
 
     PASS: to the passing lane (one left of the home lane) at v_pass = v_lim + ``pass_overspeed``,
     IDM-following any same-direction vehicle ahead in it and, while the ego still overlaps the home
@@ -212,7 +240,16 @@ def manoeuvre_kernel(x, fs, fd, fhe, lane, ego_L, modes, tr_s, tr_speed, tr_dir,
     either completes the pass at v_pass (its centre ahead of the vehicle beside) or aborts, falling
     back to ``abort_speed_drop`` below that vehicle's speed to merge behind it.
     Steering and pedal come from :func:`lane_steering_scalar` and :func:`speed_pedal_scalar`.
+    The state comes from the episode, ego and traffic tables, the constants from the :class:`LC`
+    vector ``c``, the :class:`M` vector ``mc`` and the road vector ``geo``.
     """
+    fs, fd, fhe = ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR]
+    modes, lane = ei[EI.MODES], ei[EI.LANE]
+    ego_L = eg[EG.LENGTH]
+    tr_s, tr_speed, tr_len = tf[TF.S], tf[TF.SPEED], tf[TF.LENGTH]
+    tr_dir, tr_lane, tr_target, tr_active = ti[TI.DIRECTION], ti[TI.LANE], ti[TI.TARGET_LANE], tb[TB.ACTIVE]
+    lane_width = geo[G.LANE_WIDTH]
+    home_lane = int(geo[G.HOME_LANE])
     N = tr_s.shape[1]
     n_lanes = lane_centers.shape[0]
     pass_lane = min(home_lane + 1, n_lanes - 1)
@@ -254,7 +291,8 @@ def manoeuvre_kernel(x, fs, fd, fhe, lane, ego_L, modes, tr_s, tr_speed, tr_dir,
             if overlaps_home and math.isfinite(g_home):
                 # pulling out behind the vehicle ahead: do not close on it faster than the ego clears its
                 # lane (the body clears it past the lane line + half a car width, at v_lat,max)
-                t_clear = (0.5 * lane_width + 0.9 - abs(d_e - lane_centers[home_lane])) / c[1]
+                t_clear = ((0.5 * lane_width + 0.9 - abs(d_e - lane_centers[home_lane]))
+                           / c[LC.MAX_LATERAL_SPEED])
                 if g_home - max(V - v_home, 0.0) * t_clear < mc[M.MIN_GAP] * 0.5:
                     v_target = min(v_target, v_home)
         elif lane[e] == home_lane or pass_lane == home_lane:
@@ -280,15 +318,12 @@ def manoeuvre_kernel(x, fs, fd, fhe, lane, ego_L, modes, tr_s, tr_speed, tr_dir,
                 t_m = mc[M.MERGE_TIME_REAR]
                 reach = (v_lead - V) * t_m + 0.5 * mc[M.COMFORT_DECEL] * t_m * t_m  # fallen back by then
                 d_target = lane_centers[home_lane] if reach >= -delta else lane_centers[lane[e]]
-        commands[e, 0] = lane_steering_scalar(d_e, d_target, fhe[e], V, curvature_at(s_e, seg), L, K,
-                                              max_steer, c[0], c[1], c[2], c[3])
-        commands[e, 1] = speed_pedal_scalar(V, v_target, p, c[4], c[5])
+        _lane_command(e, x, fs, fd, fhe, d_target, v_target, seg, p, c, commands)
 
 
-def controller_constants(cfg: ActionConfig) -> np.ndarray:
-    """The vector ``c`` of :func:`controller_kernel`."""
-    return np.array([cfg.lateral_time_constant, cfg.max_lateral_speed, cfg.heading_time_constant,
-                     cfg.max_lateral_accel, cfg.speed_gain, cfg.max_brake_pedal])
+def controller_constants(action: ActionConfig, params: VehicleParams) -> np.ndarray:
+    """The :class:`LC` vector of the ``action`` block and the ego's parameters."""
+    return pack(LC, _LC_SOURCE, SimpleNamespace(action=action, params=params))
 
 
 _lane_vec = np.vectorize(lane_steering_scalar, otypes=[np.float64])

@@ -50,7 +50,8 @@ from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, episode_tables, road
 from overtake_env.tables import with_columns
 from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
 from overtake_env.traffic import kernels as traffic_kernels
-from overtake_env.traffic.simulation import _cfg_array, _init_constants, _init_rows, _lane_counts
+from overtake_env.traffic.geometry import to_global_point
+from overtake_env.traffic.simulation import _cfg_array, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
@@ -102,14 +103,13 @@ class OvertakeSim:
         self.dt = config.physics_dt
         self.dt_traffic = 1.0 / config.simulation.traffic_frequency
         self.nsub = self.model.substeps(self.dt)
-        self.K_understeer = self.params.understeer_gradient
         self.obs_dim = observation_dim(config)
         #: integer actions: the 5 meta-actions (``discrete``) or the manoeuvre decisions (``manoeuvre``)
         self.discrete = config.action.type in ("discrete", "manoeuvre")
         self.manoeuvre = config.action.type == "manoeuvre"
         self.n_actions = len(MANOEUVRES) if self.manoeuvre else len(META_ACTIONS)
         self.traffic_cfg = _cfg_array(config.traffic)
-        self.controller_c = controller_constants(config.action)
+        self.controller_c = controller_constants(config.action, self.params)
         self.manoeuvre_c = manoeuvre_constants(config.action, config.road.speed_limit)
         self.target_speeds = np.asarray(config.action.target_speeds, dtype=np.float64)
         self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
@@ -119,7 +119,6 @@ class OvertakeSim:
         self.obs_c = observation_vector(config, self.params.max_steer)
         self.progress_weight = float(config.reward.K_progress)
         self._traffic_counts = _lane_counts(self.road, config.traffic, config.traffic_vehicles)  # per lane
-        self._traffic_consts = _init_constants(config.traffic)
         self.x = np.zeros((E, self.model.n_states))
         self.deriv = np.zeros_like(self.x)
         self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(E)]
@@ -179,7 +178,7 @@ class OvertakeSim:
         if len(idx):
             # (n, 3): X, Y, θ; one projection per distinct start lane (at most two), not per env
             lanes, which = np.unique(d0, return_inverse=True)
-            pose = np.array([kern.to_global_point(s0, float(d), self.seg) for d in lanes])[which]
+            pose = np.array([to_global_point(s0, float(d), self.seg) for d in lanes])[which]
             rows = self.model.initial_state(self.params, speeds, np.ascontiguousarray(pose[:, 2]))
             rows[:, 0] = pose[:, 0]
             rows[:, 1] = pose[:, 1]
@@ -196,7 +195,7 @@ class OvertakeSim:
                 n = len(idx)
                 _init_rows(self.traffic, idx, uniforms, self._traffic_counts, self.lane_centers,
                            self.lane_dirs, float(self.road.lane_width), np.full(n, s0), d0,
-                           speeds, float(self.params.length), self._traffic_consts)
+                           speeds, float(self.params.length), self.traffic_cfg)
                 self.passing[idx] = False
                 self.pass_lane[idx] = 0
                 self.follow[idx] = False
@@ -298,17 +297,12 @@ class OvertakeSim:
     def _controller_commands(self) -> None:
         if self.manoeuvre:
             tr = self.traffic
-            manoeuvre_kernel(self.x, self.frenet_s, self.frenet_d, self.heading_error, self.lane,
-                             self.ego.length, self.modes, tr.s, tr.speed, tr.direction, tr.lane,
-                             tr.target_lane, tr.length, tr.active, self.lane_centers,
-                             float(self.road.lane_width), int(self.road.home_lane), self.seg, self.p,
-                             self.params.wheelbase, self.K_understeer, self.params.max_steer,
-                             self.controller_c, self.manoeuvre_c, self.commands)
+            manoeuvre_kernel(self.x, self.ef, self.ei, self.ego.t, tr.f, tr.i, tr.b, self.lane_centers,
+                             self.geo, self.seg, self.p, self.controller_c, self.manoeuvre_c, self.commands)
             return
-        controller_kernel(self.x, self.frenet_s, self.frenet_d, self.heading_error,
-                          self.lane_centers[self.target_lane], self.target_speeds[self.target_speed],
-                          self.seg, self.p, self.params.wheelbase, self.K_understeer, self.params.max_steer,
-                          self.controller_c, self.commands)
+        controller_kernel(self.x, self.ef, self.lane_centers[self.target_lane],
+                          self.target_speeds[self.target_speed], self.seg, self.p, self.controller_c,
+                          self.commands)
 
     # ------------------------------------------------------------------ step
     # Per-environment state: every array with a leading axis E, and every column of the tables

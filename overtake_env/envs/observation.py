@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from overtake_env.envs.state import EF, EI, G
+from overtake_env.tables import pack
 from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.kernels import insertion_sort
 
@@ -74,13 +75,13 @@ def observation_dim(cfg: Any) -> int:
 
 def observation_vector(cfg: Any, max_steer: float) -> np.ndarray:
     """The :class:`OB` vector of an env config and the ego's steering limit δ_max [rad]."""
-    o = cfg.observation
-    values = {OB.VEHICLES_COUNT: o.vehicles_count, OB.LONGITUDINAL_RANGE: o.longitudinal_range,
-              OB.LATERAL_SCALE: o.lateral_scale, OB.SPEED_SCALE: o.speed_scale,
-              OB.RELATIVE_SPEED_SCALE: o.relative_speed_scale, OB.MAX_SIDESLIP: cfg.episode.max_sideslip,
-              OB.MAX_STEER: max_steer, OB.LANE_FEATURES: float(o.lane_features), OB.GAP_SCALE: o.gap_scale,
-              OB.TTC_SCALE: o.ttc_scale}
-    return np.array([float(values[c]) for c in OB], dtype=np.float64)
+    return pack(OB, {OB.VEHICLES_COUNT: "observation.vehicles_count",
+                     OB.LONGITUDINAL_RANGE: "observation.longitudinal_range",
+                     OB.LATERAL_SCALE: "observation.lateral_scale", OB.SPEED_SCALE: "observation.speed_scale",
+                     OB.RELATIVE_SPEED_SCALE: "observation.relative_speed_scale",
+                     OB.MAX_SIDESLIP: "episode.max_sideslip", OB.MAX_STEER: max_steer,
+                     OB.LANE_FEATURES: "observation.lane_features", OB.GAP_SCALE: "observation.gap_scale",
+                     OB.TTC_SCALE: "observation.ttc_scale"}, cfg)
 
 
 def decode(obs: np.ndarray, cfg: Any) -> tuple[dict[str, float], np.ndarray]:

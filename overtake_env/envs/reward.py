@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from overtake_env.tables import pack
+
 __all__ = ["REWARD_TERMS", "RW", "TTC_CAP", "Term", "is_success", "progress_potential_kernel",
            "reward_vector", "success_array"]
 
@@ -82,29 +84,24 @@ class RW(enum.IntEnum):
     RECYCLE_JUMP = 16        # [m]
 
 
-#: Where each :class:`RW` entry comes from: (section of the env config, key), or a module constant.
-_RW_SOURCE: dict[RW, tuple[str, str]] = {
-    RW.K_OVERTAKE: ("reward", "K_overtake"), RW.K_GOBACK: ("reward", "K_goback"),
-    RW.K_COLLISION: ("reward", "K_collision"), RW.K_OFFROAD: ("reward", "K_offroad"),
-    RW.K_LOST_CONTROL: ("reward", "K_lost_control"), RW.K_SPEED: ("reward", "K_speed"),
-    RW.K_ONCOMING: ("reward", "K_oncoming"), RW.K_COMFORT: ("reward", "K_comfort"),
-    RW.ACCEL_THRESHOLD: ("reward", "comfort_accel_threshold"),
-    RW.JERK_THRESHOLD: ("reward", "comfort_jerk_threshold"),
-    RW.OVERTAKE_MARGIN: ("reward", "overtake_margin"),
-    RW.START_DISTANCE: ("reward", "overtake_start_distance"),
-    RW.MAX_SIDESLIP: ("episode", "max_sideslip"), RW.MAX_HEADING_ERROR: ("episode", "max_heading_error"),
-    RW.SPEED_LIMIT: ("road", "speed_limit"),
+#: Where each :class:`RW` entry comes from: a path into the env config, or a module constant.
+_RW_SOURCE: dict[RW, str | float] = {
+    RW.K_OVERTAKE: "reward.K_overtake", RW.K_GOBACK: "reward.K_goback",
+    RW.K_COLLISION: "reward.K_collision", RW.K_OFFROAD: "reward.K_offroad",
+    RW.K_LOST_CONTROL: "reward.K_lost_control", RW.K_SPEED: "reward.K_speed",
+    RW.K_ONCOMING: "reward.K_oncoming", RW.K_COMFORT: "reward.K_comfort",
+    RW.ACCEL_THRESHOLD: "reward.comfort_accel_threshold",
+    RW.JERK_THRESHOLD: "reward.comfort_jerk_threshold",
+    RW.OVERTAKE_MARGIN: "reward.overtake_margin",
+    RW.START_DISTANCE: "reward.overtake_start_distance",
+    RW.MAX_SIDESLIP: "episode.max_sideslip", RW.MAX_HEADING_ERROR: "episode.max_heading_error",
+    RW.SPEED_LIMIT: "road.speed_limit", RW.TTC_CAP: TTC_CAP, RW.RECYCLE_JUMP: RECYCLE_JUMP,
 }
 
 
 def reward_vector(cfg: Any) -> np.ndarray:
     """The vector of :class:`RW` entries of an :class:`~overtake_env.envs.config.EnvConfig`."""
-    out = np.empty(len(RW))
-    for entry, (section, key) in _RW_SOURCE.items():
-        out[entry] = float(getattr(getattr(cfg, section), key))
-    out[RW.TTC_CAP] = TTC_CAP
-    out[RW.RECYCLE_JUMP] = RECYCLE_JUMP
-    return out
+    return pack(RW, _RW_SOURCE, cfg)
 
 
 @njit(cache=True)

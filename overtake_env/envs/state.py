@@ -19,7 +19,7 @@ from enum import IntEnum
 import numpy as np
 
 from overtake_env.envs.reward import TTC_CAP
-from overtake_env.tables import new_table
+from overtake_env.tables import new_table, pack
 
 __all__ = ["EB", "EF", "EI", "VB", "VF", "VI", "G", "episode_tables", "road_vector", "tracker_tables"]
 
@@ -104,10 +104,9 @@ class G(IntEnum):
 
 def road_vector(road, ego_length: float, ego_width: float, dt_traffic: float) -> np.ndarray:
     """The :class:`G` vector of a :class:`~overtake_env.traffic.Road` and the ego's size."""
-    values = {G.N_LANES: road.n_lanes, G.LANE_WIDTH: road.lane_width, G.HALF_WIDTH: road.half_width,
-              G.LANES_FORWARD: road.lanes_forward, G.HOME_LANE: road.home_lane,
-              G.EGO_LENGTH: ego_length, G.EGO_WIDTH: ego_width, G.DT_TRAFFIC: dt_traffic}
-    return np.array([float(values[c]) for c in G], dtype=np.float64)
+    return pack(G, {G.N_LANES: "n_lanes", G.LANE_WIDTH: "lane_width", G.HALF_WIDTH: "half_width",
+                    G.LANES_FORWARD: "lanes_forward", G.HOME_LANE: "home_lane", G.EGO_LENGTH: ego_length,
+                    G.EGO_WIDTH: ego_width, G.DT_TRAFFIC: dt_traffic}, road)
 
 
 def episode_tables(n_envs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

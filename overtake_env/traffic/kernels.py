@@ -4,8 +4,10 @@ One call steps E environments of N vehicles each; loops over environments and ve
 the kernel. Neighbours are found per lane by sorting the lane's occupants by s (a stable insertion
 sort: the lists are short) and searching the sorted list: never all pairs.
 
-The kernel reads the behaviour constants from the flat vector of
-:meth:`overtake_env.traffic.params.TrafficConfig.to_array`, indexed by the ``K_*`` constants below.
+The kernels read the behaviour constants from the config vector of
+:meth:`overtake_env.traffic.params.TrafficConfig.to_array`, by the names of
+:class:`~overtake_env.traffic.params.TK`; the state from the traffic tables (:class:`TF`, :class:`TI`,
+:class:`TB`) and the ego table (:class:`EG`).
 """
 
 from __future__ import annotations
@@ -16,42 +18,7 @@ import numba
 import numpy as np
 
 from overtake_env.traffic.columns import EG, TB, TF, TI
-
-K_MAX_ACCELERATION = 0
-K_COMFORTABLE_DECELERATION = 1
-K_MIN_GAP = 2
-K_ACCELERATION_LIMIT = 3
-K_POLITENESS = 4
-K_LANE_CHANGE_THRESHOLD = 5
-K_MAX_IMPOSED_BRAKING = 6
-K_KEEP_RIGHT_BIAS = 7
-K_LANE_CHANGE_DURATION = 8
-K_LANE_CHANGE_COOLDOWN = 9
-K_LANE_CHANGE_MIN_GAP = 10
-K_OVERTAKING_IN_ONCOMING_LANE = 11
-K_OVERTAKE_SIGHT_DISTANCE = 12
-K_RANGE_BEHIND = 13
-K_RANGE_AHEAD = 14
-K_SPAWN_MARGIN = 15
-K_SPAWN_JITTER = 16
-K_SPAWN_MAX_BRAKING = 17
-K_EGO_LANE_OVERLAP = 18
-K_CAR_LENGTH = 19
-K_CAR_WIDTH = 20
-K_TRUCK_LENGTH = 21
-K_TRUCK_WIDTH = 22
-K_CAR_V0_LO = 23
-K_CAR_V0_HI = 24
-K_TRUCK_V0_LO = 25
-K_TRUCK_V0_HI = 26
-K_ONCOMING_CAR_V0_LO = 27
-K_ONCOMING_CAR_V0_HI = 28
-K_TRUCK_FRACTION = 29
-K_ONCOMING_TRUCK_FRACTION = 30
-K_DELTA_LO = 31
-K_DELTA_HI = 32
-K_T_LO = 33
-K_T_HI = 34
+from overtake_env.traffic.params import TK
 
 #: uniforms drawn per recycling attempt (lane, class, v0, δ, T, position, and where to start looking)
 N_SPAWN_UNIFORMS = 7
@@ -59,9 +26,32 @@ EGO_DELTA = 4.0  #: δ of the IDM stand-in used to judge how hard the ego would 
 
 
 @numba.njit(cache=True, inline='always')
+def sample_vehicle(u_class, u_v0, u_delta, u_T, oncoming, cfg):
+    """A new vehicle from four uniforms in [0, 1): truck (bool: ``u_class`` below the truck share of
+    its direction), length and width [m], IDM v0 [m/s] uniform in its class's range, δ and T [s]
+    uniform in theirs. The one draw of both the initial placement and the recycling."""
+    truck = u_class < (cfg[TK.ONCOMING_TRUCK_FRACTION] if oncoming else cfg[TK.TRUCK_FRACTION])
+    if truck:
+        L = cfg[TK.TRUCK_LENGTH]
+        W = cfg[TK.TRUCK_WIDTH]
+        lo, hi = cfg[TK.TRUCK_V0_LO], cfg[TK.TRUCK_V0_HI]
+    else:
+        L = cfg[TK.CAR_LENGTH]
+        W = cfg[TK.CAR_WIDTH]
+        if oncoming:
+            lo, hi = cfg[TK.ONCOMING_CAR_V0_LO], cfg[TK.ONCOMING_CAR_V0_HI]
+        else:
+            lo, hi = cfg[TK.CAR_V0_LO], cfg[TK.CAR_V0_HI]
+    v0 = lo + (hi - lo) * u_v0
+    dlt = cfg[TK.DELTA_LO] + (cfg[TK.DELTA_HI] - cfg[TK.DELTA_LO]) * u_delta
+    T = cfg[TK.T_LO] + (cfg[TK.T_HI] - cfg[TK.T_LO]) * u_T
+    return truck, L, W, v0, dlt, T
+
+
+@numba.njit(cache=True, inline='always')
 def idm_free_acceleration(v: float, v0: float, delta: float, cfg: np.ndarray) -> float:
     """The free-road part of :func:`idm_acceleration`, a_max [1 − (v / v0)^δ] (not clipped)."""
-    return cfg[K_MAX_ACCELERATION] * (1.0 - (max(v, 0.0) / v0) ** delta)
+    return cfg[TK.MAX_ACCELERATION] * (1.0 - (max(v, 0.0) / v0) ** delta)
 
 
 @numba.njit(cache=True, inline='always')
@@ -70,11 +60,11 @@ def idm_from_free(a_free: float, v: float, T: float, gap: float, v_lead: float, 
     """:func:`idm_acceleration` given its free-road part ``a_free`` (:func:`idm_free_acceleration`)."""
     a = a_free
     if has_lead:
-        a_max = cfg[K_MAX_ACCELERATION]
-        b = cfg[K_COMFORTABLE_DECELERATION]
-        s_star = cfg[K_MIN_GAP] + max(0.0, v * T + v * (v - v_lead) / (2.0 * math.sqrt(a_max * b)))
+        a_max = cfg[TK.MAX_ACCELERATION]
+        b = cfg[TK.COMFORTABLE_DECELERATION]
+        s_star = cfg[TK.MIN_GAP] + max(0.0, v * T + v * (v - v_lead) / (2.0 * math.sqrt(a_max * b)))
         a -= a_max * (s_star / max(gap, 1e-3)) ** 2
-    lim = cfg[K_ACCELERATION_LIMIT]
+    lim = cfg[TK.ACCELERATION_LIMIT]
     return min(max(a, -lim), lim)
 
 
@@ -154,7 +144,7 @@ def _ego_lanes_overlap(ego_d: float, ego_psi: float, ego_L: float, ego_W: float,
                        lane_c: np.ndarray, lane_w: float, cfg: np.ndarray) -> bool:
     """Does the ego reach into lane k by more than ``ego_lane_overlap``?"""
     half_lat = 0.5 * ego_L * abs(math.sin(ego_psi)) + 0.5 * ego_W * abs(math.cos(ego_psi))
-    return abs(ego_d - lane_c[k]) < 0.5 * lane_w + half_lat - cfg[K_EGO_LANE_OVERLAP]
+    return abs(ego_d - lane_c[k]) < 0.5 * lane_w + half_lat - cfg[TK.EGO_LANE_OVERLAP]
 
 
 @numba.njit(cache=True)
@@ -200,15 +190,15 @@ def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, ski
     commit_idx = np.empty(N, dtype=np.int64)
     occ_s = np.empty(N + 1)
     occ_j = np.empty(N + 1, dtype=np.int64)
-    p_pol = cfg[K_POLITENESS]
-    th = cfg[K_LANE_CHANGE_THRESHOLD]
-    b_safe = cfg[K_MAX_IMPOSED_BRAKING]
-    bias = cfg[K_KEEP_RIGHT_BIAS]
-    min_gap_lc = cfg[K_LANE_CHANGE_MIN_GAP]
-    T_lc = cfg[K_LANE_CHANGE_DURATION]
-    allow_opposite = cfg[K_OVERTAKING_IN_ONCOMING_LANE] > 0.5
-    sight = cfg[K_OVERTAKE_SIGHT_DISTANCE]
-    s0 = cfg[K_MIN_GAP]
+    p_pol = cfg[TK.POLITENESS]
+    th = cfg[TK.LANE_CHANGE_THRESHOLD]
+    b_safe = cfg[TK.MAX_IMPOSED_BRAKING]
+    bias = cfg[TK.KEEP_RIGHT_BIAS]
+    min_gap_lc = cfg[TK.LANE_CHANGE_MIN_GAP]
+    T_lc = cfg[TK.LANE_CHANGE_DURATION]
+    allow_opposite = cfg[TK.OVERTAKING_IN_ONCOMING_LANE] > 0.5
+    sight = cfg[TK.OVERTAKE_SIGHT_DISTANCE]
+    s0 = cfg[TK.MIN_GAP]
     for e in range(E):
         if skip[e]:
             continue
@@ -227,7 +217,7 @@ def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, ski
         plen[ego] = ego_L[e]
         pv0[ego] = max(pv[ego], 1.0)
         pdelta[ego] = EGO_DELTA
-        pT[ego] = cfg[K_T_LO]
+        pT[ego] = cfg[TK.T_LO]
         pfree[ego] = idm_free_acceleration(pv[ego], pv0[ego], pdelta[ego], cfg)
         # ---------------------------------------------------------------- occupancy, sorted by s
         for k in range(n_lanes):
@@ -382,7 +372,7 @@ def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, ski
                     lc_time[e, i] = -1.0
                     d[e, i] = d_to
                     d_dot[e, i] = 0.0
-                    cooldown[e, i] = cfg[K_LANE_CHANGE_COOLDOWN]
+                    cooldown[e, i] = cfg[TK.LANE_CHANGE_COOLDOWN]
                 else:
                     lc_time[e, i] = t
             else:
@@ -392,10 +382,10 @@ def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, ski
             if not active[e, i]:
                 continue
             rel = s[e, i] - ego_s[e]
-            if rel < -cfg[K_RANGE_BEHIND]:
+            if rel < -cfg[TK.RANGE_BEHIND]:
                 active[e, i] = False
                 spawn_end[e, i] = 1
-            elif rel > cfg[K_RANGE_AHEAD]:
+            elif rel > cfg[TK.RANGE_AHEAD]:
                 active[e, i] = False
                 spawn_end[e, i] = -1
         n_try = 0
@@ -424,29 +414,17 @@ def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, ski
                     n_same += 1
             if n_same > 0:
                 oncoming = di < 0
-                truck = uniforms[e, n_try, 1] < (cfg[K_ONCOMING_TRUCK_FRACTION] if oncoming
-                                                 else cfg[K_TRUCK_FRACTION])
-                if truck:
-                    L = cfg[K_TRUCK_LENGTH]
-                    W = cfg[K_TRUCK_WIDTH]
-                    lo, hi = cfg[K_TRUCK_V0_LO], cfg[K_TRUCK_V0_HI]
-                else:
-                    L = cfg[K_CAR_LENGTH]
-                    W = cfg[K_CAR_WIDTH]
-                    if oncoming:
-                        lo, hi = cfg[K_ONCOMING_CAR_V0_LO], cfg[K_ONCOMING_CAR_V0_HI]
-                    else:
-                        lo, hi = cfg[K_CAR_V0_LO], cfg[K_CAR_V0_HI]
-                v0 = lo + (hi - lo) * uniforms[e, n_try, 2]
-                dlt = cfg[K_DELTA_LO] + (cfg[K_DELTA_HI] - cfg[K_DELTA_LO]) * uniforms[e, n_try, 3]
-                T = cfg[K_T_LO] + (cfg[K_T_HI] - cfg[K_T_LO]) * uniforms[e, n_try, 4]
+                truck, L, W, v0, dlt, T = sample_vehicle(uniforms[e, n_try, 1], uniforms[e, n_try, 2],
+                                                         uniforms[e, n_try, 3], uniforms[e, n_try, 4],
+                                                         oncoming, cfg)
                 end = spawn_end[e, i]
-                r_end = cfg[K_RANGE_AHEAD] if end > 0 else cfg[K_RANGE_BEHIND]
-                z_far = es + end * (r_end - cfg[K_SPAWN_MARGIN])
-                z_near = es + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER])
+                r_end = cfg[TK.RANGE_AHEAD] if end > 0 else cfg[TK.RANGE_BEHIND]
+                z_far = es + end * (r_end - cfg[TK.SPAWN_MARGIN])
+                z_near = es + end * (r_end - cfg[TK.SPAWN_MARGIN] - cfg[TK.SPAWN_JITTER])
                 z_lo = min(z_far, z_near)
                 z_hi = max(z_far, z_near)
-                s_jit = es + end * (r_end - cfg[K_SPAWN_MARGIN] - cfg[K_SPAWN_JITTER] * uniforms[e, n_try, 5])
+                s_jit = es + end * (r_end - cfg[TK.SPAWN_MARGIN]
+                                    - cfg[TK.SPAWN_JITTER] * uniforms[e, n_try, 5])
                 first_lane = min(int(uniforms[e, n_try, 0] * n_same), n_same - 1)
                 placed = False
                 for attempt in range(n_same):
@@ -551,8 +529,8 @@ def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, le
     (or the follower's speed, up to 1.1 v0) and is lowered in 5 % steps until its own braking is
     admissible.
     """
-    s0 = cfg[K_MIN_GAP]
-    max_brake = cfg[K_SPAWN_MAX_BRAKING]
+    s0 = cfg[TK.MIN_GAP]
+    max_brake = cfg[TK.SPAWN_MAX_BRAKING]
     ins = 0  # np.searchsorted(occ_s[:n], s_c) (side "left")
     while ins < n and occ_s[ins] < s_c:
         ins += 1
@@ -602,7 +580,7 @@ def _spawn_speed(e, s_c, L, v0, dlt, T, di, n, occ_s, occ_j, s, v, direction, le
         vf = ego_v if foll == -2 else v[e, foll]
         v0f = max(ego_v, 1.0) if foll == -2 else desired_speed[e, foll]
         dlf = EGO_DELTA if foll == -2 else delta[e, foll]
-        Tf = cfg[K_T_LO] if foll == -2 else time_headway[e, foll]
+        Tf = cfg[TK.T_LO] if foll == -2 else time_headway[e, foll]
         gap = abs(sf - s_c) - 0.5 * (L + Lf)
         if idm_acceleration(vf, v0f, dlf, Tf, gap, v_c, True, cfg) < -max_brake:
             return -1.0

@@ -8,18 +8,100 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from overtake_env.config import ConfigError, build, find_config, load_yaml, spec
+from overtake_env.tables import pack
 from overtake_env.traffic.road import RoadConfig, load_road_config
 
 __all__ = ["CAR", "TRUCK", "TrafficConfig", "load_scenario", "load_traffic_config"]
 
 CAR = 0  #: vehicle class index of a car
 TRUCK = 1  #: vehicle class index of a truck
+
+
+class TK(IntEnum):
+    """Entries of the traffic config vector the compiled kernels read (:meth:`TrafficConfig.to_array`)."""
+
+    MAX_ACCELERATION = 0
+    COMFORTABLE_DECELERATION = 1
+    MIN_GAP = 2
+    ACCELERATION_LIMIT = 3
+    POLITENESS = 4
+    LANE_CHANGE_THRESHOLD = 5
+    MAX_IMPOSED_BRAKING = 6
+    KEEP_RIGHT_BIAS = 7
+    LANE_CHANGE_DURATION = 8
+    LANE_CHANGE_COOLDOWN = 9
+    LANE_CHANGE_MIN_GAP = 10
+    OVERTAKING_IN_ONCOMING_LANE = 11
+    OVERTAKE_SIGHT_DISTANCE = 12
+    RANGE_BEHIND = 13
+    RANGE_AHEAD = 14
+    SPAWN_MARGIN = 15
+    SPAWN_JITTER = 16
+    SPAWN_MAX_BRAKING = 17
+    EGO_LANE_OVERLAP = 18
+    CAR_LENGTH = 19
+    CAR_WIDTH = 20
+    TRUCK_LENGTH = 21
+    TRUCK_WIDTH = 22
+    CAR_V0_LO = 23
+    CAR_V0_HI = 24
+    TRUCK_V0_LO = 25
+    TRUCK_V0_HI = 26
+    ONCOMING_CAR_V0_LO = 27
+    ONCOMING_CAR_V0_HI = 28
+    TRUCK_FRACTION = 29
+    ONCOMING_TRUCK_FRACTION = 30
+    DELTA_LO = 31
+    DELTA_HI = 32
+    T_LO = 33
+    T_HI = 34
+
+
+#: Where each :class:`TK` entry comes from in a :class:`TrafficConfig`.
+_TK_SOURCE: dict[TK, str] = {
+    TK.MAX_ACCELERATION: "max_acceleration",
+    TK.COMFORTABLE_DECELERATION: "comfortable_deceleration",
+    TK.MIN_GAP: "min_gap",
+    TK.ACCELERATION_LIMIT: "acceleration_limit",
+    TK.POLITENESS: "politeness",
+    TK.LANE_CHANGE_THRESHOLD: "lane_change_threshold",
+    TK.MAX_IMPOSED_BRAKING: "max_imposed_braking",
+    TK.KEEP_RIGHT_BIAS: "keep_right_bias",
+    TK.LANE_CHANGE_DURATION: "lane_change_duration",
+    TK.LANE_CHANGE_COOLDOWN: "lane_change_cooldown",
+    TK.LANE_CHANGE_MIN_GAP: "lane_change_min_gap",
+    TK.OVERTAKING_IN_ONCOMING_LANE: "overtaking_in_oncoming_lane",
+    TK.OVERTAKE_SIGHT_DISTANCE: "overtake_sight_distance",
+    TK.RANGE_BEHIND: "range_behind",
+    TK.RANGE_AHEAD: "range_ahead",
+    TK.SPAWN_MARGIN: "spawn_margin",
+    TK.SPAWN_JITTER: "spawn_jitter",
+    TK.SPAWN_MAX_BRAKING: "spawn_max_braking",
+    TK.EGO_LANE_OVERLAP: "ego_lane_overlap",
+    TK.CAR_LENGTH: "car_size.0",
+    TK.CAR_WIDTH: "car_size.1",
+    TK.TRUCK_LENGTH: "truck_size.0",
+    TK.TRUCK_WIDTH: "truck_size.1",
+    TK.CAR_V0_LO: "car_desired_speed.0",
+    TK.CAR_V0_HI: "car_desired_speed.1",
+    TK.TRUCK_V0_LO: "truck_desired_speed.0",
+    TK.TRUCK_V0_HI: "truck_desired_speed.1",
+    TK.ONCOMING_CAR_V0_LO: "oncoming_car_desired_speed.0",
+    TK.ONCOMING_CAR_V0_HI: "oncoming_car_desired_speed.1",
+    TK.TRUCK_FRACTION: "truck_fraction",
+    TK.ONCOMING_TRUCK_FRACTION: "oncoming_truck_fraction",
+    TK.DELTA_LO: "delta.0",
+    TK.DELTA_HI: "delta.1",
+    TK.T_LO: "time_headway.0",
+    TK.T_HI: "time_headway.1",
+}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,22 +179,8 @@ class TrafficConfig:
         return round(rho * self.range_length / 1000.0)
 
     def to_array(self) -> np.ndarray:
-        """Flat float64 vector read by the compiled kernels, indexed by :class:`_K`."""
-        return np.array([
-            self.max_acceleration, self.comfortable_deceleration, self.min_gap,
-            self.acceleration_limit, self.politeness, self.lane_change_threshold,
-            self.max_imposed_braking, self.keep_right_bias, self.lane_change_duration,
-            self.lane_change_cooldown, self.lane_change_min_gap,
-            1.0 if self.overtaking_in_oncoming_lane else 0.0, self.overtake_sight_distance,
-            self.range_behind, self.range_ahead, self.spawn_margin, self.spawn_jitter,
-            self.spawn_max_braking, self.ego_lane_overlap,
-            self.car_size[0], self.car_size[1], self.truck_size[0], self.truck_size[1],
-            self.car_desired_speed[0], self.car_desired_speed[1],
-            self.truck_desired_speed[0], self.truck_desired_speed[1],
-            self.oncoming_car_desired_speed[0], self.oncoming_car_desired_speed[1],
-            self.truck_fraction, self.oncoming_truck_fraction,
-            self.delta[0], self.delta[1], self.time_headway[0], self.time_headway[1],
-        ], dtype=np.float64)
+        """Flat float64 vector read by the compiled kernels, indexed by :class:`TK`."""
+        return pack(TK, _TK_SOURCE, self)
 
     def _check(self) -> None:
         for key in ("time_headway", "delta", "car_desired_speed", "truck_desired_speed",

@@ -25,6 +25,7 @@ from typing import Any, Literal
 import numpy as np
 
 from overtake_env.config import ConfigError, build, spec
+from overtake_env.traffic import geometry
 
 __all__ = ["Road", "RoadConfig", "load_road_config"]
 
@@ -85,11 +86,6 @@ def load_road_config(data: Mapping[str, Any] | None, source: str = "<dict>") -> 
 EXTENSION = 100_000.0
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    """Wrap to [−π, π) [rad]."""
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
-
-
 class Road:
     """A road built from a :class:`RoadConfig`; all methods accept numpy arrays of any shape.
 
@@ -142,6 +138,7 @@ class Road:
             x0, y0, th0 = np.insert(x0, 0, xb), np.insert(y0, 0, yb), np.insert(th0, 0, thb)
         self._s0, self._len, self._kappa = s0, lengths, kappas
         self._x0, self._y0, self._th0 = x0, y0, th0
+        self._seg = np.ascontiguousarray(self.segment_table)
 
     @property
     def segment_table(self) -> np.ndarray:
@@ -167,33 +164,11 @@ class Road:
         :return: X [m], Y [m] and the heading of the reference line at s [rad] (an oncoming vehicle
             faces heading + π).
         """
-        s = np.asarray(s, dtype=np.float64)
-        d = np.asarray(d, dtype=np.float64)
-        s, d = np.broadcast_arrays(s, d)
-        seg = np.clip(np.searchsorted(self._s0, s, side="right") - 1, 0, len(self._s0) - 1)
-        u = s - self._s0[seg]
-        kappa = self._kappa[seg]
-        # The last segment is extended straight past its end (the first one before s = 0).
-        last = len(self._s0) - 1
-        beyond = (seg == last) & (u > self._len[last])
-        before = u < 0.0
-        th0 = self._th0[seg]
-        x0, y0 = self._x0[seg], self._y0[seg]
-        # Arc part (u clipped to the segment for the arc formula, the rest is a tangent line).
-        u_arc = np.where(before, 0.0, np.where(beyond, self._len[seg], u))
-        k_safe = np.where(kappa == 0.0, 1.0, kappa)
-        th_arc = th0 + kappa * u_arc
-        xa = np.where(kappa == 0.0, x0 + u_arc * np.cos(th0),
-                      x0 + (np.sin(th_arc) - np.sin(th0)) / k_safe)
-        ya = np.where(kappa == 0.0, y0 + u_arc * np.sin(th0),
-                      y0 - (np.cos(th_arc) - np.cos(th0)) / k_safe)
-        rest = u - u_arc  # non-zero only before s = 0 or after the end
-        heading = th_arc
-        xc = xa + rest * np.cos(heading)
-        yc = ya + rest * np.sin(heading)
-        X = xc - d * np.sin(heading)
-        Y = yc + d * np.cos(heading)
-        return X, Y, _wrap(heading)
+        s, d = np.broadcast_arrays(np.asarray(s, dtype=np.float64), np.asarray(d, dtype=np.float64))
+        flat_s, flat_d = np.ascontiguousarray(s).reshape(-1), np.ascontiguousarray(d).reshape(-1)
+        X, Y, th = (np.empty(flat_s.shape) for _ in range(3))
+        geometry.to_global_many(flat_s, flat_d, self._seg, X, Y, th)
+        return X.reshape(s.shape), Y.reshape(s.shape), th.reshape(s.shape)
 
     def to_frenet(self, X: Any, Y: Any, yaw: Any = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Project global poses onto the road.
@@ -205,49 +180,12 @@ class Road:
             [−π, π) [rad]. The nearest point of the reference line is taken; points must lie closer
             to the road than the smallest arc radius.
         """
-        X = np.asarray(X, dtype=np.float64)
-        Y = np.asarray(Y, dtype=np.float64)
-        X, Y, yaw = np.broadcast_arrays(X, Y, np.asarray(yaw, dtype=np.float64))
-        shape = X.shape
-        px = X.reshape(-1, 1)
-        py = Y.reshape(-1, 1)
-        kappa = self._kappa[None, :]
-        th0 = self._th0[None, :]
-        dx = px - self._x0[None, :]
-        dy = py - self._y0[None, :]
-        straight = kappa == 0.0
-        # Straight: u = Δ·t, d = Δ·n.
-        u_st = dx * np.cos(th0) + dy * np.sin(th0)
-        d_st = -dx * np.sin(th0) + dy * np.cos(th0)
-        # Arc: centre c = p0 + R n0 with R = 1/κ; r = p − c = (R − d)(sin θ, −cos θ).
-        k_safe = np.where(straight, 1.0, kappa)
-        R = 1.0 / k_safe
-        rx = dx + R * np.sin(th0)
-        ry = dy - R * np.cos(th0)
-        sgn = np.sign(k_safe)
-        th = np.arctan2(sgn * rx, -sgn * ry)
-        u_arc = _wrap(th - th0) / k_safe
-        # Resolve the 2π ambiguity so that u lies as close to the segment as possible.
-        period = 2.0 * np.pi / np.abs(k_safe)
-        mid = 0.5 * self._len[None, :]
-        u_arc = u_arc + np.round((mid - u_arc) / period) * period
-        d_arc = R - sgn * np.hypot(rx, ry)
-        u = np.where(straight, u_st, u_arc)
-        d = np.where(straight, d_st, d_arc)
-        n_seg = len(self._s0)
-        lo = np.where(np.arange(n_seg) == 0, -np.inf, 0.0)[None, :]
-        hi = np.where(np.arange(n_seg) == n_seg - 1, np.inf, self._len)[None, :]
-        inside = (u >= lo - 1e-9) & (u <= hi + 1e-9)
-        # Distance to the clipped foot point; a valid foot point has distance |d|.
-        u_c = np.clip(u, lo, hi)
-        Xc, Yc, _ = self.to_global(self._s0[None, :] + u_c, 0.0)
-        dist = np.where(inside, np.abs(d), np.hypot(px - Xc, py - Yc))
-        best = np.argmin(dist, axis=1)
-        rows = np.arange(px.shape[0])
-        s_out = (self._s0[best] + u_c[rows, best]).reshape(shape)
-        d_out = d[rows, best].reshape(shape)
-        _, _, theta = self.to_global(s_out, 0.0)
-        return s_out, d_out, _wrap(yaw - theta)
+        X, Y, yaw = np.broadcast_arrays(np.asarray(X, dtype=np.float64), np.asarray(Y, dtype=np.float64),
+                                        np.asarray(yaw, dtype=np.float64))
+        flat = [np.ascontiguousarray(a).reshape(-1) for a in (X, Y, yaw)]
+        s, d, he = (np.empty(flat[0].shape) for _ in range(3))
+        geometry.to_frenet_many(*flat, self._seg, s, d, he)
+        return s.reshape(X.shape), d.reshape(X.shape), he.reshape(X.shape)
 
     def heading(self, s: Any) -> np.ndarray:
         """Heading θ of the reference line at s [rad]."""
@@ -256,10 +194,9 @@ class Road:
     def curvature(self, s: Any) -> np.ndarray:
         """Curvature κ of the reference line at s [1/m] (0 on the straight extensions)."""
         s = np.asarray(s, dtype=np.float64)
-        seg = np.clip(np.searchsorted(self._s0, s, side="right") - 1, 0, len(self._s0) - 1)
-        u = s - self._s0[seg]
-        outside = (u < 0.0) | (u > self._len[seg])
-        return np.where(outside, 0.0, self._kappa[seg])
+        out = np.empty(s.size)
+        geometry.curvature_many(np.ascontiguousarray(s).reshape(-1), self._seg, out)
+        return out.reshape(s.shape)
 
     # ------------------------------------------------------------------ lanes
     def lane_center(self, lane_index: Any) -> np.ndarray:
@@ -269,8 +206,8 @@ class Road:
     def lane_index(self, d: Any) -> np.ndarray:
         """Index of the lane containing the lateral offset d [m] (clipped to 0 .. n_lanes − 1)."""
         d = np.asarray(d, dtype=np.float64)
-        k = np.floor(d / self.lane_width + 0.5 * self.n_lanes).astype(np.int64)
-        return np.clip(k, 0, self.n_lanes - 1)
+        return np.array([geometry.lane_of(float(v), self.n_lanes, self.lane_width) for v in d.reshape(-1)],
+                        dtype=np.int64).reshape(d.shape)
 
     def lane_direction(self, lane_index: Any) -> np.ndarray:
         """+1 for a lane of the ego's direction, −1 for an oncoming lane."""

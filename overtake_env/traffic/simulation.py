@@ -27,7 +27,7 @@ from numba import njit
 from overtake_env.tables import Column, new_table
 from overtake_env.traffic import kernels
 from overtake_env.traffic.columns import EG, TB, TF, TI
-from overtake_env.traffic.params import CAR, TRUCK, TrafficConfig
+from overtake_env.traffic.params import CAR, TK, TRUCK, TrafficConfig
 from overtake_env.traffic.road import Road
 
 __all__ = ["EG", "TB", "TF", "TI", "EgoRelative", "EgoState", "TrafficState", "equilibrium_gap",
@@ -310,34 +310,6 @@ def equilibrium_speed(gap: np.ndarray | float, v0: np.ndarray | float, delta: np
     return _speed_vec(gap, v0, delta, T, cfg.min_gap)
 
 
-@njit(cache=True)
-def _vehicle_from_uniforms(u, oncoming, c):
-    """Class, length, width, v0, δ, T and jitter of a new vehicle from 5 uniforms (``u``); ``c`` is
-    :func:`_init_constants` (same draws as the compiled spawn)."""
-    frac = c[1] if oncoming else c[0]
-    truck = u[0] < frac
-    if truck:
-        lo, hi = c[4], c[5]
-    elif oncoming:
-        lo, hi = c[6], c[7]
-    else:
-        lo, hi = c[2], c[3]
-    v0 = lo + (hi - lo) * u[1]
-    delta = c[8] + (c[9] - c[8]) * u[2]
-    T = c[10] + (c[11] - c[10]) * u[3]
-    if truck:
-        return TRUCK, c[14], c[15], v0, delta, T, u[4]
-    return CAR, c[12], c[13], v0, delta, T, u[4]
-
-
-def _init_constants(cfg: TrafficConfig) -> np.ndarray:
-    """Traffic constants read by :func:`_init_kernel`."""
-    return np.array([cfg.truck_fraction, cfg.oncoming_truck_fraction, *cfg.car_desired_speed,
-                     *cfg.truck_desired_speed, *cfg.oncoming_car_desired_speed, *cfg.delta,
-                     *cfg.time_headway, *cfg.car_size, *cfg.truck_size, cfg.min_gap, cfg.range_behind,
-                     cfg.range_ahead, cfg.spawn_margin], dtype=np.float64)
-
-
 def traffic_size(road: Road, cfg: TrafficConfig, n_vehicles: int | None = None) -> int:
     """N of :func:`init_traffic`: the vehicles of one environment."""
     return int(_lane_counts(road, cfg, n_vehicles).sum())
@@ -400,7 +372,7 @@ def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator | None
     _init_rows(state, np.arange(E), uniforms, counts,
                np.ascontiguousarray(road.lane_centers, dtype=np.float64),
                np.ascontiguousarray(road.lane_directions), float(road.lane_width), ego_s, ego_d, ego_v,
-               float(ego_length), _init_constants(cfg))
+               float(ego_length), _cfg_array(cfg))
     return state
 
 
@@ -409,7 +381,7 @@ def _init_rows(state: TrafficState, rows: np.ndarray, uniforms: np.ndarray, coun
                ego_d: np.ndarray, ego_v: np.ndarray, ego_length: float, consts: np.ndarray) -> None:
     """Fill the rows ``rows`` of ``state`` (every field, in place) as :func:`init_traffic` does, the
     k-th from ``uniforms[k]`` and the k-th ego values; ``counts`` are the vehicles per lane
-    (:func:`_lane_counts`), ``consts`` :func:`_init_constants`."""
+    (:func:`_lane_counts`), ``consts`` the traffic config vector (:class:`TK`)."""
     _init_kernel(uniforms, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, ego_v, ego_length,
                  consts, rows, state.f, state.i, state.b)
 
@@ -429,10 +401,10 @@ def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, e
     active_out = tb[TB.ACTIVE]
     E = U.shape[0]
     n_lanes = counts.shape[0]
-    s0 = c[16]
-    lo_s = -c[17] + c[19]
-    hi_s = c[18] - c[19]
-    T_hi = c[11]
+    s0 = c[TK.MIN_GAP]
+    lo_s = -c[TK.RANGE_BEHIND] + c[TK.SPAWN_MARGIN]
+    hi_s = c[TK.RANGE_AHEAD] - c[TK.SPAWN_MARGIN]
+    T_hi = c[TK.T_HI]
     for e in range(E):
         row = rows[e]
         for j in range(s_out.shape[1]):
@@ -454,7 +426,10 @@ def _init_kernel(U, counts, lane_centers, lane_dirs, lane_width, ego_s, ego_d, e
             T = np.empty(n)
             length = np.empty(n)
             for m in range(n):
-                cls, L, W, v0m, dm, Tm, jit = _vehicle_from_uniforms(U[e, start + m], dl < 0, c)
+                u = U[e, start + m]  # class, v0, δ, T, position jitter
+                truck, L, W, v0m, dm, Tm = kernels.sample_vehicle(u[0], u[1], u[2], u[3], dl < 0, c)
+                cls = TRUCK if truck else CAR
+                jit = u[4]
                 s[m] = ego_s[e] + lo_s + (m + 0.5 + 0.6 * (jit - 0.5)) * spacing
                 v0[m] = v0m
                 delta[m] = dm
