@@ -63,6 +63,7 @@ import overtake_env
 from agents.base import Agent, RandomAgent, SB3Agent
 from overtake_env.config import ConfigError, apply_overrides, parse_overrides
 from overtake_env.envs.reward import REWARD_TERMS, is_success
+from overtake_env.vehicle.base import lateral_accel
 
 __all__ = ["BINARY_METRICS", "METRICS", "Trajectory", "episode_record", "evaluate_agent", "make_agent",
            "paired_difference", "plot_episode", "run_episode", "summarise"]
@@ -221,7 +222,7 @@ class Trajectory:
         self.s.append(float(sim.frenet_s[e]))
         self.d.append(float(sim.frenet_d[e]))
         self.speed.append(math.hypot(x[3], x[4]))
-        self.lateral_accel.append(float(sim.deriv[e, 4] + x[5] * x[3]))
+        self.lateral_accel.append(float(lateral_accel(sim.deriv[e, 4], x[5], x[3])))
         self.overtakes.append(int(sim.overtakes[e]))
         traffic = sim.traffic
         self.traffic_s.append(np.array(traffic.s[e], dtype=np.float64))

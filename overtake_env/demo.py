@@ -17,16 +17,11 @@ from overtake_env.vehicle.params import VehicleParams
 from overtake_env.vehicle.powertrain import steady_pedal
 
 
-def holding_pedal(params: VehicleParams, V: float) -> float:
-    """Pedal whose traction cancels aerodynamic drag and rolling resistance at speed V [m/s]."""
-    return float(steady_pedal(params, V))
-
-
 def step_steer(model: str, params: VehicleParams, speed: float = 80 / 3.6) -> Trajectory:
     """Steer step at t = 1 s to the angle that gives a_y ≈ 4 m/s² in steady state (ISO 7401)."""
     L = params.wheelbase
     delta = 4.0 * L * (1 + params.understeer_gradient * speed**2) / speed**2
-    pedal = holding_pedal(params, speed)
+    pedal = float(steady_pedal(params, speed))
     return simulate(model, params, lambda t: (delta if t >= 1.0 else 0.0, pedal), dt=0.01,
                     initial_speed=speed, duration=5.0)
 
@@ -38,7 +33,7 @@ def lane_change(model: str, params: VehicleParams, speed: float = 25.0) -> Traje
     # ≈ V² δ0 T² / (2 π L (1 + K V²)) (steady-state lateral gain, understeer included).
     T = 3.0
     delta0 = 3.5 * 2 * math.pi * L * (1 + params.understeer_gradient * speed**2) / (speed**2 * T**2)
-    pedal = holding_pedal(params, speed)
+    pedal = float(steady_pedal(params, speed))
 
     def controls(t: float) -> tuple[float, float]:
         if 1.0 <= t < 1.0 + T:

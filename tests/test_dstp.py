@@ -20,7 +20,7 @@ def resistance(params, V: float) -> float:
         params.rolling_f0 + params.rolling_f2 * V**2)
 
 
-def holding_pedal(params, V: float) -> float:
+def reference_steady_pedal(params, V: float) -> float:
     """Pedal whose traction force cancels the resistance at V (the DSTP's V̇ is then exactly 0)."""
     omega = params.gear_ratio * V / params.wheel_radius
     torque = min(params.motor_max_torque, params.motor_max_power / max(omega, params.motor_base_speed))
@@ -46,7 +46,7 @@ def test_steady_state_yaw_gain(V):
     L = PARAMS.wheelbase
     gain = V / (L * (1 + K * V**2))  # r / δ
     delta = 0.5 / (V * gain)  # a_y = V r = 0.5 m/s²: linear range
-    pedal = holding_pedal(PARAMS, V)
+    pedal = reference_steady_pedal(PARAMS, V)
     traj = simulate("dstp", PARAMS, np.tile([delta, pedal], (1200, 1)), dt=0.01, initial_speed=V)
     assert traj.vx[-1] == pytest.approx(V, rel=1e-9)
     assert abs(traj.lateral_accel[-1]) < 1.0
@@ -73,7 +73,7 @@ def test_yaw_natural_frequency_and_damping_from_step_response(V):
     dt = 0.002
     n = int(2.0 / dt)
     delta = 0.3 / (V**2 / (L * (1 + K * V**2)))  # a_y,ss = 0.3 m/s²
-    controls = np.tile([delta, holding_pedal(params, V)], (n, 1))
+    controls = np.tile([delta, reference_steady_pedal(params, V)], (n, 1))
     traj = simulate("dstp", params, controls, dt=dt, initial_speed=V)
     window = slice(2, int(1.0 / dt))  # after the step, while the transient is alive
     states = np.column_stack([traj.vy, traj.yaw_rate])
@@ -192,7 +192,7 @@ def test_same_inputs_same_trajectory_bit_for_bit_and_batch_equals_single():
 
 
 def test_sign_conventions_left_turn():
-    traj = simulate("dstp", PARAMS, np.tile([0.03, holding_pedal(PARAMS, 20.0)], (500, 1)),
+    traj = simulate("dstp", PARAMS, np.tile([0.03, reference_steady_pedal(PARAMS, 20.0)], (500, 1)),
                     initial_speed=20.0)
     assert traj.yaw_rate[-1] > 0 and traj.lateral_accel[-1] > 0 and traj.y[-1] > 0
 

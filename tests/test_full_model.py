@@ -7,7 +7,8 @@ import pytest
 
 from overtake_env.vehicle import full as fm
 from overtake_env.vehicle import get_model, load_vehicle, simulate
-from overtake_env.vehicle.driver import Path, cruise_pedal, simulate_closed_loop
+from overtake_env.vehicle.driver import Path, simulate_closed_loop
+from overtake_env.vehicle.powertrain import steady_pedal
 
 KMH = 1 / 3.6
 
@@ -56,7 +57,7 @@ def test_initial_state_is_coasting_equilibrium(params):
 def test_linear_range_steady_yaw_rate_agrees_with_dstp(params):
     """a_y ≤ 2 m/s² at 80 km/h: steady yaw rates within 5 %."""
     speed = 80 * KMH
-    u = _constant(0.012, cruise_pedal(params, speed), 6.0)
+    u = _constant(0.012, min(float(steady_pedal(params, speed)), 1.0), 6.0)
     rates = {}
     for model in ("dstp", "full"):
         traj = simulate(model, params, u, initial_speed=speed)

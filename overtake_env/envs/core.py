@@ -15,7 +15,6 @@ its next step) but collects no further reward.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -53,6 +52,7 @@ from overtake_env.traffic import kernels as traffic_kernels
 from overtake_env.traffic.geometry import to_global_point
 from overtake_env.traffic.simulation import _cfg_array, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
+from overtake_env.vehicle.base import lateral_accel
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
            "StepResult", "observation_dim"]
@@ -60,6 +60,11 @@ __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_
 # Discrete meta-actions (highway-env's order).
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 META_ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
+
+
+_KIND_NAMES = np.array(COLLISION_KINDS, dtype=object)
+#: (E,) object array of lists -> (E,) object array of copies of them
+_copy_lists = np.frompyfunc(list, 1, 1)
 
 
 @dataclass
@@ -444,34 +449,47 @@ class OvertakeSim:
         return self._obs.astype(np.float32)
 
     # ------------------------------------------------------------------ info
-    def info(self, e: int) -> dict[str, Any]:
-        """What evaluation needs about environment ``e`` (cumulative over the episode)."""
-        u, v, r = self.x[e, 3], self.x[e, 4], self.x[e, 5]
-        kind = int(self.collision_kind[e])
+    def info_arrays(self) -> dict[str, Any]:
+        """What evaluation needs about every environment (cumulative over the episode): (E,) arrays
+        (copies), ``pass_durations`` an object array of lists, ``episode_rewards`` a dict of (E,)
+        arrays, one per reward term. The one source of the single env's and the vector env's infos."""
+        x = self.x
+        collided = self.collided_with >= 0
         return {
-            "time": float(self.t[e]),
-            "overtakes": int(self.overtakes[e]),
-            "returns_home": int(self.returns_home[e]),
-            "manoeuvres": int(self.manoeuvres[e]),
-            "success": bool(success_array(self.overtakes[e], self.returns_home[e], self.collided_with[e] >= 0,
-                                          self.offroad[e], self.lost_control[e])),
-            "collision": bool(self.collided_with[e] >= 0),
-            "collision_kind": COLLISION_KINDS[kind] if 0 <= kind < len(COLLISION_KINDS) else str(kind),
-            "offroad": bool(self.offroad[e]),
-            "lost_control": bool(self.lost_control[e]),
-            "time_in_oncoming": float(self.time_oncoming[e]),
-            "time_out_of_home": float(self.time_out_of_home[e]),
-            "distance": float(self.frenet_s[e] - self.start_s[e]),
-            "min_ttc": float(self.min_ttc[e]),
-            "speed": math.hypot(u, v),
-            "lane": int(self.lane[e]),
-            "s": float(self.frenet_s[e]),
-            "d": float(self.frenet_d[e]),
-            "lateral_accel": float(self.deriv[e, 4] + r * u),
-            "peak_lateral_accel": float(self.peak_ay[e]),
-            "peak_jerk": float(self.peak_jerk[e]),
-            "pass_durations": list(self.pass_durations[e]),
-            "steer": float(self.commands[e, 0]),
-            "pedal": float(self.commands[e, 1]),
-            "episode_rewards": dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True)),
+            "time": self.t.copy(),
+            "overtakes": self.overtakes.copy(),
+            "returns_home": self.returns_home.copy(),
+            "manoeuvres": self.manoeuvres.copy(),
+            "success": success_array(self.overtakes, self.returns_home, collided, self.offroad,
+                                     self.lost_control),
+            "collision": collided,
+            "collision_kind": _KIND_NAMES[self.collision_kind],
+            "offroad": self.offroad.copy(),
+            "lost_control": self.lost_control.copy(),
+            "time_in_oncoming": self.time_oncoming.copy(),
+            "time_out_of_home": self.time_out_of_home.copy(),
+            "distance": self.frenet_s - self.start_s,
+            "min_ttc": self.min_ttc.copy(),
+            "speed": np.hypot(x[:, 3], x[:, 4]),
+            "lane": self.lane.copy(),
+            "s": self.frenet_s.copy(),
+            "d": self.frenet_d.copy(),
+            "lateral_accel": lateral_accel(self.deriv[:, 4], x[:, 5], x[:, 3]),
+            "peak_lateral_accel": self.peak_ay.copy(),
+            "peak_jerk": self.peak_jerk.copy(),
+            "pass_durations": _copy_lists(np.fromiter(self.pass_durations, dtype=object, count=self.E)),
+            "steer": self.commands[:, 0].copy(),
+            "pedal": self.commands[:, 1].copy(),
+            "episode_rewards": {name: self.episode_terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)},
         }
+
+    def info(self, e: int) -> dict[str, Any]:
+        """:meth:`info_arrays` of environment ``e``, as Python numbers, strings and lists."""
+        out: dict[str, Any] = {}
+        for key, value in self.info_arrays().items():
+            if isinstance(value, dict):
+                out[key] = {name: float(v[e]) for name, v in value.items()}
+            else:
+                item = value[e]
+                out[key] = item.item() if isinstance(item, np.generic) else item
+        return out

@@ -8,7 +8,7 @@ environment or a thousand alike. No fastmath: the results are the same bit for b
 
 Contract with the vehicle models: the first six states are X, Y, ψ, u, v, r (global position [m],
 yaw [rad], longitudinal and lateral velocity [m/s], yaw rate [rad/s]); the derivative's index 4 is
-v̇, so a_y = v̇ + r u.
+v̇, so a_y = v̇ + r u (:func:`~overtake_env.vehicle.base.lateral_accel`).
 
 The road is a segment table ``seg`` of shape (6, n) (:attr:`overtake_env.traffic.Road.segment_table`),
 read by the geometry kernels of :mod:`overtake_env.traffic.geometry`.
@@ -27,6 +27,7 @@ from overtake_env.traffic.collision import HEAD_ON, REAR_END, SIDE
 from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.geometry import _wrap, frenet_point, lane_of
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
+from overtake_env.vehicle.base import lateral_accel
 
 __all__ = ["evaluate_kernel", "interval_kernel", "project_kernel"]
 
@@ -132,7 +133,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
         v = x[e, 4]
         r = x[e, 5]
         beta = math.atan2(v, max(u, 1e-9))
-        ay = deriv[e, 4] + r * u
+        ay = lateral_accel(deriv[e, 4], r, u)
         s_e = fs[e]
         d_e = fd[e]
         psi_body = fhe[e]

@@ -28,14 +28,10 @@ from gymnasium.vector.utils import batch_space
 from overtake_env.envs.config import load_env_config
 from overtake_env.envs.core import OvertakeSim
 from overtake_env.envs.overtake import make_spaces
-from overtake_env.envs.reward import REWARD_TERMS, success_array
-from overtake_env.traffic import COLLISION_KINDS
+from overtake_env.envs.reward import REWARD_TERMS
 
 __all__ = ["BatchedEpisodes", "OvertakeVectorEnv", "vector_infos"]
 
-_KIND_NAMES = np.array(COLLISION_KINDS, dtype=object)
-#: (E,) object array of lists -> (E,) object array of copies of them
-_copy_lists = np.frompyfunc(list, 1, 1)
 
 
 class BatchedEpisodes:
@@ -62,43 +58,14 @@ class BatchedEpisodes:
 
 def vector_infos(sim: OvertakeSim, terms: np.ndarray) -> dict[str, Any]:
     """The single env's info keys as (N,) arrays with gymnasium's ``_key`` masks."""
-    E = sim.E
-    mask = np.ones(E, dtype=bool)
-    x = sim.x
-    info: dict[str, Any] = {
-        "time": sim.t.copy(),
-        "overtakes": sim.overtakes.copy(),
-        "returns_home": sim.returns_home.copy(),
-        "manoeuvres": sim.manoeuvres.copy(),
-        "success": success_array(sim.overtakes, sim.returns_home, sim.collided_with >= 0, sim.offroad,
-                                 sim.lost_control),
-        "collision": sim.collided_with >= 0,
-        "collision_kind": _KIND_NAMES[sim.collision_kind],
-        "offroad": sim.offroad.copy(),
-        "lost_control": sim.lost_control.copy(),
-        "time_in_oncoming": sim.time_oncoming.copy(),
-        "time_out_of_home": sim.time_out_of_home.copy(),
-        "distance": sim.frenet_s - sim.start_s,
-        "min_ttc": sim.min_ttc.copy(),
-        "speed": np.hypot(x[:, 3], x[:, 4]),
-        "lane": sim.lane.copy(),
-        "s": sim.frenet_s.copy(),
-        "d": sim.frenet_d.copy(),
-        "lateral_accel": sim.deriv[:, 4] + x[:, 5] * x[:, 3],
-        "peak_lateral_accel": sim.peak_ay.copy(),
-        "peak_jerk": sim.peak_jerk.copy(),
-        "pass_durations": _copy_lists(np.fromiter(sim.pass_durations, dtype=object, count=E)),
-        "steer": sim.commands[:, 0].copy(),
-        "pedal": sim.commands[:, 1].copy(),
-    }
+    mask = np.ones(sim.E, dtype=bool)
+    info = sim.info_arrays()
     out: dict[str, Any] = {}
     for key, value in info.items():
         out[key] = value
         out["_" + key] = mask
     out["rewards"] = {name: terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
     out["_rewards"] = mask
-    out["episode_rewards"] = {name: sim.episode_terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
-    out["_episode_rewards"] = mask
     return out
 
 

@@ -30,9 +30,10 @@ import numpy as np
 
 from overtake_env.vehicle.models import get_model
 from overtake_env.vehicle.params import GRAVITY, VehicleParams, as_params
+from overtake_env.vehicle.powertrain import max_drive_force_p
 from overtake_env.vehicle.simulate import Trajectory
 
-__all__ = ["DriverParams", "Path", "PurePursuitDriver", "cruise_pedal", "pedal_for_force",
+__all__ = ["DriverParams", "Path", "PurePursuitDriver", "pedal_for_force",
            "resistance_force", "simulate_closed_loop"]
 
 SpeedProfile = float | Callable[[float], float]
@@ -60,11 +61,7 @@ def pedal_for_force(params: VehicleParams, force: float, u: float) -> float:
     Traction: force / F_drive,max(u) with F_drive,max = η i_g T_em,max(u) / R_0 (the DSTP map);
     braking: force R_0 / C_b,max.
     """
-    u = max(u, 0.0)
-    omega_em = params.gear_ratio * u / params.wheel_radius
-    torque = min(params.motor_max_torque,
-                 params.motor_max_power / max(omega_em, params.motor_base_speed))
-    drive_max = params.driveline_efficiency * params.gear_ratio * torque / params.wheel_radius
+    drive_max = max_drive_force_p(max(u, 0.0), params.to_array())
     if force >= 0.0:
         return force / max(drive_max, 1e-9)
     return force * params.wheel_radius / max(params.brake_max_torque, 1e-9)
@@ -75,11 +72,6 @@ def resistance_force(params: VehicleParams, u: float) -> float:
     return (0.5 * params.air_density * params.drag_area * u * abs(u)
             + params.mass * GRAVITY * (params.rolling_f0 + params.rolling_f2 * u * u)
             * math.tanh(u / 0.2))
-
-
-def cruise_pedal(params: VehicleParams, u: float) -> float:
-    """Constant pedal that holds the speed u [m/s] on a straight road (resistance feed-forward)."""
-    return min(max(pedal_for_force(params, resistance_force(params, u), u), -1.0), 1.0)
 
 
 class Path:

@@ -109,7 +109,7 @@ import math
 import numpy as np
 from numba import njit
 
-from overtake_env.vehicle.models import VehicleModel, body_signals, register_model
+from overtake_env.vehicle.base import VehicleModel, body_signals
 from overtake_env.vehicle.params import GRAVITY, P, VehicleParams
 from overtake_env.vehicle.powertrain import brake_torque_total, motor_torque, steer_rate
 from overtake_env.vehicle.tyres import pacejka89_lateral, pacejka89_longitudinal
@@ -572,7 +572,8 @@ def full_repeat(states, commands, p, dt, substeps, deriv, n):
         full_step(states, commands, p, dt, substeps, deriv)
 
 
-register_model(VehicleModel(
+#: the full model, for the registry (:func:`overtake_env.vehicle.get_model`)
+MODEL = VehicleModel(
     name="full",
     state_names=tuple(m.name.lower() for m in S),
     max_step=MAX_STEP,
@@ -580,4 +581,4 @@ register_model(VehicleModel(
     step_fn=full_step,
     signals_fn=full_signals,
     repeat_fn=full_repeat,
-))
+)

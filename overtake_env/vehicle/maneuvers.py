@@ -25,8 +25,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from overtake_env.vehicle.driver import Path, cruise_pedal, simulate_closed_loop
+from overtake_env.vehicle.driver import Path, simulate_closed_loop
 from overtake_env.vehicle.params import VehicleParams
+from overtake_env.vehicle.powertrain import steady_pedal
 from overtake_env.vehicle.simulate import Trajectory, simulate
 
 __all__ = [
@@ -103,7 +104,7 @@ def run_step_steer(params: VehicleParams, models: Sequence[str] = MODELS_COMPARE
     """ISO 7401 step steer: steer held at 0 until ``t_step``, then a step (through the rate-limited
     actuator, 0.5 rad/s) to the angle that gives ``target_accel`` [m/s²] on ``models[0]``, pedal
     constant at the straight-line cruise value of ``speed`` [m/s]."""
-    pedal = cruise_pedal(params, speed)
+    pedal = min(float(steady_pedal(params, speed)), 1.0)
     steer = 0.03
     for _ in range(3):
         ay = _steady_lateral_accel(models[0], params, steer, speed, pedal)

@@ -18,17 +18,32 @@ from numba import njit
 from overtake_env.vehicle.params import GRAVITY, P
 
 __all__ = ["brake_torque_total", "drive_force_dstp", "driving_resistance", "driving_resistance_p",
-           "motor_torque", "steady_pedal", "steady_pedal_p", "steer_rate"]
+           "max_drive_force_p", "motor_torque", "peak_motor_torque", "steady_pedal", "steady_pedal_p",
+           "steer_rate"]
 
 CUTOFF_BAND = 0.05  # share of motor_max_speed over which the torque tapers to 0
+
+
+@njit(cache=True, inline='always')
+def peak_motor_torque(omega_em, p):
+    """The motor's torque map at full pedal: T_em,max(ω) = min(T_max, P_max / max(ω, ω_base)) [N m],
+    ω_base = P_max / T_max, at motor speed ω_em [rad/s] (before the cut-off taper)."""
+    omega_base = p[P.MOTOR_MAX_POWER] / p[P.MOTOR_MAX_TORQUE]
+    return min(p[P.MOTOR_MAX_TORQUE], p[P.MOTOR_MAX_POWER] / max(omega_em, omega_base))
+
+
+@njit(cache=True, inline='always')
+def max_drive_force_p(V, p):
+    """F_drive,max(V) = η i_g T_em,max(ω) / R_0 [N], ω = i_g V / R_0, at speed V [m/s] ≥ 0."""
+    omega = p[P.GEAR_RATIO] * V / p[P.WHEEL_RADIUS]
+    return p[P.DRIVELINE_EFFICIENCY] * p[P.GEAR_RATIO] * peak_motor_torque(omega, p) / p[P.WHEEL_RADIUS]
 
 
 @njit(cache=True, inline='always')
 def motor_torque(pedal, omega_em, p):
     """Motor torque T_em [N m] for ``pedal`` in [-1, 1] at motor speed ω_em [rad/s]."""
     pedal_pos = max(pedal, 0.0)
-    omega_base = p[P.MOTOR_MAX_POWER] / p[P.MOTOR_MAX_TORQUE]
-    torque = min(p[P.MOTOR_MAX_TORQUE], p[P.MOTOR_MAX_POWER] / max(omega_em, omega_base))
+    torque = peak_motor_torque(omega_em, p)
     omega_max = p[P.MOTOR_MAX_SPEED]
     cut = min(max((omega_max - omega_em) / (CUTOFF_BAND * omega_max), 0.0), 1.0)
     return pedal_pos * torque * cut
@@ -79,11 +94,7 @@ def steady_pedal_p(V, p):
     Feed-forward of the speed controllers (the motor cut-off taper is left out).
     """
     V = max(V, 0.0)
-    omega = p[P.GEAR_RATIO] * V / p[P.WHEEL_RADIUS]
-    omega_base = p[P.MOTOR_MAX_POWER] / p[P.MOTOR_MAX_TORQUE]
-    torque = min(p[P.MOTOR_MAX_TORQUE], p[P.MOTOR_MAX_POWER] / max(omega, omega_base))
-    full = p[P.DRIVELINE_EFFICIENCY] * p[P.GEAR_RATIO] * torque / p[P.WHEEL_RADIUS]
-    return driving_resistance_p(V, p) / full
+    return driving_resistance_p(V, p) / max_drive_force_p(V, p)
 
 
 _resistance_vec = np.vectorize(driving_resistance_p, excluded={1}, otypes=[np.float64])
