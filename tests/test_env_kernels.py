@@ -19,6 +19,7 @@ from overtake_env.traffic import (
     load_road_config,
     load_scenario,
 )
+from overtake_env.traffic.collision import HEAD_ON, NO_COLLISION, REAR_END, SIDE
 from overtake_env.traffic.geometry import frenet_point, to_global_point
 
 
@@ -75,7 +76,39 @@ def test_frenet_kernels_against_the_segment_walk(curved_road):
     np.testing.assert_allclose(d_back, d, atol=1e-6)
 
 
-def test_collision_kernel_matches_reference_ego_collision():
+def _corners(s: float, d: float, psi: float, L: float, W: float) -> np.ndarray:
+    c, sn = np.cos(psi), np.sin(psi)
+    local = np.array([[L, W], [-L, W], [-L, -W], [L, -W]]) * 0.5  # counter-clockwise
+    return np.column_stack([s + local[:, 0] * c - local[:, 1] * sn, d + local[:, 0] * sn + local[:, 1] * c])
+
+
+def _intersection_area(p: np.ndarray, q: np.ndarray) -> float:
+    """Area of the intersection of two convex counter-clockwise polygons (Sutherland-Hodgman)."""
+    out = list(p)
+    for i in range(len(q)):
+        a, b = q[i], q[(i + 1) % len(q)]
+        inside = [(b[0] - a[0]) * (v[1] - a[1]) - (b[1] - a[1]) * (v[0] - a[0]) >= 0 for v in out]
+        clipped = []
+        for k in range(len(out)):
+            v, w = out[k], out[(k + 1) % len(out)]
+            if inside[k]:
+                clipped.append(v)
+            if inside[k] != inside[(k + 1) % len(out)]:
+                e = w - v
+                t = ((b[0] - a[0]) * (a[1] - v[1]) - (b[1] - a[1]) * (a[0] - v[0])) / (
+                    (b[0] - a[0]) * e[1] - (b[1] - a[1]) * e[0])
+                clipped.append(v + t * e)
+        out = clipped
+        if not out:
+            return 0.0
+    x, y = np.array(out).T
+    return 0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1)))
+
+
+def test_collision_against_polygon_clipping_and_in_the_env_kernel():
+    """ego_collision (the compiled ego_hit) finds the nearest vehicle whose rectangle intersects the
+    ego's with positive area (polygon clipping, independent of the separating-axis test), with the
+    documented kind; the evaluation kernel reports the same vehicle and kind."""
     road_cfg, traffic_cfg = load_scenario("rural")
     road = Road(road_cfg)
     rng = np.random.default_rng(1)
@@ -89,6 +122,25 @@ def test_collision_kernel_matches_reference_ego_collision():
         tr.d_dot[0] = rng.uniform(-1, 1, N)
         ego = EgoState.make(300.0, rng.uniform(-2, 2), 20.0, rng.uniform(-0.4, 0.4), 4.3, 1.8)
         j_ref, kind_ref = ego_collision(tr, ego)
+        # the reference: polygon clipping of every active vehicle, the nearest with area > 1e-9 m²
+        ego_poly = _corners(300.0, ego.d[0], ego.heading[0], 4.3, 1.8)
+        psi = np.arctan2(tr.d_dot[0], tr.direction[0] * np.maximum(tr.speed[0], 0.1))
+        best, best_dist = -1, np.inf
+        for j in range(N):
+            poly = _corners(tr.s[0, j], tr.d[0, j], psi[j], tr.length[0, j], tr.width[0, j])
+            if tr.active[0, j] and _intersection_area(ego_poly, poly) > 1e-9:
+                dist = np.hypot(tr.s[0, j] - 300.0, tr.d[0, j] - ego.d[0])
+                if dist < best_dist:
+                    best, best_dist = j, dist
+        assert j_ref[0] == best, trial
+        if best >= 0:
+            rel = (ego.heading[0] - psi[best] + np.pi) % (2 * np.pi) - np.pi
+            pen_long = 0.5 * (4.3 + tr.length[0, best]) - abs(tr.s[0, best] - 300.0)
+            pen_lat = 0.5 * (1.8 + tr.width[0, best]) - abs(tr.d[0, best] - ego.d[0])
+            kind = HEAD_ON if abs(rel) > 0.5 * np.pi else (REAR_END if pen_long < pen_lat else SIDE)
+            assert kind_ref[0] == kind, trial
+        else:
+            assert kind_ref[0] == NO_COLLISION
         # One evaluation step of the kernel on the same scene: the ego at rest in its tables, its
         # Frenet pose that of `ego`, the tracker saying every vehicle was where it is now.
         ef, ei, eb = episode_tables(1)

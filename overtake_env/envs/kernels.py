@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from overtake_env.envs.reward import RW, Term
 from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, G
-from overtake_env.traffic.collision import HEAD_ON, REAR_END, SIDE
+from overtake_env.traffic.collision import ego_hit
 from overtake_env.traffic.columns import EG, TB, TF, TI
-from overtake_env.traffic.geometry import _wrap, frenet_point, lane_of
+from overtake_env.traffic.geometry import frenet_point, lane_of
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
 from overtake_env.vehicle.base import lateral_accel
 
@@ -65,29 +64,6 @@ def project_kernel(x, seg, geo, ef, ei, eg, skip):
         ego_W[e] = ego_width
 
 
-@njit(cache=True, inline='always')
-def _overlap(s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2):
-    """Separating-axis test of two oriented rectangles in the (s, d) plane (touching: separate)."""
-    ds = s2 - s1
-    dd = d2 - d1
-    for k in range(4):
-        if k == 0:
-            alpha = psi1
-        elif k == 1:
-            alpha = psi1 + 0.5 * math.pi
-        elif k == 2:
-            alpha = psi2
-        else:
-            alpha = psi2 + 0.5 * math.pi
-        ca, sa = math.cos(alpha), math.sin(alpha)
-        dist = abs(ds * ca + dd * sa)
-        r1 = 0.5 * L1 * abs(math.cos(psi1 - alpha)) + 0.5 * W1 * abs(math.sin(psi1 - alpha))
-        r2 = 0.5 * L2 * abs(math.cos(psi2 - alpha)) + 0.5 * W2 * abs(math.sin(psi2 - alpha))
-        if dist >= r1 + r2:
-            return False
-    return True
-
-
 @njit(cache=True)
 def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp, geo, skip):
     """Everything evaluated once per traffic interval dt [s] (``geo[G.DT_TRAFFIC]``), for every
@@ -113,7 +89,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
     returned_now = eb[EB.RETURNED_NOW]
     ego_L, ego_W, ego_v, ego_psi = eg[EG.LENGTH], eg[EG.WIDTH], eg[EG.SPEED], eg[EG.HEADING]
     tr_s, tr_d, tr_speed, tr_len = tf[TF.S], tf[TF.D], tf[TF.SPEED], tf[TF.LENGTH]
-    tr_wid, tr_ddot = tf[TF.WIDTH], tf[TF.D_DOT]
+    tr_wid = tf[TF.WIDTH]
     tr_dir, tr_lane, tr_active = ti[TI.DIRECTION], ti[TI.LANE], tb[TB.ACTIVE]
     old_s, pass_lane = vf[VF.OLD_S], vi[VI.PASS_LANE]
     passing, follow, old_active = vb[VB.PASSING], vb[VB.FOLLOW], vb[VB.OLD_ACTIVE]
@@ -142,36 +118,10 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
         v_along = ego_v[e] * math.cos(ego_psi[e])
         lane_e = lane[e]
         # ---- collision: the nearest overlapping active vehicle
-        hit = -1
-        hit_dist = np.inf
-        reach_e = 0.5 * (L_e + W_e) + 1.0
-        for j in range(N):
-            if not tr_active[e, j]:
-                continue
-            # Farther apart than the half-diagonals plus 1 m: the rectangles are at least 0.7 m apart
-            # along one of the four test axes, so _overlap would say False (skipping it changes nothing).
-            reach = reach_e + 0.5 * (tr_len[e, j] + tr_wid[e, j])
-            if abs(tr_s[e, j] - s_e) > reach or abs(tr_d[e, j] - d_e) > reach:
-                continue
-            psi_j = math.atan2(tr_ddot[e, j], tr_dir[e, j] * max(tr_speed[e, j], 0.1))
-            if _overlap(s_e, d_e, psi_body, L_e, W_e, tr_s[e, j], tr_d[e, j], psi_j, tr_len[e, j],
-                        tr_wid[e, j]):
-                dist = math.hypot(tr_s[e, j] - s_e, tr_d[e, j] - d_e)
-                if dist < hit_dist:
-                    hit_dist = dist
-                    hit = j
+        hit, kind = ego_hit(e, s_e, d_e, psi_body, L_e, W_e, tf, ti, tb)
         collided = live and hit >= 0
         if collided:
-            psi_j = math.atan2(tr_ddot[e, hit], tr_dir[e, hit] * max(tr_speed[e, hit], 0.1))
-            rel = _wrap(psi_body - psi_j)
-            pen_long = 0.5 * (L_e + tr_len[e, hit]) - abs(tr_s[e, hit] - s_e)
-            pen_lat = 0.5 * (W_e + tr_wid[e, hit]) - abs(tr_d[e, hit] - d_e)
-            if abs(rel) > 0.5 * math.pi:
-                collision_kind[e] = HEAD_ON
-            elif pen_long < pen_lat:
-                collision_kind[e] = REAR_END
-            else:
-                collision_kind[e] = SIDE
+            collision_kind[e] = kind
             collided_with[e] = hit
         off = live and not collided and abs(d_e) > half_width
         lost = (live and not collided and not off

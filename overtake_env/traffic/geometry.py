@@ -13,9 +13,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, vectorize
 
-__all__ = ["curvature_at", "frenet_point", "lane_of", "to_frenet_many", "to_global_many", "to_global_point"]
+__all__ = ["curvature_at", "frenet_point", "lane_of", "to_frenet_many", "to_global_many", "to_global_point",
+           "traffic_heading"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -143,3 +144,10 @@ def curvature_many(s, seg, out):
     """:func:`curvature_at` over a flat array [1/m]."""
     for i in range(s.shape[0]):
         out[i] = curvature_at(s[i], seg)
+
+
+@vectorize(["float64(float64, int64, float64)", "float64(float64, float64, float64)"], cache=True)
+def traffic_heading(d_dot, direction, speed):
+    """Heading of a traffic vehicle relative to the road, ψ = atan2(ḋ, direction · max(v, 0.1 m/s))
+    [rad] (≈ π when oncoming) from its lateral speed ḋ [m/s], direction (±1) and speed v [m/s]."""
+    return math.atan2(d_dot, direction * max(speed, 0.1))

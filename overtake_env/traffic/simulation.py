@@ -27,6 +27,7 @@ from numba import njit
 from overtake_env.tables import Column, new_table
 from overtake_env.traffic import kernels
 from overtake_env.traffic.columns import EG, TB, TF, TI
+from overtake_env.traffic.geometry import traffic_heading
 from overtake_env.traffic.params import CAR, TK, TRUCK, TrafficConfig
 from overtake_env.traffic.road import Road
 
@@ -119,7 +120,7 @@ class TrafficState:
     @property
     def heading(self) -> np.ndarray:
         """Heading relative to the road, ψ = atan2(ḋ, direction · v) [rad] (≈ π when oncoming)."""
-        return np.arctan2(self.d_dot, self.direction * np.maximum(self.speed, 0.1))
+        return traffic_heading(self.d_dot, self.direction, self.speed)
 
     @property
     def changing_lane(self) -> np.ndarray:
