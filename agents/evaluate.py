@@ -60,7 +60,8 @@ import gymnasium as gym
 import numpy as np
 
 import overtake_env
-from agents.base import Agent, RandomAgent, SB3Agent
+from agents.base import Agent, RandomAgent
+from agents.learned import SB3Agent
 from overtake_env.config import ConfigError, apply_overrides, parse_overrides
 from overtake_env.envs.reward import REWARD_TERMS, is_success
 from overtake_env.vehicle.base import lateral_accel

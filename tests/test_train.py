@@ -143,7 +143,8 @@ def test_curriculum_advances_through_its_levels_and_validation_uses_the_full_tas
 
 
 def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):
-    from agents.base import SB3Agent, normalization_file
+    from agents.base import normalization_file
+    from agents.learned import SB3Agent
 
     cfg = tiny_config("ppo", steps=256, n_envs=2, vec_env="batched", normalize_observation=True,
                       normalize_reward=True)

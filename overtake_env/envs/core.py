@@ -265,7 +265,9 @@ class OvertakeSim:
         self._obs[idx] = 0.0
 
     # ------------------------------------------------------------------ helpers
-    def _signals(self) -> dict[str, np.ndarray]:
+    def signals(self) -> dict[str, np.ndarray]:
+        """The vehicle model's signals of every ego (``x``, ``y``, ``yaw``, ``speed``, ``steer``, …),
+        (E,) arrays (see :class:`~overtake_env.vehicle.VehicleModel`)."""
         return self.model.signals_fn(self.x, self.deriv, self.params)
 
     def _project(self) -> None:

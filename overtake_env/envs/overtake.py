@@ -214,7 +214,8 @@ class OvertakeEnv(gym.Env):
             return None
         from overtake_env.envs.rendering import render_frame
 
-        frame, self._renderer = render_frame(self, self._renderer)
+        frame, self._renderer = render_frame(self.sim, self._last_terms, self._renderer,
+                                             mode=self.render_mode, fps=self.metadata["render_fps"])
         return frame if self.render_mode == "rgb_array" else None
 
     def close(self) -> None:

@@ -5,15 +5,14 @@ Imported only when an environment renders, so ``import overtake_env`` never load
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
+from overtake_env.envs.core import OvertakeSim
 from overtake_env.render import Renderer, RoadGeometry, Scene
 from overtake_env.traffic import TRUCK, Road
-
-if TYPE_CHECKING:  # pragma: no cover
-    from overtake_env.envs.overtake import OvertakeEnv
 
 SAMPLE_SPACING = 2.0  # [m] between polyline points of the drawn road
 EXTENSION = 300.0  # [m] drawn before s = 0 and after the end of the configured segments
@@ -40,20 +39,19 @@ def road_geometry(road: Road) -> RoadGeometry:
                         lines=tuple(lines), shoulder_left=line(edge), shoulder_right=line(-edge))
 
 
-def scene(env: OvertakeEnv) -> Scene:
-    """The current frame of a single environment."""
-    sim = env.sim
-    sig = sim._signals()
+def scene(sim: OvertakeSim, rewards: Mapping[str, float], e: int = 0) -> Scene:
+    """The current frame of environment ``e`` of ``sim``, with the reward terms of its last step."""
+    sig = {k: v[e:e + 1] for k, v in sim.signals().items()}
     params = sim.params
     ego = np.array([sig["x"][0], sig["y"][0], sig["yaw"][0], params.length, params.width])
     tr = sim.traffic
-    active = tr.active[0]
-    X, Y, theta = sim.road.to_global(tr.s[0], tr.d[0])
-    yaw = theta + tr.heading[0]
-    vehicles = np.column_stack([X, Y, yaw, tr.length[0], tr.width[0]])[active]
-    hit = int(sim.collided_with[0])
+    active = tr.active[e]
+    X, Y, theta = sim.road.to_global(tr.s[e], tr.d[e])
+    yaw = theta + tr.heading[e]
+    vehicles = np.column_stack([X, Y, yaw, tr.length[e], tr.width[e]])[active]
+    hit = int(sim.collided_with[e])
     collided = int(np.cumsum(active)[hit] - 1) if hit >= 0 and active[hit] else -1
-    info = sim.info(0)
+    info = sim.info(e)
     # Renderer conventions: "speed", "steer" and "pedal" keys get bars (steer in [-1, 1] of δ_max);
     # keys starting with "r_" go to the reward panel.
     hud: dict[str, Any] = {
@@ -64,16 +62,17 @@ def scene(env: OvertakeEnv) -> Scene:
         "lane": info["lane"],
         "overtakes": info["overtakes"],
     }
-    for name, value in env._last_terms.items():
+    for name, value in rewards.items():
         hud[f"r_{name}"] = round(value, 3)
-    return Scene(ego=ego, vehicles=vehicles, oncoming=(tr.direction[0] < 0)[active],
-                 is_truck=(tr.vehicle_class[0] == TRUCK)[active], hud=hud,
+    return Scene(ego=ego, vehicles=vehicles, oncoming=(tr.direction[e] < 0)[active],
+                 is_truck=(tr.vehicle_class[e] == TRUCK)[active], hud=hud,
                  ego_steer=float(sig["steer"][0]), collided_with=collided)
 
 
-def render_frame(env: OvertakeEnv, renderer: Renderer | None) -> tuple[np.ndarray, Renderer]:
-    """Draw the env; creates the renderer on first use. Returns (frame (H, W, 3) uint8, renderer)."""
+def render_frame(sim: OvertakeSim, rewards: Mapping[str, float], renderer: Renderer | None,
+                 mode: str = "rgb_array", fps: int = 10, e: int = 0) -> tuple[np.ndarray, Renderer]:
+    """Draw environment ``e`` of ``sim``; creates the renderer (``mode``, ``fps``) on first use.
+    Returns (frame (H, W, 3) uint8, renderer)."""
     if renderer is None:
-        renderer = Renderer(road_geometry(env.sim.road), mode=env.render_mode or "rgb_array",
-                            render_fps=env.metadata["render_fps"])
-    return renderer.render(scene(env)), renderer
+        renderer = Renderer(road_geometry(sim.road), mode=mode, render_fps=fps)
+    return renderer.render(scene(sim, rewards, e)), renderer
