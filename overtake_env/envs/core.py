@@ -62,6 +62,20 @@ LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 META_ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
 
 
+#: The keys of an env's ``info`` (besides ``rewards``), in order.
+INFO_KEYS = ("time", "overtakes", "returns_home", "manoeuvres", "success", "collision", "collision_kind",
+             "offroad", "lost_control", "time_in_oncoming", "time_out_of_home", "distance", "min_ttc",
+             "speed", "lane", "s", "d", "lateral_accel", "peak_lateral_accel", "peak_jerk", "pass_durations",
+             "steer", "pedal", "episode_rewards")
+#: The info entries that are a column of a state table: key -> (table, column).
+_INFO_COLUMNS: dict[str, tuple[str, int]] = {
+    "time": ("ef", EF.T), "overtakes": ("ei", EI.OVERTAKES), "returns_home": ("ei", EI.RETURNS_HOME),
+    "manoeuvres": ("ei", EI.MANOEUVRES), "offroad": ("eb", EB.OFFROAD),
+    "lost_control": ("eb", EB.LOST_CONTROL), "time_in_oncoming": ("ef", EF.TIME_ONCOMING),
+    "time_out_of_home": ("ef", EF.TIME_OUT_OF_HOME), "min_ttc": ("ef", EF.MIN_TTC), "lane": ("ei", EI.LANE),
+    "s": ("ef", EF.FRENET_S), "d": ("ef", EF.FRENET_D),
+    "peak_lateral_accel": ("ef", EF.PEAK_AY), "peak_jerk": ("ef", EF.PEAK_JERK)}
+_INFO_COLUMNS = {key: (table, int(col)) for key, (table, col) in _INFO_COLUMNS.items()}
 _KIND_NAMES = np.array(COLLISION_KINDS, dtype=object)
 #: (E,) object array of lists -> (E,) object array of copies of them
 _copy_lists = np.frompyfunc(list, 1, 1)
@@ -451,47 +465,55 @@ class OvertakeSim:
         return self._obs.astype(np.float32)
 
     # ------------------------------------------------------------------ info
-    def info_arrays(self) -> dict[str, Any]:
-        """What evaluation needs about every environment (cumulative over the episode): (E,) arrays
-        (copies), ``pass_durations`` an object array of lists, ``episode_rewards`` a dict of (E,)
-        arrays, one per reward term. The one source of the single env's and the vector env's infos."""
-        x = self.x
-        collided = self.collided_with >= 0
+    def _derived_info(self, r: slice) -> dict[str, np.ndarray]:
+        """The info entries that are not a column of the tables, for the environments ``r``."""
+        x = self.x[r]
+        collided = self.collided_with[r] >= 0
         return {
-            "time": self.t.copy(),
-            "overtakes": self.overtakes.copy(),
-            "returns_home": self.returns_home.copy(),
-            "manoeuvres": self.manoeuvres.copy(),
-            "success": success_array(self.overtakes, self.returns_home, collided, self.offroad,
-                                     self.lost_control),
+            "success": success_array(self.overtakes[r], self.returns_home[r], collided, self.offroad[r],
+                                     self.lost_control[r]),
             "collision": collided,
-            "collision_kind": _KIND_NAMES[self.collision_kind],
-            "offroad": self.offroad.copy(),
-            "lost_control": self.lost_control.copy(),
-            "time_in_oncoming": self.time_oncoming.copy(),
-            "time_out_of_home": self.time_out_of_home.copy(),
-            "distance": self.frenet_s - self.start_s,
-            "min_ttc": self.min_ttc.copy(),
+            "collision_kind": _KIND_NAMES[self.collision_kind[r]],
+            "distance": self.frenet_s[r] - self.start_s[r],
             "speed": np.hypot(x[:, 3], x[:, 4]),
-            "lane": self.lane.copy(),
-            "s": self.frenet_s.copy(),
-            "d": self.frenet_d.copy(),
-            "lateral_accel": lateral_accel(self.deriv[:, 4], x[:, 5], x[:, 3]),
-            "peak_lateral_accel": self.peak_ay.copy(),
-            "peak_jerk": self.peak_jerk.copy(),
-            "pass_durations": _copy_lists(np.fromiter(self.pass_durations, dtype=object, count=self.E)),
-            "steer": self.commands[:, 0].copy(),
-            "pedal": self.commands[:, 1].copy(),
-            "episode_rewards": {name: self.episode_terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)},
+            "lateral_accel": lateral_accel(self.deriv[r, 4], x[:, 5], x[:, 3]),
+            "steer": self.commands[r, 0].copy(),
+            "pedal": self.commands[r, 1].copy(),
         }
 
-    def info(self, e: int) -> dict[str, Any]:
-        """:meth:`info_arrays` of environment ``e``, as Python numbers, strings and lists."""
+    def info_arrays(self) -> dict[str, Any]:
+        """What evaluation needs about every environment (cumulative over the episode), the entries
+        of :meth:`info` as (E,) arrays (copies), ``pass_durations`` an object array of lists and
+        ``episode_rewards`` a dict of (E,) arrays, one per reward term."""
+        derived = self._derived_info(slice(None))
         out: dict[str, Any] = {}
-        for key, value in self.info_arrays().items():
-            if isinstance(value, dict):
-                out[key] = {name: float(v[e]) for name, v in value.items()}
+        for key in INFO_KEYS:
+            if key in _INFO_COLUMNS:
+                table, col = _INFO_COLUMNS[key]
+                out[key] = getattr(self, table)[col].copy()
+            elif key == "pass_durations":
+                out[key] = _copy_lists(np.fromiter(self.pass_durations, dtype=object, count=self.E))
+            elif key == "episode_rewards":
+                out[key] = {name: self.episode_terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
             else:
-                item = value[e]
-                out[key] = item.item() if isinstance(item, np.generic) else item
+                out[key] = derived[key]
+        return out
+
+    def info(self, e: int) -> dict[str, Any]:
+        """What evaluation needs about environment ``e`` (cumulative over the episode), as Python
+        numbers, strings and lists (the single env's ``info``): the entries of :meth:`info_arrays`."""
+        rows = {"ef": self.ef[:, e].tolist(), "ei": self.ei[:, e].tolist(), "eb": self.eb[:, e].tolist()}
+        derived = self._derived_info(slice(e, e + 1))
+        out: dict[str, Any] = {}
+        for key in INFO_KEYS:
+            if key in _INFO_COLUMNS:
+                table, col = _INFO_COLUMNS[key]
+                out[key] = rows[table][col]
+            elif key == "pass_durations":
+                out[key] = list(self.pass_durations[e])
+            elif key == "episode_rewards":
+                out[key] = dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True))
+            else:
+                value = derived[key][0]
+                out[key] = value.item() if isinstance(value, np.generic) else value
         return out
