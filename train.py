@@ -20,7 +20,7 @@ from pathlib import Path
 
 from agents.factory import fields_doc, find_run_config, load_train_config
 from agents.training import train
-from overtake_env.config import ConfigError, load_yaml
+from overtake_env.config import ConfigError, read_layered
 
 __all__ = ["main", "train"]
 
@@ -59,8 +59,9 @@ def main(argv: list[str] | None = None) -> int:
 
             source = str(find_config("train", args.config or "ppo_rural_meta"))
         load_train_config(source, args.overrides)  # fail early, with the file named
-        train(load_yaml(source), source=source, overrides=args.overrides, out=args.out, run_name=args.name,
-              resume=args.resume, verbose=args.verbose)
+        data, _ = read_layered("train", source)
+        train({**data, "extends": None}, source=source, overrides=args.overrides, out=args.out,
+              run_name=args.name, resume=args.resume, verbose=args.verbose)
     except ConfigError as err:
         print(f"train.py: configuration error: {err}", file=sys.stderr)
         return 2

@@ -28,7 +28,15 @@ import gymnasium as gym
 
 import overtake_env
 from agents.pretrain import PretrainConfig
-from overtake_env.config import ConfigError, apply_overrides, build, config_to_dict, load_yaml, spec
+from overtake_env.config import (
+    ConfigError,
+    apply_overrides,
+    build,
+    config_to_dict,
+    read_layered,
+    spec,
+    with_base,
+)
 from overtake_env.envs import EnvConfig, load_env_config
 
 __all__ = ["ALGORITHMS", "EnvStepTimer", "EpisodeSeeds", "PolicyKwargs", "TrainConfig", "env_config_of",
@@ -67,13 +75,13 @@ RESERVED_KWARGS = ("self", "policy", "env", "policy_kwargs", "seed", "tensorboar
 class PolicyKwargs:
     """Network of the policy (and of the critics / Q-networks, which use the same layers)."""
 
-    net_arch: tuple[int, ...] = spec([64, 64], lo=1, hi=4096, doc="hidden layer sizes")
-    activation: Literal["tanh", "relu"] = spec("tanh", doc="activation of the hidden layers")
-    ortho_init: bool = spec(True, doc="orthogonal initialisation (PPO only)")
-    log_std_init: float | None = spec(None, lo=-5.0, hi=2.0,
+    net_arch: tuple[int, ...] = spec(lo=1, hi=4096, doc="hidden layer sizes")
+    activation: Literal["tanh", "relu"] = spec(doc="activation of the hidden layers")
+    ortho_init: bool = spec(doc="orthogonal initialisation (PPO only)")
+    log_std_init: float | None = spec(lo=-5.0, hi=2.0,
                                       doc="initial log std of the Gaussian policy (PPO, SAC; null: SB3's)")
     action_log_std: tuple[float, ...] | None = spec(
-        None, lo=-5.0, hi=2.0, doc="PPO: initial log std per action dimension, e.g. [-2.5, -1.0] for "
+        lo=-5.0, hi=2.0, doc="PPO: initial log std per action dimension, e.g. [-2.5, -1.0] for "
                                    "[steer, pedal] (overrides log_std_init; null: all alike)")
 
 
@@ -82,46 +90,46 @@ class CurriculumConfig:
     """Training on easier versions of the task first (``levels: []``: none). Validation and evaluation
     always use the full task (``env_config``)."""
 
-    levels: tuple[dict, ...] = spec([], doc="env config overrides of each level, easiest first; the last "
+    levels: tuple[dict, ...] = spec(doc="env config overrides of each level, easiest first; the last "
                                             "is usually {} (the full task)")
-    advance_at: float = spec(0.7, lo=0.0, hi=1.0,
+    advance_at: float = spec(lo=0.0, hi=1.0,
                              doc="next level when the training success rate reaches this")
-    window: int = spec(200, lo=1, hi=100_000, doc="training episodes the success rate is taken over")
-    min_steps: int = spec(100_000, lo=0, hi=1e10, doc="env steps spent on a level at least")
+    window: int = spec(lo=1, hi=100_000, doc="training episodes the success rate is taken over")
+    min_steps: int = spec(lo=0, hi=1e10, doc="env steps spent on a level at least")
 
 
 @dataclass(frozen=True, kw_only=True)
 class TrainConfig:
     """Everything ``train.py`` reads. Frequencies count environment steps summed over the workers."""
 
-    algo: Literal["ppo", "sac", "td3", "dqn"] = spec("ppo", doc="Stable-Baselines3 algorithm")
-    env_id: str = spec("overtake/Rural-v0", doc="registered env id")
-    env_config: dict = spec({}, doc="overrides of configs/env/<scenario>.yaml, given to gymnasium.make")
-    total_timesteps: int = spec(50_000, lo=1, hi=1e10, doc="training budget [env steps]")
-    n_envs: int = spec(2, lo=1, hi=256, doc="parallel training environments")
+    algo: Literal["ppo", "sac", "td3", "dqn"] = spec(doc="Stable-Baselines3 algorithm")
+    env_id: str = spec(doc="registered env id")
+    env_config: dict = spec(doc="overrides of configs/env/<scenario>.yaml, given to gymnasium.make")
+    total_timesteps: int = spec(lo=1, hi=1e10, doc="training budget [env steps]")
+    n_envs: int = spec(lo=1, hi=256, doc="parallel training environments")
     vec_env: Literal["subproc", "dummy", "batched"] = spec(
-        "subproc", doc="SubprocVecEnv (n_envs > 1), DummyVecEnv, or the batched vector env")
-    seed: int = spec(0, lo=0, hi=2**31 - 1, doc="seed of the model and of the training episodes")
-    eval_seed: int = spec(1_000_000, lo=0, hi=2**31 - 1, doc="first held-out evaluation seed")
-    eval_freq: int = spec(10_000, lo=0, hi=1e10, doc="evaluate every this many steps (0: never)")
-    eval_episodes: int = spec(10, lo=1, hi=10_000, doc="held-out episodes per evaluation")
-    checkpoint_freq: int = spec(25_000, lo=0, hi=1e10,
+        doc="SubprocVecEnv (n_envs > 1), DummyVecEnv, or the batched vector env")
+    seed: int = spec(lo=0, hi=2**31 - 1, doc="seed of the model and of the training episodes")
+    eval_seed: int = spec(lo=0, hi=2**31 - 1, doc="first held-out evaluation seed")
+    eval_freq: int = spec(lo=0, hi=1e10, doc="evaluate every this many steps (0: never)")
+    eval_episodes: int = spec(lo=1, hi=10_000, doc="held-out episodes per evaluation")
+    checkpoint_freq: int = spec(lo=0, hi=1e10,
                                 doc="save a checkpoint every this many steps (0: never)")
-    normalize_reward: bool = spec(False, doc="VecNormalize the reward (scaled by a running return std)")
-    normalize_observation: bool = spec(False, doc="VecNormalize the observation (running mean and std, "
+    normalize_reward: bool = spec(doc="VecNormalize the reward (scaled by a running return std)")
+    normalize_observation: bool = spec(doc="VecNormalize the observation (running mean and std, "
                                                   "saved with the model and applied by agents.evaluate)")
-    curriculum: CurriculumConfig = spec(CurriculumConfig())
-    action_noise: float | None = spec(None, lo=0.0, hi=2.0,
+    curriculum: CurriculumConfig = spec()
+    action_noise: float | None = spec(lo=0.0, hi=2.0,
                                       doc="std of Gaussian action noise (SAC/TD3), in action units")
-    policy: str = spec("MlpPolicy", doc="SB3 policy class name")
-    policy_kwargs: PolicyKwargs = spec(PolicyKwargs())
-    pretrain: PretrainConfig = spec(PretrainConfig())
-    algo_kwargs: dict = spec({}, doc="keyword arguments of the SB3 constructor (learning_rate, ...)")
+    policy: str = spec(doc="SB3 policy class name")
+    policy_kwargs: PolicyKwargs = spec()
+    pretrain: PretrainConfig = spec()
+    algo_kwargs: dict = spec(doc="keyword arguments of the SB3 constructor (learning_rate, ...)")
     lr_schedule: Literal["constant", "linear"] = spec(
-        "constant", doc="algo_kwargs.learning_rate constant, or decaying linearly to 0 over the budget")
-    device: str = spec("cpu", doc="torch device")
-    progress_bar: bool = spec(True, doc="tqdm bar with live return and overtake success")
-    stats_window: int = spec(100, lo=1, hi=100_000, doc="episodes in the live statistics")
+        doc="algo_kwargs.learning_rate constant, or decaying linearly to 0 over the budget")
+    device: str = spec(doc="torch device")
+    progress_bar: bool = spec(doc="tqdm bar with live return and overtake success")
+    stats_window: int = spec(lo=1, hi=100_000, doc="episodes in the live statistics")
 
     def _check(self) -> None:
         if self.env_id not in overtake_env.ENV_IDS:
@@ -212,7 +220,11 @@ def _batched_available() -> bool:
 
 def resolve_train_config(data: Mapping[str, Any], overrides: Sequence[str] | Mapping[str, Any] | None = None,
                          source: str = "<dict>") -> TrainConfig:
-    """Validate a train config mapping (plus ``--set`` overrides) completely; see the module doc."""
+    """Validate a train config mapping (plus ``--set`` overrides) completely; see the module doc.
+
+    The mapping is merged over its base (``extends``, by default ``configs/train/base.yaml``) first:
+    a train config says only what differs from the base."""
+    data = with_base("train", data)
     if overrides:
         data = apply_overrides(data, overrides)
         source = f"{source} + --set"
@@ -227,10 +239,9 @@ def load_train_config(path: str | os.PathLike[str],
 
     :raises ConfigError: on any bad key or value, before anything is built.
     """
-    from overtake_env.config import find_config
 
-    path = find_config("train", path)
-    return resolve_train_config(load_yaml(path), overrides, source=str(path))
+    data, source = read_layered("train", path)
+    return resolve_train_config({**data, "extends": None}, overrides, source=source)
 
 
 def train_config_to_dict(cfg: TrainConfig) -> dict[str, Any]:

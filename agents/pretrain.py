@@ -48,21 +48,21 @@ __all__ = ["ActorWarmup", "BCRegularizer", "PretrainConfig", "cache_dir", "clone
 class PretrainConfig:
     """Behaviour cloning of the rule-based baseline before RL (``demo_steps: 0`` turns it off)."""
 
-    demo_steps: int = spec(0, lo=0, hi=1e8, doc="env steps of baseline driving recorded (0: no cloning)")
-    demo_noise: float = spec(0.1, lo=0.0, hi=2.0, doc="std of the noise added to executed actions (DART)")
-    demo_seed: int = spec(500_000, lo=0, hi=2**31 - 1, doc="first episode seed of the demonstrations")
-    epochs: int = spec(30, lo=0, hi=10_000, doc="passes over the demonstrations (0: no cloning, e.g. for "
+    demo_steps: int = spec(lo=0, hi=1e8, doc="env steps of baseline driving recorded (0: no cloning)")
+    demo_noise: float = spec(lo=0.0, hi=2.0, doc="std of the noise added to executed actions (DART)")
+    demo_seed: int = spec(lo=0, hi=2**31 - 1, doc="first episode seed of the demonstrations")
+    epochs: int = spec(lo=0, hi=10_000, doc="passes over the demonstrations (0: no cloning, e.g. for "
                                                 "guidance that fades out: bc_weight with bc_decay_steps)")
-    batch_size: int = spec(256, lo=1, hi=1e6, doc="minibatch size of the cloning")
-    learning_rate: float = spec(1e-3, lo=0.0, lo_open=True, hi=1.0, doc="Adam step size of the cloning")
-    value_warmup: int = spec(100_000, lo=0, hi=1e10,
+    batch_size: int = spec(lo=1, hi=1e6, doc="minibatch size of the cloning")
+    learning_rate: float = spec(lo=0.0, lo_open=True, hi=1.0, doc="Adam step size of the cloning")
+    value_warmup: int = spec(lo=0, hi=1e10,
                              doc="RL env steps with the actor frozen while the critic fits")
-    cache: bool = spec(True, doc="reuse demonstrations recorded before with the same env and settings")
-    bc_weight: float = spec(0.0, lo=0.0, hi=1e3,
+    cache: bool = spec(doc="reuse demonstrations recorded before with the same env and settings")
+    bc_weight: float = spec(lo=0.0, hi=1e3,
                             doc="λ of the behaviour-cloning term kept during RL (0: none; BCRegularizer)")
-    bc_decay_steps: int = spec(0, lo=0, hi=1e10,
+    bc_decay_steps: int = spec(lo=0, hi=1e10,
                                doc="λ decays linearly to 0 over this many RL steps (0: constant)")
-    bc_batches: int = spec(8, lo=1, hi=10_000, doc="cloning minibatches after each PPO update")
+    bc_batches: int = spec(lo=1, hi=10_000, doc="cloning minibatches after each PPO update")
 
 
 def cache_dir() -> Path:

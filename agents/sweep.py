@@ -62,7 +62,17 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
-from overtake_env.config import ConfigError, build, config_to_dict, find_config, load_yaml, safe_load, spec
+from overtake_env.config import (
+    ConfigError,
+    build,
+    config_to_dict,
+    find_config,
+    load_yaml,
+    read_layered,
+    safe_load,
+    spec,
+    with_base,
+)
 
 __all__ = ["METRIC_COLUMNS", "Cell", "SweepConfig", "aggregate", "load_sweep_config", "main", "make_cells",
            "run_cell", "run_sweep", "t_quantile"]
@@ -91,21 +101,20 @@ DEFAULT_METRICS = ("success", "went_back", "collision", "time_in_oncoming", "off
 class SweepConfig:
     """Everything ``python -m agents.sweep`` reads (``configs/sweep/<name>.yaml``)."""
 
-    train_config: str = spec("ppo_rural", doc="train config: a name under configs/train/ or a YAML path")
-    grid: dict = spec({"env_config.reward.K_overtake": [0.5, 2.0, 5.0],
-                       "env_config.reward.K_goback": [0.0, 1.0, 3.0]},
+    train_config: str = spec(doc="train config: a name under configs/train/ or a YAML path")
+    grid: dict = spec(
                       doc="dotted train-config key -> list of values; the cells are their product")
-    seeds: tuple[int, ...] = spec([0, 1], lo=0, hi=2**31 - 1,
+    seeds: tuple[int, ...] = spec(lo=0, hi=2**31 - 1,
                                   doc="training seeds (train key `seed`) per cell")
-    train_overrides: dict = spec({}, doc="dotted train-config key -> value, applied to every cell")
-    eval_episodes: int = spec(50, lo=1, hi=100_000, doc="held-out evaluation episodes per cell")
-    eval_seed: int = spec(2_000_000, lo=0, hi=2**31 - 1,
+    train_overrides: dict = spec(doc="dotted train-config key -> value, applied to every cell")
+    eval_episodes: int = spec(lo=1, hi=100_000, doc="held-out evaluation episodes per cell")
+    eval_seed: int = spec(lo=0, hi=2**31 - 1,
                           doc="first evaluation seed (held out from training 0.. and train.py's 1000000..)")
     eval_model: Literal["final", "best"] = spec(
-        "final", doc="evaluate model.zip (final) or best_model.zip (best on train.py's periodic evaluation)")
-    max_failures: int = spec(1, lo=0, hi=100, doc="retries of a failed trial before it is reported as error")
-    cpus_per_trial: float = spec(1.0, lo=0.0, hi=1024, lo_open=True, doc="Ray CPUs reserved per cell")
-    metrics: tuple[str, ...] = spec(list(DEFAULT_METRICS), doc="metrics drawn in the figures")
+        doc="evaluate model.zip (final) or best_model.zip (best on train.py's periodic evaluation)")
+    max_failures: int = spec(lo=0, hi=100, doc="retries of a failed trial before it is reported as error")
+    cpus_per_trial: float = spec(lo=0.0, hi=1024, lo_open=True, doc="Ray CPUs reserved per cell")
+    metrics: tuple[str, ...] = spec(doc="metrics drawn in the figures")
 
     def _check(self) -> None:
         if not self.grid:
@@ -178,8 +187,9 @@ def _apply_sweep_overrides(data: Mapping[str, Any], items: Sequence[str]) -> dic
 def resolve_sweep_config(data: Mapping[str, Any], overrides: Sequence[str] | None = None,
                          source: str = "<dict>") -> SweepConfig:
     """Validate a sweep config mapping (plus ``--set`` items); nested ``grid`` / ``train_overrides``
-    mappings are flattened to dotted keys."""
-    data = dict(data)
+    mappings are flattened to dotted keys. The mapping is merged over its base (``extends``, by
+    default ``configs/sweep/base.yaml``) first; ``train_config``, ``grid`` and ``seeds`` are its own."""
+    data = with_base("sweep", data)
     if overrides:
         data = _apply_sweep_overrides(data, overrides)
         source = f"{source} + --set"
@@ -192,8 +202,8 @@ def resolve_sweep_config(data: Mapping[str, Any], overrides: Sequence[str] | Non
 def load_sweep_config(path: str | os.PathLike[str], overrides: Sequence[str] | None = None
                       ) -> tuple[SweepConfig, Path]:
     """Read ``configs/sweep/<name>.yaml`` (a path or a bare name) and validate it."""
-    path = find_config("sweep", path)
-    return resolve_sweep_config(load_yaml(path), overrides, source=str(path)), path
+    data, source = read_layered("sweep", path)
+    return resolve_sweep_config({**data, "extends": None}, overrides, source=source), Path(source)
 
 
 def _train_config_path(cfg: SweepConfig, sweep_source: Path | None) -> Path:
@@ -729,11 +739,18 @@ def _snapshot(cfg: SweepConfig, train_path: Path, sweep_dir: Path, resume: bool
                               source=str(sweep_dir / "sweep.yaml"))
     if resume and snapshot.exists():
         data = load_yaml(snapshot)
-        if _freeze_env_config(load_yaml(train_path)) != data:
+        if _freeze_env_config(_layered_train(train_path)) != data:
             print(f"[sweep] note: {train_path} changed since the sweep started; resuming from the snapshot "
                   f"{snapshot}", file=sys.stderr, flush=True)
         return data, f"{train_path} (snapshot {snapshot})"
-    return _freeze_env_config(load_yaml(train_path)), str(train_path)
+    return _freeze_env_config(_layered_train(train_path)), str(train_path)
+
+
+def _layered_train(train_path: Path) -> dict[str, Any]:
+    """The train config of ``train_path`` with its base merged in (every key: a later edit of the base
+    does not reach the later cells)."""
+    data, _ = read_layered("train", train_path)
+    return {**data, "extends": None}
 
 
 def _freeze_env_config(data: dict[str, Any]) -> dict[str, Any]:

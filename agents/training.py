@@ -1,7 +1,7 @@
 """Training as a library function, :func:`train`, run by ``train.py``, the sweep and the learning benchmark.
 
     from agents.training import train
-    run_dir = train(load_yaml("configs/train/ppo_rural.yaml"), source="configs/train/ppo_rural.yaml")
+    run_dir = train(read_layered("train", "ppo_rural")[0], source="configs/train/ppo_rural.yaml")
 
 A run directory ``<out>/<name>/`` holds
 

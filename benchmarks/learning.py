@@ -52,11 +52,11 @@ def _train_job(config: str, seed: int, out: str, overrides: list[str]) -> dict[s
     torch.set_num_threads(1)
     from agents.factory import load_train_config  # noqa: F401  (imports before timing)
     from agents.training import train
-    from overtake_env.config import find_config, load_yaml
+    from overtake_env.config import read_layered
 
-    source = str(find_config("train", config))
+    data, source = read_layered("train", config)
     t0 = time.perf_counter()
-    run = train(load_yaml(source), source=source,
+    run = train({**data, "extends": None}, source=source,
                 overrides=[*overrides, f"seed={seed}", "progress_bar=false"], out=out,
                 run_name=f"{config}_seed{seed}")
     metrics = json.loads((run / "metrics.json").read_text())

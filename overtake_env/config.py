@@ -39,8 +39,10 @@ __all__ = [
     "find_config",
     "load_yaml",
     "parse_overrides",
+    "read_layered",
     "safe_load",
     "spec",
+    "with_base",
 ]
 
 T = TypeVar("T")
@@ -335,6 +337,47 @@ def find_config(kind: str, name: str | os.PathLike[str]) -> Path:
     known = sorted(p.stem for p in (CONFIG_DIR / kind).glob("*.yaml"))
     raise ConfigError(f"unknown {kind} config", key=kind, value=str(name),
                       expected="a path to a YAML file or one of " + ", ".join(known))
+
+
+def read_layered(kind: str, name: str | os.PathLike[str], _seen: tuple[Path, ...] = ()
+                 ) -> tuple[dict[str, Any], str]:
+    """The raw mapping of a config file with its ``extends:`` chain merged, base first; returns
+    (data, source).
+
+    Every file extends ``base`` (``configs/<kind>/base.yaml``, where every key of the kind has its
+    value) unless it names another file (``extends: NAME``) or none (``extends: null``); the kind's
+    own base extends nothing. A bare name is the file of that name beside the extending file if there
+    is one, else the packaged config of that name: a scenario or train config written anywhere can
+    ``extends: base``.
+
+    :raises ConfigError: on a missing file, a circular chain or a non-string ``extends``.
+    """
+    path = find_config(kind, name)
+    if path.resolve() in _seen:
+        raise ConfigError("circular extends", source=str(path), key="extends", value=str(name))
+    data = load_yaml(path)
+    packaged_base = path.resolve() == (CONFIG_DIR / kind / "base.yaml").resolve()
+    parent = data.pop("extends", None if packaged_base else "base")
+    if parent is None:
+        return data, str(path)
+    if not isinstance(parent, str):
+        raise ConfigError("wrong type", source=str(path), key="extends", value=parent,
+                          expected=f"the name of another {kind} config (or null)")
+    sibling = path.parent / (parent if parent.endswith((".yaml", ".yml")) else f"{parent}.yaml")
+    base, _ = read_layered(kind, sibling if sibling.is_file() and sibling.resolve() != path.resolve()
+                           else parent, (*_seen, path.resolve()))
+    return apply_overrides(base, data), str(path)
+
+
+def with_base(kind: str, data: Mapping[str, Any]) -> dict[str, Any]:
+    """A config mapping not read from a file (``extends`` as in :func:`read_layered`, default
+    ``base``) merged over its base."""
+    data = dict(data)
+    parent = data.pop("extends", "base")
+    if parent is None:
+        return data
+    base, _ = read_layered(kind, parent)
+    return apply_overrides(base, data)
 
 
 class SafeLoader(yaml.SafeLoader):

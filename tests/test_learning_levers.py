@@ -90,7 +90,8 @@ def test_training_config_refuses_a_shaping_discount_other_than_the_agent_s():
     from agents.factory import resolve_train_config
     from overtake_env import ConfigError
 
-    data = {"algo": "ppo", "env_config": {"reward": {"K_progress": 1.0, "progress_gamma": 0.99}},
+    data = {"algo": "ppo", "env_id": "overtake/Rural-v0", "total_timesteps": 1000,
+            "env_config": {"reward": {"K_progress": 1.0, "progress_gamma": 0.99}},
             "algo_kwargs": {"gamma": 0.995}}
     with pytest.raises(ConfigError, match="progress_gamma"):
         resolve_train_config(data)

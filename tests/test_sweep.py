@@ -21,7 +21,7 @@ import pandas as pd
 import pytest
 
 from agents import sweep
-from overtake_env.config import ConfigError, load_yaml
+from overtake_env.config import ConfigError, load_yaml, read_layered
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--set", "train_overrides.total_timesteps=512", "--set", "train_overrides.algo_kwargs.n_steps=128",
@@ -143,9 +143,10 @@ def test_cells_train_from_a_snapshot_of_the_train_config(tmp_path):
     first = sweep.run_sweep(cfg, out=out, use_ray=False, plots=False, verbose=0)
     assert first["counts"] == {"ok": 1}
     snapshot = load_yaml(out / sweep.SNAPSHOT)
-    original = load_yaml(train_file)
-    assert {k: v for k, v in snapshot.items() if k != "env_config"} == {
+    original, _ = read_layered("train", train_file)  # the file over configs/train/base.yaml: every key
+    assert {k: v for k, v in snapshot.items() if k not in ("env_config", "extends")} == {
         k: v for k, v in original.items() if k != "env_config"}
+    assert snapshot["extends"] is None and "stats_window" in snapshot  # later base edits do not reach it
     assert {"road", "traffic", "reward", "action"} <= set(snapshot["env_config"])  # the scenario, frozen
     cell = next((out / "cells").iterdir())
     (cell / "result.json").unlink()
@@ -222,20 +223,31 @@ def test_invalid_cell_is_reported_before_training_and_a_failing_cell_does_not_st
 # ------------------------------------------------------------------------------------ config, no Ray
 def test_sweep_config_errors_name_file_key_and_value(tmp_path):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("seedz: [0]\n")
+
+    def write(**change: str) -> None:
+        lines = {"train_config": "ppo_rural_meta", "grid": "{env_config.reward.K_goback: [0, 1]}",
+                 "seeds": "[0]", **change}
+        bad.write_text("".join(f"{k}: {v}\n" for k, v in lines.items() if v is not None))
+
+    write(seeds=None, seedz="[0]")
     with pytest.raises(ConfigError, match=r"bad.yaml.*seedz.*did you mean 'seeds'"):
         sweep.load_sweep_config(bad)
-    bad.write_text("grid: {env_config.reward.K_goback: 3}\n")
+    write(grid="{env_config.reward.K_goback: 3}")
     with pytest.raises(ConfigError, match=r"grid.env_config.reward.K_goback = 3.*non-empty list"):
         sweep.load_sweep_config(bad)
-    bad.write_text("metrics: [succes]\n")
+    write(metrics="[succes]")
     with pytest.raises(ConfigError, match=r"metrics = 'succes'.*unknown metric"):
         sweep.load_sweep_config(bad)
-    bad.write_text("train_config: no_such_config\n")
+    write(train_config="no_such_config")
     cfg, path = sweep.load_sweep_config(bad)
     with pytest.raises(ConfigError, match=r"train_config = 'no_such_config'"):
         sweep.run_sweep(cfg, source=path, out=tmp_path / "never")
     assert not (tmp_path / "never").exists()
+    # an empty file is no sweep (it used to run the whole default grid): the three keys are its own
+    bad.write_text("# empty\n")
+    with pytest.raises(ConfigError, match="missing required key") as err:
+        sweep.load_sweep_config(bad)
+    assert err.value.key == "train_config"
 
 
 def test_cells_run_seed_major_so_a_partial_sweep_covers_the_grid():

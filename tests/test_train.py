@@ -13,6 +13,7 @@ import train
 from agents import factory
 from agents.evaluate import evaluate_agent
 from overtake_env import ConfigError
+from overtake_env.config import CONFIG_DIR
 
 TINY_ENV = {"episode": {"duration": 5.0}}
 TINY_ALGO = {
@@ -27,7 +28,8 @@ def tiny_config(algo: str, steps: int = 256, **extra) -> dict:
     env_config = dict(TINY_ENV)
     if algo == "dqn":
         env_config["action"] = {"type": "discrete"}
-    cfg = {"algo": algo, "env_config": env_config, "total_timesteps": steps, "n_envs": 1, "vec_env": "dummy",
+    cfg = {"algo": algo, "env_id": "overtake/Rural-v0", "env_config": env_config, "total_timesteps": steps,
+           "n_envs": 1, "vec_env": "dummy",
            "eval_freq": 128, "eval_episodes": 1, "checkpoint_freq": 128, "progress_bar": False,
            "policy_kwargs": {"net_arch": [16]}, "algo_kwargs": TINY_ALGO[algo]}
     if algo == "td3":
@@ -104,18 +106,41 @@ def test_bad_config_fails_with_config_error_before_training(change, key, tmp_pat
 
 def test_unknown_sb3_kwarg_suggests_the_close_name():
     with pytest.raises(ConfigError, match="did you mean 'learning_rate'"):
-        factory.resolve_train_config({"algo_kwargs": {"learnig_rate": 1e-3}})
+        factory.resolve_train_config({**tiny_config("ppo"), "algo_kwargs": {"learnig_rate": 1e-3}})
+
+
+def test_a_train_config_names_its_run_and_takes_the_rest_from_the_base(tmp_path):
+    """Every key has its value in configs/train/base.yaml and nowhere in the code: an empty file is
+    refused (it names no algorithm), a file anywhere that names the three run keys gets the rest from
+    the packaged base, and ``extends: null`` takes nothing from it."""
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# nothing here\n")
+    with pytest.raises(ConfigError, match="missing required key") as err:
+        factory.load_train_config(empty)
+    assert err.value.key == "algo"
+    mine = tmp_path / "mine.yaml"
+    mine.write_text("algo: ppo\nenv_id: overtake/Rural-v0\ntotal_timesteps: 1000\nn_envs: 3\n")
+    cfg = factory.load_train_config(mine)
+    base = yaml.safe_load((CONFIG_DIR / "train" / "base.yaml").read_text())
+    assert cfg.n_envs == 3 and cfg.eval_episodes == base["eval_episodes"]
+    assert cfg.pretrain.demo_steps == base["pretrain"]["demo_steps"]
+    alone = tmp_path / "alone.yaml"
+    alone.write_text("extends: null\nalgo: ppo\nenv_id: overtake/Rural-v0\ntotal_timesteps: 1000\n")
+    with pytest.raises(ConfigError, match="missing required key"):
+        factory.load_train_config(alone)
 
 
 def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
-    bad.write_text("algo: ppo\nalgo_kwargs: {n_step: 5}\n")
+    bad.write_text("algo: ppo\nenv_id: overtake/Rural-v0\ntotal_timesteps: 100\nalgo_kwargs: {n_step: 5}\n")
     assert train.main(["--config", str(bad), "--out", str(tmp_path)]) == 2
     assert "algo_kwargs.n_step" in capsys.readouterr().err
     shipped = sorted(Path(factory.__file__).resolve().parents[1].glob("configs/train/*.yaml"))
     assert {p.stem for p in shipped} >= {"ppo_rural", "ppo_rural_meta", "ppo_rural_bc", "sac_rural",
                                         "td3_rural", "dqn_rural", "ppo_highway"}
     for path in shipped:
+        if path.stem == "base":  # the values of every key, not a run of its own (no algo)
+            continue
         cfg = factory.load_train_config(path)
         assert cfg.total_timesteps >= 1
     assert factory.load_train_config("ppo_rural_meta").total_timesteps <= 1_000_000  # make run: minutes

@@ -15,7 +15,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from overtake_env.config import ConfigError, apply_overrides, build, find_config, load_yaml, spec
+from overtake_env.config import (
+    ConfigError,
+    apply_overrides,
+    build,
+    read_layered,
+    spec,
+)
 from overtake_env.traffic import RoadConfig, TrafficConfig
 
 __all__ = ["ActionConfig", "EnvConfig", "EpisodeConfig", "ObservationConfig", "RewardConfig",
@@ -192,21 +198,9 @@ class EnvConfig:
         return self.simulation.physics_frequency // self.simulation.traffic_frequency
 
 
-def read_scenario(name: str | os.PathLike[str], _seen: tuple[Path, ...] = ()) -> tuple[dict[str, Any], str]:
+def read_scenario(name: str | os.PathLike[str]) -> tuple[dict[str, Any], str]:
     """The raw mapping of a scenario file with its ``extends:`` chain merged; returns (data, source)."""
-    path = find_config("env", name)
-    if path.resolve() in _seen:
-        raise ConfigError("circular extends", source=str(path), key="extends", value=str(name))
-    data = load_yaml(path)
-    parent = data.pop("extends", None if path.stem == "base" else "base")
-    if parent is not None:
-        if not isinstance(parent, str):
-            raise ConfigError("wrong type", source=str(path), key="extends", value=parent,
-                              expected="the name of another file under configs/env/")
-        base, _ = read_scenario(path.parent / f"{parent}.yaml" if not parent.endswith(".yaml")
-                                else path.parent / parent, (*_seen, path.resolve()))
-        data = apply_overrides(base, data)
-    return data, str(path)
+    return read_layered("env", name)
 
 
 def load_env_config(scenario: str | os.PathLike[str] = "rural",
