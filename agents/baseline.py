@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,46 +47,75 @@ import gymnasium as gym
 import numpy as np
 
 from agents.base import Agent
+from overtake_env.config import ConfigError, build, find_config, load_yaml, spec
 from overtake_env.envs.controllers import lane_steering, speed_pedal
 from overtake_env.envs.observation import decode as decode_observation
 from overtake_env.traffic.geometry import lane_of
 from overtake_env.vehicle import load_vehicle
 
-__all__ = ["BaselineParams", "RuleBasedAgent"]
+__all__ = ["SHARED_WITH_ACTION", "BaselineParams", "RuleBasedAgent", "load_baseline_params"]
 
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
 FOLLOW, PASS = range(2)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class BaselineParams:
-    """Constants of the rule-based driver (SI units)."""
+    """Constants of the rule-based driver (SI units): its own in ``configs/baseline/default.yaml``,
+    the car-following and pass constants those of the env's ``action`` block
+    (:func:`load_baseline_params`). No defaults here."""
 
-    time_headway: float = 1.2          # T [s] IDM headway while following
-    ready_headway: float = 0.8         # T [s] headway behind a slow leader, waiting to pass (run-up)
-    pull_out_time: float = 1.6         # [s] pull out when the bumper gap < Δv · this + pull_out_gap
-    pull_out_gap: float = 6.0          # [m]
-    min_gap: float = 4.0               # s0 [m] IDM standstill gap
-    max_accel: float = 2.5             # a_max [m/s²] IDM
-    comfortable_decel: float = 3.0     # b [m/s²] IDM
-    speed_horizon: float = 1.0         # [s] target speed = V + a_IDM · horizon
-    overspeed: float = 0.0             # v_des = speed limit + overspeed [m/s]
-    pass_overspeed: float = 5.0        # v_pass = speed limit + pass_overspeed [m/s]
-    pass_accel: float = 3.0            # [m/s²] assumed ego acceleration in the gap check
-    slow_margin: float = 1.5           # a leader slower than v_des − this is worth passing [m/s]
-    consider_distance: float = 60.0    # [m] bumper gap under which a leader is considered
-    return_margin: float = 2.0         # [m] ego rear ahead of the passed vehicle's front before return
-    platoon_gap: float = 18.0          # [m] home-lane vehicles closer than this are passed together
-    lane_change_time: float = 1.5      # [s] until the ego is out of the passing lane when returning
-    safety_time: float = 0.5           # [s] extra time margin of the gap check (to start a pass)
-    safety_gap: float = 10.0           # [m] distance left to an oncoming vehicle at the end
-    committed_lane_change_share: float = 0.7  # [-] of lane_change_time counted once a pass is under way
-    committed_gap: float = 3.0         # [m] safety_gap once a pass is under way
-    oncoming_brake: float = 3.0        # [m/s²] braking assumed of an oncoming vehicle, to start a pass
-    committed_oncoming_brake: float = 6.0  # [m/s²] the same once under way
-    max_brake: float = 0.5             # pedal ≥ −max_brake (continuous): hard braking while steering spins
-    check_unseen: bool = False         # assume an oncoming vehicle just beyond the observation range
-    abort_speed_drop: float = 4.0      # [m/s] brake to this far below the passed vehicle when aborting
+    time_headway: float = spec(lo=0.1, hi=10.0, unit="s", doc="IDM headway T while following")
+    ready_headway: float = spec(lo=0.1, hi=10.0, unit="s", doc="headway behind a slow leader, waiting to "
+                                "pass (action.follow_time_headway)")
+    pull_out_time: float = spec(lo=0.0, hi=10.0, unit="s", doc="action.pull_out_time")
+    pull_out_gap: float = spec(lo=0.0, hi=100.0, unit="m", doc="action.pull_out_gap")
+    min_gap: float = spec(lo=0.0, hi=50.0, unit="m", doc="IDM s0 (action.follow_min_gap)")
+    max_accel: float = spec(lo=0.1, hi=10.0, unit="m/s²", doc="IDM a_max (action.follow_max_accel)")
+    comfortable_decel: float = spec(lo=0.1, hi=10.0, unit="m/s²",
+                                    doc="IDM b (action.follow_comfortable_decel)")
+    speed_horizon: float = spec(lo=0.01, hi=10.0, unit="s", doc="action.speed_horizon")
+    overspeed: float = spec(lo=-20.0, hi=20.0, unit="m/s", doc="v_des = speed limit + overspeed")
+    pass_overspeed: float = spec(lo=0.0, hi=30.0, unit="m/s", doc="action.pass_overspeed")
+    pass_accel: float = spec(lo=0.1, hi=10.0, unit="m/s²", doc="ego acceleration assumed by the gap check")
+    slow_margin: float = spec(lo=0.0, hi=20.0, unit="m/s", doc="a leader slower than v_des − this is passed")
+    consider_distance: float = spec(lo=0.0, hi=500.0, unit="m", doc="bumper gap under which a leader counts")
+    return_margin: float = spec(lo=0.0, hi=50.0, unit="m", doc="rear ahead of the passed front before return")
+    platoon_gap: float = spec(lo=0.0, hi=200.0, unit="m", doc="vehicles closer than this are passed together")
+    lane_change_time: float = spec(lo=0.1, hi=10.0, unit="s", doc="until out of the passing lane")
+    safety_time: float = spec(lo=0.0, hi=10.0, unit="s", doc="extra time margin of the gap check")
+    safety_gap: float = spec(lo=0.0, hi=200.0, unit="m", doc="left to an oncoming vehicle at the end")
+    committed_lane_change_share: float = spec(lo=0.0, hi=1.0, doc="of lane_change_time once under way")
+    committed_gap: float = spec(lo=0.0, hi=200.0, unit="m", doc="safety_gap once under way")
+    oncoming_brake: float = spec(lo=0.0, hi=15.0, unit="m/s²", doc="braking assumed of oncoming vehicles")
+    committed_oncoming_brake: float = spec(lo=0.0, hi=15.0, unit="m/s²", doc="the same once under way")
+    max_brake: float = spec(lo=0.0, hi=1.0, doc="pedal ≥ −max_brake (continuous actions)")
+    check_unseen: bool = spec(doc="assume an oncoming vehicle just beyond the observation range")
+    abort_speed_drop: float = spec(lo=0.0, hi=30.0, unit="m/s", doc="action.abort_speed_drop")
+
+
+#: The baseline constants that are the env's: BaselineParams key -> ``action`` key.
+SHARED_WITH_ACTION = {"ready_headway": "follow_time_headway", "pull_out_time": "pull_out_time",
+                      "pull_out_gap": "pull_out_gap", "min_gap": "follow_min_gap",
+                      "max_accel": "follow_max_accel", "comfortable_decel": "follow_comfortable_decel",
+                      "speed_horizon": "speed_horizon", "pass_overspeed": "pass_overspeed",
+                      "abort_speed_drop": "abort_speed_drop"}
+
+
+def load_baseline_params(action: Any, name: str | os.PathLike[str] = "default") -> BaselineParams:
+    """The driver's constants: ``configs/baseline/<name>.yaml`` (or a path) and the shared ones
+    (:data:`SHARED_WITH_ACTION`) from the env config's ``action`` block.
+
+    :raises ConfigError: on a missing, unknown or out-of-range key, or a shared key set in the file.
+    """
+    path = find_config("baseline", name)
+    data = load_yaml(path)
+    for key in SHARED_WITH_ACTION:
+        if key in data:
+            raise ConfigError("this constant is the env's: set it in the env config", source=str(path),
+                              key=key, value=data[key], expected=f"action.{SHARED_WITH_ACTION[key]}")
+    data.update({key: getattr(action, name) for key, name in SHARED_WITH_ACTION.items()})
+    return build(BaselineParams, data, source=str(path))
 
 
 @dataclass
@@ -109,7 +139,7 @@ class RuleBasedAgent(Agent):
 
     def __init__(self, env: gym.Env, params: BaselineParams | None = None) -> None:
         super().__init__(env)
-        self.p = params or BaselineParams()
+        self.p = params or load_baseline_params(env.unwrapped.config.action)
         self.cfg = env.unwrapped.config
         road = self.cfg.road
         self.n_lanes = road.lanes_forward + road.lanes_oncoming

@@ -8,11 +8,13 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+import yaml
 
 import overtake_env  # noqa: F401
 from agents import Agent, RandomAgent
 from agents.baseline import RuleBasedAgent
 from agents.evaluate import episode_record, main, plot_episode, run_episode, summarise, wilson
+from overtake_env.config import CONFIG_DIR
 
 
 def info(**kw):
@@ -140,3 +142,23 @@ def test_evaluate_refuses_zero_episodes_and_titles_say_how_the_episode_ended(tmp
     assert outcome_text(won) == "1 pass(es), 1 return(s), time-out, success"
     hit = episode_record(info(collision=True, collision_kind="head-on"), -100.0, 60)
     assert outcome_text(hit).endswith("head-on collision")
+
+
+def test_baseline_constants_come_from_its_yaml_and_the_env_action_block(tmp_path):
+    """One tuning: the rule-based driver's IDM and pass constants are the env's (action block), its
+    own are in configs/baseline/default.yaml; a file that sets a shared one is refused by name."""
+    from agents.baseline import SHARED_WITH_ACTION, load_baseline_params
+    from overtake_env import ConfigError
+
+    env = gym.make("overtake/Rural-v0", config={"action": {"follow_min_gap": 5.5, "pass_overspeed": 4.0}})
+    params = RuleBasedAgent(env).p
+    assert params.min_gap == 5.5 and params.pass_overspeed == 4.0
+    own = yaml.safe_load((CONFIG_DIR / "baseline" / "default.yaml").read_text())
+    assert params.time_headway == own["time_headway"]
+    assert not set(own) & set(SHARED_WITH_ACTION)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**own, "min_gap": 2.0}))
+    with pytest.raises(ConfigError, match="follow_min_gap") as err:
+        load_baseline_params(env.unwrapped.config.action, bad)
+    assert err.value.key == "min_gap"
+    env.close()
