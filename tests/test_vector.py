@@ -162,3 +162,50 @@ def test_step_leaves_skipped_environments_exactly_as_they_were(action_type):
         done = np.flatnonzero(sim.done & ~skip)
         if len(done):
             sim.reset(np.isin(np.arange(6), done), seeds=[100 + int(e) for e in done])
+
+
+def test_sb3_adapter_infos_ids_and_images_are_those_of_sb3s_own_vec_envs():
+    """Every step gives each sub-environment the single env's info (as DummyVecEnv does); a user's
+    registration and the module syntax are accepted; get_images() draws every sub-environment."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    if "test/ShortRural-v0" not in gym.registry:
+        gym.register("test/ShortRural-v0", entry_point="overtake_env.envs:OvertakeEnv",
+                     kwargs={"scenario": "rural", "config": {"episode": {"duration": 4.0}}})
+    venv = OvertakeSB3VecEnv("test/ShortRural-v0", 2, seed=0, render_mode="rgb_array")
+    assert venv.config.episode.duration == 4.0
+    assert OvertakeSB3VecEnv("overtake_env:overtake/Rural-v0", 1).config.episode.duration == 60.0
+    with pytest.raises(ValueError, match="not the overtaking env"):
+        OvertakeSB3VecEnv("CartPole-v1", 1)
+    venv.reset()
+    _, _, _, infos = venv.step(np.zeros((2, 2)))
+    dummy = DummyVecEnv([lambda: gym.make("overtake/Rural-v0")])
+    dummy.reset()
+    _, _, _, dummy_infos = dummy.step(np.zeros((1, 2)))
+    assert set(infos[0]) == set(dummy_infos[0])  # the same keys, at a step that ends nothing
+    assert venv.sim.infos() == [venv.sim.info(e) for e in range(2)]
+    frames = venv.get_images()
+    assert len(frames) == 2 and frames[0].shape[2] == 3 and frames[0].dtype == np.uint8
+    venv.close()
+
+
+def test_batched_env_renders_and_takes_max_episode_steps():
+    """render_mode="rgb_array" gives one frame per sub-environment (vector RecordVideo works on it);
+    max_episode_steps truncates as gymnasium.make's TimeLimit would."""
+    env = gym.make_vec("overtake/Rural-v0", num_envs=2, render_mode="rgb_array", max_episode_steps=12,
+                       config={"traffic_vehicles": 0})
+    env.reset(seed=0)
+    frames = env.render()
+    assert len(frames) == 2 and frames[1].ndim == 3
+    truncated_at = []
+    for k in range(1, 14):
+        _, _, terminated, truncated, _ = env.step(np.tile([0.0, 0.1], (2, 1)))
+        assert not terminated.any()
+        if truncated.any():
+            truncated_at.append(k)
+    assert truncated_at == [12]
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        gym.make_vec("overtake/Rural-v0", num_envs=1, max_episode_steps=3)
+    env.close()

@@ -499,6 +499,19 @@ class OvertakeSim:
                 out[key] = derived[key]
         return out
 
+    def infos(self) -> list[dict[str, Any]]:
+        """:meth:`info` of every environment, built from :meth:`info_arrays` in one pass (what a
+        vector env of single-env dicts, e.g. SB3's, returns every step)."""
+        arrays = self.info_arrays()
+        episode = {name: v.tolist() for name, v in arrays.pop("episode_rewards").items()}
+        columns = {key: v.tolist() for key, v in arrays.items()}
+        out = []
+        for e in range(self.E):
+            info = {key: columns[key][e] for key in columns}
+            info["episode_rewards"] = {name: v[e] for name, v in episode.items()}
+            out.append(info)
+        return out
+
     def info(self, e: int) -> dict[str, Any]:
         """What evaluation needs about environment ``e`` (cumulative over the episode), as Python
         numbers, strings and lists (the single env's ``info``): the entries of :meth:`info_arrays`."""

@@ -13,10 +13,12 @@ sub-environment exactly as :class:`~overtake_env.envs.vector.OvertakeVectorEnv` 
 
 from __future__ import annotations
 
+import importlib
 import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
@@ -25,14 +27,36 @@ from overtake_env.config import apply_overrides
 from overtake_env.envs.config import load_env_config
 from overtake_env.envs.core import OvertakeSim
 from overtake_env.envs.overtake import make_spaces
+from overtake_env.envs.reward import REWARD_TERMS
 from overtake_env.envs.vector import BatchedEpisodes
 
-__all__ = ["EPISODE_INFO_KEYS", "OvertakeSB3VecEnv"]
+__all__ = ["OvertakeSB3VecEnv", "resolve_env_id"]
 
-#: Info keys copied into the SB3 info dict of an environment whose episode ends (for VecMonitor).
-EPISODE_INFO_KEYS = ("overtakes", "returns_home", "manoeuvres", "success", "collision", "collision_kind",
-                     "offroad", "lost_control", "time", "time_in_oncoming", "time_out_of_home", "distance",
-                     "min_ttc", "peak_lateral_accel", "pass_durations", "episode_rewards")
+
+def resolve_env_id(env_id: str) -> tuple[str, dict[str, Any]]:
+    """The scenario and base config of a Gymnasium id whose entry point is the overtaking env: a
+    registered id, a user's registration of it (``gymnasium.register(..., kwargs={"scenario": ...,
+    "config": ...})``) or the module syntax ``"overtake_env:overtake/Rural-v0"``.
+
+    :raises ValueError: naming the id, when it is not registered or not this env.
+    """
+    name = env_id
+    if ":" in name:  # "module:id": import the module that registers it, as gymnasium.make does
+        module, name = name.split(":", 1)
+        importlib.import_module(module)
+    try:
+        spec = gym.spec(name)
+    except gym.error.Error as err:
+        raise ValueError(f"env_id {env_id!r} is not registered ({err}); expected one of "
+                         f"{', '.join(overtake_env.ENV_IDS)} or a registration of "
+                         "overtake_env.envs:OvertakeEnv") from None
+    entry = spec.entry_point
+    entry_name = entry if isinstance(entry, str) else f"{entry.__module__}:{entry.__qualname__}"
+    if entry_name.replace(".overtake:", ":") != "overtake_env.envs:OvertakeEnv":
+        raise ValueError(f"env_id {env_id!r} is {entry_name}, not the overtaking env "
+                         "(overtake_env.envs:OvertakeEnv)")
+    kwargs = dict(spec.kwargs or {})
+    return str(kwargs.get("scenario", "rural")), dict(kwargs.get("config") or {})
 
 
 class OvertakeSB3VecEnv(VecEnv):
@@ -42,18 +66,27 @@ class OvertakeSB3VecEnv(VecEnv):
     :param n_envs: number of environments.
     :param config: overrides, as for ``gymnasium.make(env_id, config=...)``.
     :param seed: seed of the first reset (environment i gets ``seed + i``); None draws.
+    :param render_mode: None or ``"rgb_array"``: ``get_images()`` (and so SB3's ``render()`` and
+        ``VecVideoRecorder``) draws every sub-environment.
+
+    Infos are those of the single env, for every sub-environment at every step (with ``rewards``, the
+    reward terms of the step), plus SB3's ``terminal_observation``, ``TimeLimit.truncated`` and
+    ``is_success`` where an episode ends.
     """
 
     def __init__(self, env_id: str, n_envs: int, config: Mapping[str, Any] | None = None,
-                 seed: int | None = None) -> None:
-        if env_id not in overtake_env.ENV_IDS:
-            raise ValueError(f"env_id must be one of {', '.join(overtake_env.ENV_IDS)}, got {env_id!r}")
+                 seed: int | None = None, render_mode: str | None = None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.env_id = env_id
-        self.config = load_env_config(overtake_env.ENV_IDS[env_id], dict(config or {}))
+        self.scenario, registered = resolve_env_id(env_id)
+        self._base_overrides = apply_overrides(registered, dict(config or {}))
+        self.config = load_env_config(self.scenario, self._base_overrides)
         action_space, observation_space = make_spaces(self.config)
-        self.render_mode = None  # the batched env does not render
+        self.render_mode = render_mode
         super().__init__(n_envs, observation_space, action_space)
-        self._base_overrides = dict(config or {})
+        self._renderers: dict[int, Any] = {}
+        self._last_terms = np.zeros((n_envs, len(REWARD_TERMS)))
         self.sim = OvertakeSim(self.config, n_envs=n_envs)
         self.episodes = BatchedEpisodes(n_envs)
         #: wall time spent in reset / step_wait [s] and env steps taken (summed over the sub-envs)
@@ -79,7 +112,7 @@ class OvertakeSB3VecEnv(VecEnv):
         accumulate). The spaces may not change; the simulation is rebuilt, so call :meth:`reset` next
         (the episodes under way end there)."""
         merged = apply_overrides(self._base_overrides, overrides)
-        config = load_env_config(overtake_env.ENV_IDS[self.env_id], merged)
+        config = load_env_config(self.scenario, merged)
         if make_spaces(config) != (self.action_space, self.observation_space):
             raise ValueError("a reconfiguration may not change the action or observation space")
         self.config = config
@@ -99,15 +132,18 @@ class OvertakeSB3VecEnv(VecEnv):
         obs = res.observation.copy()
         rewards = res.reward.astype(np.float32)
         done = res.terminated | res.truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        self._last_terms = res.terms.copy()
+        infos = self.sim.infos()
+        terms = self._last_terms.tolist()
+        time_limit = (res.truncated & ~res.terminated).tolist()
+        for i, info in enumerate(infos):
+            info["rewards"] = dict(zip(REWARD_TERMS, terms[i], strict=True))
+            info["TimeLimit.truncated"] = time_limit[i]  # as DummyVecEnv gives it, every step
         if done.any():
             idx = np.flatnonzero(done)
             for i in idx:
-                info = self.sim.info(int(i))
-                infos[i] = {k: info[k] for k in EPISODE_INFO_KEYS}
-                infos[i]["is_success"] = info["success"]  # SB3's convention (EvalCallback, Monitor)
+                infos[i]["is_success"] = infos[i]["success"]  # SB3's convention (EvalCallback, Monitor)
                 infos[i]["terminal_observation"] = obs[i].copy()
-                infos[i]["TimeLimit.truncated"] = bool(res.truncated[i] and not res.terminated[i])
             first = self.sim.reset(done, seeds=self.episodes.episode_seeds(idx))
             obs[done] = first[done]
         self.env_time += time.perf_counter() - t0
@@ -115,7 +151,9 @@ class OvertakeSB3VecEnv(VecEnv):
         return obs, rewards, done, infos
 
     def close(self) -> None:
-        pass
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
@@ -128,10 +166,27 @@ class OvertakeSB3VecEnv(VecEnv):
         setattr(self, attr_name, value)
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
-        raise NotImplementedError(f"OvertakeSB3VecEnv has no per-environment method {method_name!r}")
+        """The sub-environments are rows of one simulation: a method of the adapter (e.g.
+        ``reconfigure``) is called once and its result given for each index."""
+        method = getattr(self, method_name, None)
+        if method_name.startswith("_") or not callable(method):
+            raise AttributeError(f"OvertakeSB3VecEnv has no method {method_name!r}")
+        result = method(*method_args, **method_kwargs)
+        return [result for _ in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
-        return [None for _ in range(self.num_envs)]
+        """(H, W, 3) frames of every sub-environment with ``render_mode="rgb_array"`` (else None)."""
+        if self.render_mode is None:
+            return [None for _ in range(self.num_envs)]
+        from overtake_env.envs.rendering import render_frame
+
+        frames = []
+        for e in range(self.num_envs):
+            rewards = dict(zip(REWARD_TERMS, self._last_terms[e].tolist(), strict=True))
+            frame, self._renderers[e] = render_frame(self.sim, rewards, self._renderers.get(e), e=e,
+                                                     fps=self.config.simulation.policy_frequency)
+            frames.append(frame)
+        return frames

@@ -17,7 +17,8 @@ the way gymnasium's ``CartPoleVectorEnv`` does. Every sub-environment is the sin
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import operator
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -75,24 +76,54 @@ class OvertakeVectorEnv(VectorEnv):
     :param num_envs: N.
     :param scenario: ``"rural"`` or ``"highway"`` (set by the registered id).
     :param config: overrides, as for :class:`~overtake_env.envs.OvertakeEnv`.
-    :param render_mode: not supported (None); render a single env instead.
+    :param render_mode: None, or ``"rgb_array"``: :meth:`render` returns one (H, W, 3) frame per
+        sub-environment (gymnasium's vector convention: vector ``RecordVideo`` and ``HumanRendering``
+        work on it), or of the sub-environments ``render_envs`` only.
+    :param max_episode_steps: truncate episodes after this many steps (sets ``episode.duration`` to
+        max_episode_steps / policy_frequency when that is shorter), as ``gymnasium.make`` does.
+    :param render_envs: the sub-environments :meth:`render` draws (default all).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10,
+                                          "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, scenario: str = "rural", config: Mapping[str, Any] | None = None,
-                 render_mode: str | None = None, max_episode_steps: int | None = None) -> None:
-        if render_mode is not None:
-            raise ValueError("the batched vector env does not render; "
-                             "use gymnasium.make(id, render_mode=...) for one env")
-        if max_episode_steps is not None:
-            raise ValueError("episodes end at episode.duration; set it in the config, not max_episode_steps")
-        if not (isinstance(num_envs, int) and num_envs >= 1):
+                 render_mode: str | None = None, max_episode_steps: int | None = None,
+                 render_envs: Sequence[int] | None = None) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array' for the batched env, got "
+                             f"{render_mode!r} (a window: gymnasium.wrappers.vector.HumanRendering over it)")
+        try:
+            num_envs = operator.index(num_envs)
+        except TypeError:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}") from None
+        if num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.num_envs = num_envs
         self.scenario = scenario
-        self.config = load_env_config(scenario, dict(config or {}))
-        self.render_mode = None
+        overrides = dict(config or {})
+        self.config = load_env_config(scenario, overrides)
+        if max_episode_steps is not None:
+            try:
+                steps = operator.index(max_episode_steps)
+            except TypeError:
+                raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps!r}"
+                                 ) from None
+            duration = steps / self.config.simulation.policy_frequency
+            if steps < 1 or duration < 1.0:
+                raise ValueError(f"max_episode_steps = {max_episode_steps}: expected at least "
+                                 f"{self.config.simulation.policy_frequency} (1 s at "
+                                 f"{self.config.simulation.policy_frequency} Hz)")
+            if duration < self.config.episode.duration:
+                self.config = load_env_config(scenario, {**overrides, "episode.duration": duration})
+        self.render_envs = (tuple(range(num_envs)) if render_envs is None
+                            else tuple(int(e) for e in render_envs))
+        if any(not 0 <= e < num_envs for e in self.render_envs):
+            raise ValueError(f"render_envs must name sub-environments 0..{num_envs - 1}, got {render_envs!r}")
+        self._renderers: dict[int, Any] = {}
+        self._last_terms = np.zeros((num_envs, len(REWARD_TERMS)))
+        self.metadata = {**self.metadata, "render_fps": self.config.simulation.policy_frequency}
+        self.render_mode = render_mode
         self.sim = OvertakeSim(self.config, n_envs=num_envs)
         self.single_action_space, self.single_observation_space = make_spaces(self.config)
         self.action_space = batch_space(self.single_action_space, num_envs)
@@ -142,7 +173,23 @@ class OvertakeVectorEnv(VectorEnv):
             truncated[restart] = False
             terms[restart] = 0.0
         self.prev_done = terminated | truncated
+        self._last_terms = terms
         return obs, reward, terminated, truncated, vector_infos(self.sim, terms)
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """(H, W, 3) uint8 frames of the sub-environments ``render_envs`` (all by default), in order;
+        None without a render mode. Each sub-environment gets its own renderer on first use."""
+        if self.render_mode is None:
+            return None
+        from overtake_env.envs.rendering import render_frame
+
+        frames = []
+        for e in self.render_envs:
+            rewards = dict(zip(REWARD_TERMS, self._last_terms[e].tolist(), strict=True))
+            frame, self._renderers[e] = render_frame(self.sim, rewards, self._renderers.get(e),
+                                                     fps=self.metadata["render_fps"], e=e)
+            frames.append(frame)
+        return tuple(frames)
 
     def _check_actions(self, actions: Any) -> np.ndarray:
         a = np.asarray(actions)
@@ -160,7 +207,9 @@ class OvertakeVectorEnv(VectorEnv):
         return a
 
     def close_extras(self, **kwargs: Any) -> None:
-        pass
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
 
     def __repr__(self) -> str:
         return f"OvertakeVectorEnv({self.scenario}, num_envs={self.num_envs})"
