@@ -350,3 +350,30 @@ def test_record_video_wrapper(tmp_path):
     env.close()
     videos = list(tmp_path.glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 1000
+
+
+def test_bad_reset_options_change_nothing_and_a_finished_episode_stays_finished():
+    """A reset whose config is refused leaves the env as it was (the next resets work); stepping
+    after the end changes nothing: same observation, reward 0, the same flags; step before reset
+    says so."""
+    from overtake_env.envs import OvertakeEnv
+
+    with pytest.raises(RuntimeError, match="reset"):
+        OvertakeEnv().step([0.0, 0.0])
+    env = gym.make("overtake/Rural-v0")
+    env.reset(seed=0)
+    with pytest.raises(ConfigError):
+        env.reset(options={"config": {"vehicle": "no_such_car"}})
+    assert env.unwrapped.config.vehicle == "compact_ev"
+    env.reset(seed=0, options={"config": {"reward.K_overtake": 2.0}})
+    assert env.unwrapped.config.reward.K_overtake == 2.0
+    with pytest.raises(ValueError, match="two numbers"):
+        env.unwrapped.step("ab")
+    for _ in range(600):  # full steer and pedal: off the road within seconds
+        obs, _, terminated, truncated, _ = env.step(np.array([1.0, 1.0], dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert terminated
+    again, reward, terminated2, truncated2, _ = env.unwrapped.step(np.zeros(2, dtype=np.float32))
+    assert reward == 0.0 and terminated2 and not truncated2 and np.array_equal(again, obs)
+    env.close()

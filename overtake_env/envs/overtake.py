@@ -178,15 +178,25 @@ class OvertakeEnv(gym.Env):
         self.sim = OvertakeSim(self.config, n_envs=1)
         self._renderer = None
         self._last_terms: dict[str, float] = dict.fromkeys(REWARD_TERMS, 0.0)
+        self._warned_after_end = False
 
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode.
+
+        :param seed: the episode's seed (the same seed gives the same episode, bit for bit); None
+            draws one from the env's generator.
+        :param options: ``{"config": {...}}`` overrides for this and the next episodes (they may not
+            change the spaces; a rejected one changes nothing).
+        :return: (observation, info) as in the class docstring.
+        """
         super().reset(seed=seed)
         if options and "config" in options:
             self._reconfigure(options["config"])
         # The episode's generator: from the seed when given, else drawn from the env's np_random.
         ep_seed = seed if seed is not None else int(self.np_random.integers(2**63 - 1))
         obs = self.sim.reset(seeds=[ep_seed])
+        self._ended = None
         self._last_terms = dict.fromkeys(REWARD_TERMS, 0.0)
         info = self.sim.info(0)
         info["rewards"] = dict(self._last_terms)
@@ -195,6 +205,22 @@ class OvertakeEnv(gym.Env):
         return obs[0], info
 
     def step(self, action):
+        """Advance one policy step (``1 / simulation.policy_frequency`` s) under ``action``.
+
+        :return: (observation, reward, terminated, truncated, info). Once the episode has ended, a
+            further step changes nothing: it returns the last observation, reward 0 and the same
+            terminated / truncated flags (with a warning) until :meth:`reset`.
+        """
+        if not hasattr(self, "_ended"):
+            raise RuntimeError("call reset() before step()")
+        if self._ended is not None:
+            if not self._warned_after_end:
+                gym.logger.warn("step() after the episode ended: nothing changes until reset()")
+                self._warned_after_end = True
+            obs, terminated, truncated = self._ended
+            info = self.sim.info(0)
+            info["rewards"] = dict.fromkeys(REWARD_TERMS, 0.0)
+            return obs.copy(), 0.0, terminated, truncated, info
         if self.sim.discrete:
             res = self.sim.step(self._check_action(action)[None])
         else:
@@ -206,7 +232,10 @@ class OvertakeEnv(gym.Env):
         info["rewards"] = dict(self._last_terms)
         if self.render_mode == "human":
             self.render()
-        return res.observation[0], float(res.reward[0]), bool(res.terminated[0]), bool(res.truncated[0]), info
+        terminated, truncated = bool(res.terminated[0]), bool(res.truncated[0])
+        if terminated or truncated:
+            self._ended = (res.observation[0].copy(), terminated, truncated)
+        return res.observation[0], float(res.reward[0]), terminated, truncated, info
 
     def render(self):
         if self.render_mode is None:
@@ -237,7 +266,7 @@ class OvertakeEnv(gym.Env):
         try:
             steer, pedal = (float(v) for v in np.asarray(action).reshape(-1))
         except (TypeError, ValueError):
-            raise ValueError(f"action must have shape (2,) [steer, pedal], got {np.shape(action)}") from None
+            raise ValueError(f"action must be two numbers [steer, pedal], got {action!r}") from None
         if not (math.isfinite(steer) and math.isfinite(pedal)):
             raise ValueError(f"action must be finite, got {action!r}")
         return steer, pedal
@@ -249,6 +278,7 @@ class OvertakeEnv(gym.Env):
         if action_space != self.action_space or observation_space != self.observation_space:
             raise ValueError("options['config'] may not change the action or observation space "
                              "(action.type, observation.vehicles_count); make a new env instead")
+        sim = OvertakeSim(config, n_envs=1)  # may still refuse (e.g. an unknown vehicle): nothing changed
         self._overrides = merged
         self.config = config
-        self.sim = OvertakeSim(config, n_envs=1)
+        self.sim = sim
