@@ -1,0 +1,593 @@
+"""Training as a library function, :func:`train`, run by ``train.py``, the sweep and the learning benchmark.
+
+    from agents.training import train
+    run_dir = train(read_layered("train", "ppo_rural")[0], source="configs/train/ppo_rural.yaml")
+
+A run directory ``<out>/<name>/`` holds
+
+- ``config.yaml``: the resolved config (every key, defaults included),
+- ``model.zip``: the final model; ``best_model.zip``: the best on the validation seeds
+  (``eval_seed``..); ``cloned_model.zip``: the policy cloned from the baseline before RL
+  (``pretrain.demo_steps`` > 0),
+- ``obs_normalization.npz`` (and SB3's ``vecnormalize.pkl``) with ``normalize_observation``: the
+  running mean and variance the policy was trained with (``agents.evaluate`` applies them);
+  ``best_obs_normalization.npz`` the ones saved with ``best_model.zip``,
+- ``checkpoints/``: periodic checkpoints (resume from any with ``--resume``),
+- ``logs/``: SB3's ``progress.csv`` (one row per PPO update: losses, entropy, and the
+  ``episodes/*`` diagnostics of :class:`EpisodeDiagnostics`) and TensorBoard events,
+- ``learning_curve.csv`` / ``learning_curve.png``: validation success, collisions and return against
+  env steps (:class:`Validation`),
+- ``metrics.json``: steps, wall time, steps/s, the share of it spent in the env, the last training
+  episodes' statistics, and the validation of the final and best models.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import time
+from collections import deque
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from agents.base import normalize
+from agents.factory import (
+    ALGORITHMS,
+    TrainConfig,
+    find_run_config,
+    make_model,
+    make_vec_env,
+    resolve_train_config,
+    train_config_to_dict,
+)
+from overtake_env.envs.reward import REWARD_TERMS, is_success
+
+__all__ = ["EpisodeDiagnostics", "LiveStats", "Validation", "curriculum_callback", "plot_diagnostics",
+           "plot_learning_curve",
+           "save_obs_normalization", "train"]
+
+#: How an episode ended, in the order of the diagnostics' ``episodes/end_*`` columns.
+END_KINDS = ("rear-end", "head-on", "side", "offroad", "lost_control", "timeout")
+
+
+def episode_end(info: Mapping[str, Any]) -> str:
+    """How an episode ended: a collision kind, ``offroad``, ``lost_control`` or ``timeout``."""
+    if info.get("collision", False):
+        return str(info.get("collision_kind", "side"))
+    if info.get("offroad", False):
+        return "offroad"
+    if info.get("lost_control", False):
+        return "lost_control"
+    return "timeout"
+
+
+def _callback_base() -> type:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    return BaseCallback
+
+
+# ----------------------------------------------------------------------------------------- callbacks
+def LiveStats(total: int, window: int, show_bar: bool) -> Any:
+    """Callback: a tqdm bar whose postfix shows the mean return, success and collisions of the last
+    ``window`` training episodes (or a progress line every 5 % without a bar)."""
+
+    class _LiveStats(_callback_base()):
+        def __init__(self) -> None:
+            super().__init__()
+            self.returns: deque[float] = deque(maxlen=window)
+            self.success: deque[float] = deque(maxlen=window)
+            self.collisions: deque[float] = deque(maxlen=window)
+            self.episodes = 0
+            self.bar = None
+            self._last_print = 0
+
+        def _on_training_start(self) -> None:
+            if show_bar:
+                from tqdm.auto import tqdm
+
+                self.bar = tqdm(total=total, initial=self.num_timesteps, unit="step", dynamic_ncols=True,
+                                smoothing=0.05, mininterval=0.5)
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if not done:
+                    continue
+                self.episodes += 1
+                self.returns.append(float(info["episode"]["r"]) if "episode" in info else float("nan"))
+                self.success.append(float(is_success(info)))
+                self.collisions.append(float(bool(info.get("collision", False))))
+            if self.bar is not None:
+                self.bar.n = min(self.num_timesteps, total)
+                if self.returns and self.n_calls % 50 == 0:
+                    self.bar.set_postfix(self.summary(), refresh=False)
+                    self.bar.refresh()
+            elif self.num_timesteps - self._last_print >= max(total // 20, 1):
+                self._last_print = self.num_timesteps
+                print(f"[train] {self.num_timesteps}/{total} steps {self.summary()}", flush=True)
+            return True
+
+        def summary(self) -> dict[str, str]:
+            if not self.returns:
+                return {"ep": "0"}
+            n = len(self.returns)
+            return {"ep": str(self.episodes), "return": f"{sum(self.returns) / n:.2f}",
+                    "success": f"{sum(self.success) / n:.0%}", "collision": f"{sum(self.collisions) / n:.0%}"}
+
+        def rates(self) -> dict[str, float]:
+            n = len(self.returns)
+            return {"episodes": self.episodes, "window": n,
+                    "success_rate": sum(self.success) / n if n else float("nan"),
+                    "collision_rate": sum(self.collisions) / n if n else float("nan"),
+                    "mean_return": sum(self.returns) / n if n else float("nan")}
+
+        def _on_training_end(self) -> None:
+            if self.bar is not None:
+                self.bar.n = min(self.num_timesteps, total)
+                self.bar.close()
+
+    return _LiveStats()
+
+
+def EpisodeDiagnostics() -> Any:
+    """Callback: statistics of the training episodes that ended during each rollout, recorded in SB3's
+    logger (so ``logs/progress.csv`` has one row per update beside ``train/value_loss`` and
+    ``train/entropy_loss``):
+
+    - ``episodes/end_<kind>``: share ending in a rear-end, head-on or side collision, off the road,
+      with lost control, or at the time limit;
+    - ``episodes/reached_oncoming``: share that ever entered the oncoming lane;
+      ``episodes/left_home``: ever left the home lane; ``episodes/passed``: completed ≥ 1 pass;
+      ``episodes/went_back``: went back after a pass; ``episodes/success``;
+    - ``episodes/reward_<term>``: the mean per-episode sum of each reward term;
+    - ``episodes/length_s``, ``episodes/mean_speed``, ``episodes/count``.
+    """
+
+    class _Diagnostics(_callback_base()):
+        def __init__(self) -> None:
+            super().__init__()
+            self._infos: list[Mapping[str, Any]] = []
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    self._infos.append(info)
+            return True
+
+        def _on_rollout_end(self) -> None:
+            infos, self._infos = self._infos, []
+            if not infos:
+                return
+            record = self.logger.record
+            ends = [episode_end(i) for i in infos]
+            for kind in END_KINDS:
+                record(f"episodes/end_{kind.replace('-', '_')}", ends.count(kind) / len(infos))
+            record("episodes/count", len(infos))
+            record("episodes/reached_oncoming", np.mean([i.get("time_in_oncoming", 0.0) > 0 for i in infos]))
+            record("episodes/left_home", np.mean([i.get("time_out_of_home", 0.0) > 0 for i in infos]))
+            record("episodes/passed", np.mean([i.get("overtakes", 0) >= 1 for i in infos]))
+            record("episodes/went_back", np.mean([i.get("returns_home", 0) >= 1 for i in infos]))
+            record("episodes/success", np.mean([is_success(i) for i in infos]))
+            times = np.array([float(i.get("time", 0.0)) for i in infos])
+            dist = np.array([float(i.get("distance", 0.0)) for i in infos])
+            record("episodes/length_s", float(times.mean()))
+            record("episodes/mean_speed", float(np.mean(dist / np.maximum(times, 1e-9))))
+            for term in REWARD_TERMS:
+                values = [i["episode_rewards"][term] for i in infos if "episode_rewards" in i]
+                if values:
+                    record(f"episodes/reward_{term}", float(np.mean(values)))
+
+        def _on_training_end(self) -> None:
+            self._on_rollout_end()
+
+    return _Diagnostics()
+
+
+def validate_model(model: Any, cfg: TrainConfig, obs_norm: Mapping[str, Any] | None = None
+                   ) -> dict[str, float]:
+    """Success, collision and off-road rates, mean return, passes per km and speed of the deterministic
+    ``model`` on the validation seeds ``eval_seed`` .. + ``eval_episodes`` of the full task (batched)."""
+    from agents.evaluate import rollout_batched
+
+    records, _ = rollout_batched(lambda obs: model.predict(normalize(obs, obs_norm), deterministic=True)[0],
+                                 cfg.env_id, dict(cfg.env_config),
+                                 range(cfg.eval_seed, cfg.eval_seed + cfg.eval_episodes),
+                                 n_envs=min(cfg.eval_episodes, 20))
+    return {"success": float(np.mean([r["success"] for r in records])),
+            "collision": float(np.mean([r["collision"] for r in records])),
+            "offroad": float(np.mean([r["offroad"] for r in records])),
+            "return": float(np.mean([r["return"] for r in records])),
+            "passes_per_km": float(np.nanmean([r["passes_per_km"] for r in records])),
+            "mean_speed": float(np.nanmean([r["mean_speed"] for r in records]))}
+
+
+def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
+    """Callback: every ``eval_freq`` env steps, the deterministic policy on the ``eval_episodes``
+    validation seeds ``eval_seed``.. (the same episodes each time; batched, :func:`agents.evaluate.
+    rollout_batched`) on the full task (no curriculum). Appends a row to ``learning_curve.csv`` and
+    ``eval/*`` to the logger, and keeps the best model (highest success, then fewest collisions, then
+    highest return; the policy at the start of RL, e.g. a clone, included) as ``best_model.zip``.
+    Validation time is not counted as training time (attribute ``seconds``)."""
+
+    class _Validation(_callback_base()):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rows: list[dict[str, float]] = []
+            self.best: tuple[float, float, float] | None = None
+            self.seconds = 0.0
+            self._next = 0
+
+        def _on_training_start(self) -> None:
+            self._next = self.num_timesteps + cfg.eval_freq
+            if self.num_timesteps == 0:
+                self.evaluate()
+
+        def evaluate(self) -> dict[str, float]:
+            t0 = time.perf_counter()
+            obs_norm = obs_normalization(normalizer)
+            row = {"steps": int(self.num_timesteps), **validate_model(self.model, cfg, obs_norm)}
+            self.rows.append(row)
+            write_rows(run_dir / "learning_curve.csv", self.rows)
+            for key in ("success", "collision", "offroad", "return"):
+                self.logger.record(f"eval/{key}", row[key])
+            score = (row["success"], -row["collision"], row["return"])
+            if self.best is None or score > self.best:  # step 0 too: a cloned start is a candidate
+                self.best = score
+                self.model.save(run_dir / "best_model.zip")
+                if obs_norm is not None:
+                    save_obs_normalization(normalizer, run_dir / "best_obs_normalization.npz")
+            self.seconds += time.perf_counter() - t0
+            return row
+
+        def _on_step(self) -> bool:
+            if cfg.eval_freq and self.num_timesteps >= self._next:
+                self._next += cfg.eval_freq
+                self.evaluate()
+            return True
+
+    return _Validation()
+
+
+def curriculum_callback(cfg: TrainConfig, venv: Any) -> Any:
+    """Callback of ``curriculum:``: the training envs start on ``levels[0]`` (env config overrides) and
+    move to the next level at the end of a rollout once the success rate of the last ``window``
+    training episodes on the level reaches ``advance_at``, after at least ``min_steps`` on it. The
+    last level is the full task when it is ``{}``. Recorded as ``curriculum/level`` and
+    ``curriculum/success``; the levels reached are kept in ``history`` as (env steps, level)."""
+    cur = cfg.curriculum
+
+    class _Curriculum(_callback_base()):
+        def __init__(self) -> None:
+            super().__init__()
+            self.level = 0
+            self.level_start = 0
+            self.history: list[tuple[int, int]] = [(0, 0)]
+            self.success: deque[float] = deque(maxlen=cur.window)
+
+        def _set_level(self, level: int) -> None:
+            venv.reconfigure(cur.levels[level])
+            self.model._last_obs = self.training_env.reset()
+            self.model._last_episode_starts = np.ones(self.training_env.num_envs, dtype=bool)
+
+        def _on_training_start(self) -> None:
+            self._set_level(0)
+
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    self.success.append(float(is_success(info)))
+            return True
+
+        def _on_rollout_end(self) -> None:
+            rate = float(np.mean(self.success)) if self.success else 0.0
+            self.logger.record("curriculum/level", self.level)
+            self.logger.record("curriculum/success", rate)
+            if self.level >= len(cur.levels) - 1:
+                return
+            if (self.num_timesteps - self.level_start >= cur.min_steps and len(self.success) == cur.window
+                    and rate >= cur.advance_at):
+                self.level += 1
+                self.level_start = self.num_timesteps
+                self.success.clear()
+                self.history.append((int(self.num_timesteps), self.level))
+                self._set_level(self.level)
+                print(f"[train] curriculum: level {self.level} at {self.num_timesteps} steps "
+                      f"({cur.levels[self.level]})", flush=True)
+
+    return _Curriculum()
+
+
+# ----------------------------------------------------------------------------------- normalisation
+def obs_normalization(normalizer: Any) -> dict[str, Any] | None:
+    """The observation statistics of a ``VecNormalize`` (None without one or without ``norm_obs``)."""
+    if normalizer is None or not getattr(normalizer, "norm_obs", False):
+        return None
+    rms = normalizer.obs_rms
+    return {"mean": np.asarray(rms.mean, dtype=np.float64), "var": np.asarray(rms.var, dtype=np.float64),
+            "clip": float(normalizer.clip_obs), "epsilon": float(normalizer.epsilon)}
+
+
+def save_obs_normalization(normalizer: Any, path: Path) -> None:
+    """Write the statistics of :func:`obs_normalization` as a plain ``.npz`` (no pickle)."""
+    stats = obs_normalization(normalizer)
+    if stats is not None:
+        np.savez(path, **stats)
+
+
+# ---------------------------------------------------------------------------------------- outputs
+def write_rows(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
+    """A list of flat mappings as CSV (header from the first row)."""
+    import csv
+
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def read_rows(path: Path) -> list[dict[str, float]]:
+    """Rows of a CSV of numbers (empty cells as NaN)."""
+    import csv
+
+    with open(path, newline="") as f:
+        return [{k: float(v) if v not in ("", None) else math.nan for k, v in row.items()}
+                for row in csv.DictReader(f)]
+
+
+def plot_learning_curve(run_dir: Path, title: str = "") -> Path | None:
+    """``learning_curve.png``: validation success and collision rates and the mean return against env
+    steps, with the training episodes' success (from ``logs/progress.csv``) for comparison."""
+    path = run_dir / "learning_curve.csv"
+    if not path.is_file():
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = read_rows(path)
+    steps = np.array([r["steps"] for r in rows])
+    fig, (ax_rate, ax_ret) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    ax_rate.plot(steps, [r["success"] for r in rows], "o-", color="tab:green", label="success (validation)")
+    ax_rate.plot(steps, [r["collision"] for r in rows], "o-", color="tab:red", label="collision (validation)")
+    ax_rate.plot(steps, [r["offroad"] for r in rows], "o-", color="tab:orange", ms=3, label="off-road")
+    progress = run_dir / "logs" / "progress.csv"
+    if progress.is_file():
+        train_rows = [r for r in read_rows(progress) if math.isfinite(r.get("episodes/success", math.nan))]
+        if train_rows:
+            ax_rate.plot([r["time/total_timesteps"] for r in train_rows],
+                         [r["episodes/success"] for r in train_rows], color="tab:green", alpha=0.35, lw=1,
+                         label="success (training episodes)")
+    ax_rate.set_ylim(-0.03, 1.03)
+    ax_rate.set_ylabel("rate")
+    ax_rate.legend(fontsize=8, loc="center right")
+    ax_rate.grid(alpha=0.3)
+    ax_ret.plot(steps, [r["return"] for r in rows], "o-", color="tab:blue")
+    ax_ret.set_ylabel("return (validation)")
+    ax_ret.set_xlabel("env steps")
+    ax_ret.grid(alpha=0.3)
+    ax_rate.set_title(title or run_dir.name, fontsize=10)
+    fig.tight_layout()
+    out = run_dir / "learning_curve.png"
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def plot_diagnostics(run_dir: Path, title: str = "") -> Path | None:
+    """``diagnostics.png`` from ``logs/progress.csv`` (the :class:`EpisodeDiagnostics` columns): how
+    the training episodes ended, how far they got (oncoming lane, pass, return), the per-episode sum
+    of every reward term, and the value loss and entropy of the updates, against env steps."""
+    path = run_dir / "logs" / "progress.csv"
+    if not path.is_file():
+        return None
+    rows = [r for r in read_rows(path) if math.isfinite(r.get("episodes/count", math.nan))]
+    if not rows:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    steps = np.array([r["time/total_timesteps"] for r in rows])
+    window = max(1, len(rows) // 40)  # a rollout holds few episodes: running means over ~2.5 % of training
+    counts = np.array([r["episodes/count"] for r in rows])
+
+    def col(name: str) -> np.ndarray:
+        """The column as a running mean weighted by the episodes of each rollout."""
+        values = np.array([r.get(name, math.nan) for r in rows])
+        ok = np.isfinite(values)
+        kernel = np.ones(window)
+        num = np.convolve(np.where(ok, values * counts, 0.0), kernel, mode="same")
+        den = np.convolve(np.where(ok, counts, 0.0), kernel, mode="same")
+        return np.where(den > 0, num / np.maximum(den, 1e-12), np.nan)
+
+    fig, axes = plt.subplots(2, 2, figsize=(13, 8), sharex=True)
+    ax = axes[0, 0]
+    ends = [col(f"episodes/end_{k.replace('-', '_')}") for k in END_KINDS]
+    ax.stackplot(steps, *[np.nan_to_num(e) for e in ends], labels=END_KINDS, alpha=0.85,
+                 colors=["tab:red", "darkred", "salmon", "tab:orange", "tab:purple", "tab:gray"])
+    ax.set_ylim(0, 1)
+    ax.set_title("how training episodes ended", fontsize=10)
+    ax.legend(fontsize=7, loc="lower left")
+    ax = axes[0, 1]
+    for key, label in (("reached_oncoming", "entered the oncoming lane"), ("passed", "completed ≥ 1 pass"),
+                       ("went_back", "went back after a pass"), ("success", "success")):
+        ax.plot(steps, col(f"episodes/{key}"), label=label)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_title("share of training episodes that ...", fontsize=10)
+    ax.legend(fontsize=7)
+    ax = axes[1, 0]
+    for term in REWARD_TERMS:
+        values = col(f"episodes/reward_{term}")
+        if np.any(np.nan_to_num(values) != 0):
+            ax.plot(steps, values, label=term)
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_title("reward terms summed per episode", fontsize=10)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_xlabel("env steps")
+    ax = axes[1, 1]
+    ax.plot(steps, col("train/value_loss"), color="tab:blue", label="value loss")
+    ax.set_yscale("log")
+    ax.set_xlabel("env steps")
+    ax.legend(fontsize=7, loc="upper left")
+    twin = ax.twinx()
+    twin.plot(steps, -col("train/entropy_loss"), color="tab:green", label="entropy")
+    twin.legend(fontsize=7, loc="upper right")
+    ax.set_title("value loss and policy entropy", fontsize=10)
+    for a in axes.flat:
+        a.grid(alpha=0.3)
+    fig.suptitle((title or run_dir.name) + f" (running means over {window} updates)", fontsize=11)
+    fig.tight_layout()
+    out = run_dir / "diagnostics.png"
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+# ------------------------------------------------------------------------------------------ train
+def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] | None = None,
+          out: str | os.PathLike[str] = "runs", run_name: str | None = None,
+          resume: str | os.PathLike[str] | None = None, verbose: int = 0) -> Path:
+    """Train from a config mapping; returns the run directory (see the module docstring).
+
+    :param cfg_data: the raw train config mapping (from YAML).
+    :param source: where it came from (named in errors).
+    :param overrides: ``key.sub=value`` strings applied over ``cfg_data``.
+    :param out: parent folder of the run directory.
+    :param run_name: name of the run directory (default ``<config>_<algo>_<YYYYmmdd-HHMMSS>``).
+    :param resume: a checkpoint or model ``.zip`` to continue; its step count carries on.
+    :param verbose: SB3 verbosity.
+    """
+    cfg = resolve_train_config(cfg_data, overrides, source=source)  # raises before anything is built
+
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(1)
+    if resume is not None:
+        resume = Path(resume)
+        run_cfg = find_run_config(resume)
+        run_dir = run_cfg.parent if run_cfg else Path(out) / resume.stem
+    else:
+        stem = Path(source.split(" ")[0]).stem if source != "<dict>" else "run"
+        run_dir = Path(out) / (run_name or f"{stem}_{cfg.algo}_{time.strftime('%Y%m%d-%H%M%S')}")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "config.yaml").write_text(
+        f"# resolved train config (source: {source}{' + ' + ' '.join(overrides) if overrides else ''})\n"
+        + yaml.safe_dump(train_config_to_dict(cfg), sort_keys=False))
+
+    env = make_vec_env(cfg)
+    adapter = env.venv if cfg.vec_env == "batched" else None  # the batched env (timed, reconfigurable)
+    normalizer = None
+    gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
+    if cfg.normalize_observation or cfg.normalize_reward:
+        if resume is not None and (run_dir / "vecnormalize.pkl").is_file():
+            env = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), env)
+        else:
+            env = VecNormalize(env, norm_obs=cfg.normalize_observation, norm_reward=cfg.normalize_reward,
+                               gamma=gamma, clip_obs=10.0)
+        normalizer = env
+    if resume is not None:
+        model = ALGORITHMS[cfg.algo].load(resume, env=env, device=cfg.device)
+        print(f"[train] resumed {resume} at step {model.num_timesteps}", flush=True)
+    else:
+        model = make_model(cfg, env, verbose=verbose)
+    model.set_logger(configure(str(run_dir / "logs"), ["csv", "tensorboard"]))
+
+    live = LiveStats(cfg.total_timesteps, cfg.stats_window, cfg.progress_bar)
+    callbacks: list[Any] = [live, EpisodeDiagnostics()]
+    pretrained: dict[str, Any] | None = None
+    if cfg.pretrain.demo_steps and resume is None:
+        from agents.pretrain import pretrain
+
+        print(f"[train] behaviour cloning: {cfg.pretrain.demo_steps} steps of the rule-based baseline "
+              f"(noise {cfg.pretrain.demo_noise}), {cfg.pretrain.epochs} epochs", flush=True)
+        pretrained = pretrain(model, cfg.pretrain, cfg.env_id, dict(cfg.env_config), seed=cfg.seed,
+                              progress=cfg.progress_bar)
+        model.save(run_dir / "cloned_model.zip")
+        ev = pretrained["eval_after_cloning"] = validate_model(model, cfg)
+        print(f"[train] cloned in {pretrained['demo_seconds'] + pretrained['clone_seconds']:.0f} s (loss "
+              f"{pretrained['clone_loss_last']:.4f}); validation: success {ev['success']:.0%}, collisions "
+              f"{ev['collision']:.0%}", flush=True)
+    if cfg.pretrain.demo_steps and cfg.pretrain.value_warmup > int(model.num_timesteps):
+        from agents.pretrain import ActorWarmup
+
+        callbacks.append(ActorWarmup(model, cfg.pretrain.value_warmup))
+    if cfg.pretrain.demo_steps and cfg.pretrain.bc_weight > 0 and pretrained is not None:
+        from agents.pretrain import BCRegularizer
+
+        callbacks.append(BCRegularizer(model, pretrained["demos"], cfg.pretrain))
+    if pretrained is not None:
+        pretrained.pop("demos", None)
+    curriculum = None
+    if cfg.curriculum.levels and resume is None:
+        if adapter is None:
+            from overtake_env.config import ConfigError
+
+            raise ConfigError("a curriculum needs the batched env", key="vec_env", value=cfg.vec_env,
+                              expected="batched")
+        curriculum = curriculum_callback(cfg, adapter)
+        callbacks.append(curriculum)
+    validation = None
+    if cfg.eval_freq:
+        validation = Validation(cfg, run_dir, normalizer)
+        callbacks.append(validation)
+    if cfg.checkpoint_freq:
+        callbacks.append(CheckpointCallback(save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
+                                            save_path=str(run_dir / "checkpoints"), name_prefix=cfg.algo,
+                                            save_vecnormalize=normalizer is not None))
+    start_steps = int(model.num_timesteps)
+    remaining = max(cfg.total_timesteps - start_steps, 0) if resume is not None else cfg.total_timesteps
+    print(f"[train] {cfg.algo.upper()} on {cfg.env_id}, {cfg.n_envs} env(s), {remaining} steps "
+          f"-> {run_dir}", flush=True)
+    if adapter is not None:
+        adapter.env_time, adapter.env_steps = 0.0, 0
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
+                reset_num_timesteps=resume is None, tb_log_name="tb", progress_bar=False)
+    wall = time.perf_counter() - t0 - (validation.seconds if validation is not None else 0.0)
+    model.save(run_dir / "model.zip")
+    if normalizer is not None:
+        normalizer.save(str(run_dir / "vecnormalize.pkl"))
+        save_obs_normalization(normalizer, run_dir / "obs_normalization.npz")
+    (run_dir / "checkpoints").mkdir(exist_ok=True)
+    model.save(run_dir / "checkpoints" / f"{cfg.algo}_{model.num_timesteps}_steps.zip")
+
+    final_eval = validation.evaluate() if validation is not None else None
+    trained = int(model.num_timesteps) - (start_steps if resume is not None else 0)
+    metrics: dict[str, Any] = {
+        "algo": cfg.algo, "env_id": cfg.env_id, "num_timesteps": int(model.num_timesteps),
+        "resumed_from": str(resume) if resume is not None else None, "trained_steps": trained,
+        "wall_time_s": wall, "steps_per_s": trained / wall if wall > 0 else float("nan"),
+        "env_time_s": adapter.env_time if adapter is not None else None,
+        "env_share": adapter.env_time / wall if adapter is not None and wall > 0 else None,
+        "validation_s": validation.seconds if validation is not None else 0.0,
+        "train_episodes": live.episodes, "train_window": live.rates(), "final_eval": final_eval,
+        "best_eval": None, "curriculum": curriculum.history if curriculum is not None else None,
+    }
+    if validation is not None and validation.best is not None:
+        metrics["best_eval"] = max(validation.rows,
+                                   key=lambda r: (r["success"], -r["collision"], r["return"]))
+    if pretrained is not None:
+        metrics["pretrain"] = pretrained
+    (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    env.close()
+    with contextlib.suppress(ImportError):  # matplotlib is the plot extra
+        plot_learning_curve(run_dir, title=f"{run_dir.name}: {cfg.algo.upper()} on {cfg.env_id}")
+        plot_diagnostics(run_dir, title=f"{run_dir.name}: training episodes")
+    ev = final_eval or {}
+    shown = (f"validation of model.zip: return {ev['return']:.2f}, success {ev['success']:.0%}, "
+             f"collisions {ev['collision']:.0%}") if ev else "no validation (eval_freq 0)"
+    print(f"[train] done: {metrics['num_timesteps']} steps in {wall:.0f} s ({metrics['steps_per_s']:.0f} "
+          f"steps/s); {shown}", flush=True)
+    print(f"[train] run directory: {run_dir}", flush=True)
+    return run_dir

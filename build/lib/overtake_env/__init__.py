@@ -1,0 +1,21 @@
+"""overtake_env: reinforcement learning for autonomous overtaking on realistic vehicle dynamics.
+
+Importing the package registers ``overtake/Rural-v0`` and ``overtake/Highway-v0`` with Gymnasium;
+it loads neither torch, pygame nor matplotlib.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from overtake_env.config import ConfigError
+
+__version__ = "0.1.0"
+__all__ = ["ENV_IDS", "ConfigError", "__version__"]
+
+#: The registered environment ids and their scenario files.
+ENV_IDS = {"overtake/Rural-v0": "rural", "overtake/Highway-v0": "highway"}
+
+for _env_id, _scenario in ENV_IDS.items():
+    if _env_id not in registry:
+        register(id=_env_id, entry_point="overtake_env.envs:OvertakeEnv",
+                 vector_entry_point="overtake_env.envs.vector:OvertakeVectorEnv",
+                 kwargs={"scenario": _scenario}, max_episode_steps=None)

@@ -1,0 +1,220 @@
+"""Configuration of the overtaking environment: ``configs/env/<scenario>.yaml``.
+
+A scenario file is merged over a base file, ``configs/env/base.yaml`` unless it names another with
+``extends: NAME``: the base is read first and the scenario deep-merged over it, so the values
+shared by every scenario (reward weights, episode, actions, observation) live once. Overrides
+from ``gymnasium.make(id, config={...})``, ``reset(options={"config": {...}})`` or
+``--set key.sub=value`` are merged last, and the result is validated as a whole by :func:`load_env_config`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from overtake_env.config import (
+    ConfigError,
+    apply_overrides,
+    build,
+    read_layered,
+    spec,
+)
+from overtake_env.traffic import RoadConfig, TrafficConfig
+
+__all__ = ["ActionConfig", "EnvConfig", "EpisodeConfig", "ObservationConfig", "RewardConfig",
+           "SimulationConfig", "load_env_config", "read_scenario"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimulationConfig:
+    """Step frequencies; each must divide the physics frequency."""
+
+    physics_frequency: int = spec(lo=10, hi=2000, unit="Hz", doc="vehicle-model control rate")
+    traffic_frequency: int = spec(lo=1, hi=1000, unit="Hz", doc="traffic (IDM/MOBIL) step rate")
+    policy_frequency: int = spec(lo=1, hi=100, unit="Hz", doc="agent decision rate")
+
+    def _check(self) -> None:
+        for key in ("traffic_frequency", "policy_frequency"):
+            f = getattr(self, key)
+            if f > self.physics_frequency or self.physics_frequency % f:
+                raise ConfigError("must divide the physics frequency", key=key, value=f,
+                                  expected=f"a divisor of physics_frequency = {self.physics_frequency}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EpisodeConfig:
+    """Start and end of an episode."""
+
+    duration: float = spec(lo=1.0, hi=3600.0, unit="s", doc="truncation time")
+    initial_speed: tuple[float, ...] = spec(length=2, lo=0.0, hi=60.0, unit="m/s",
+                                            doc="ego start speed, uniform in [lo, hi]")
+    max_sideslip: float = spec(lo=0.05, hi=1.5, unit="rad", doc="|β| above it: lost control")
+    max_heading_error: float = spec(lo=0.2, hi=3.2, unit="rad",
+                                    doc="|ψ − ψ_road| above it: spun (lost control)")
+    start_in_passing_lane: float = spec(lo=0.0, hi=1.0,
+                                        doc="probability that an episode starts in the passing lane, the "
+                                            "passes of the vehicles ahead under way (a curriculum's start "
+                                            "state; 0: always the home lane)")
+
+    def _check(self) -> None:
+        lo, hi = self.initial_speed
+        if lo > hi:
+            raise ConfigError("lower bound above upper bound", key="initial_speed",
+                              value=list(self.initial_speed), expected="[lo, hi] with lo <= hi")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ActionConfig:
+    """How actions map to the vehicle controls (see :class:`~overtake_env.envs.OvertakeEnv`)."""
+
+    type: Literal["continuous", "discrete", "manoeuvre"] = spec(
+        doc="Box steering/pedal, 5 meta-actions, or 2 manoeuvre-level decisions (FOLLOW, PASS)")
+    steer_scale: float = spec(lo=0.001, hi=1.2, unit="rad",
+                              doc="road-wheel steering command at action[0] = ±1 (continuous)")
+    target_speeds: tuple[float, ...] = spec(lo=0.0, hi=60.0, unit="m/s",
+                                            doc="speeds FASTER/SLOWER step through (discrete)")
+    lateral_time_constant: float = spec(lo=0.1, hi=10.0, unit="s",
+                                        doc="τ_lat of the lane controller: v_lat = Δd / τ_lat")
+    max_lateral_speed: float = spec(lo=0.1, hi=5.0, unit="m/s", doc="cap of v_lat")
+    heading_time_constant: float = spec(lo=0.05, hi=5.0, unit="s", doc="τ_ψ of the lane controller")
+    max_lateral_accel: float = spec(lo=0.5, hi=10.0, unit="m/s²",
+                                    doc="steering of the lane controller is capped to this a_y")
+    speed_gain: float = spec(lo=0.0, lo_open=True, hi=10.0, unit="1/(m/s)",
+                             doc="pedal per m/s of speed error (speed controller)")
+    max_brake_pedal: float = spec(lo=0.0, lo_open=True, hi=1.0,
+                                  doc="the speed controller brakes at most this pedal (hard braking "
+                                      "while changing lanes unloads the rear axle and spins the car)")
+    pass_overspeed: float = spec(lo=0.0, hi=30.0, unit="m/s",
+                                 doc="manoeuvre PASS drives at v_lim + this (manoeuvre)")
+    follow_time_headway: float = spec(lo=0.1, hi=5.0, unit="s", doc="T of the IDM car-following (manoeuvre)")
+    follow_min_gap: float = spec(lo=0.5, hi=30.0, unit="m", doc="s0 of the IDM car-following (manoeuvre)")
+    follow_max_accel: float = spec(lo=0.1, hi=10.0, unit="m/s²", doc="a_max of the IDM (manoeuvre)")
+    follow_comfortable_decel: float = spec(lo=0.1, hi=10.0, unit="m/s²", doc="b of the IDM (manoeuvre)")
+    speed_horizon: float = spec(lo=0.05, hi=10.0, unit="s",
+                                doc="target speed = V + a_IDM · horizon (manoeuvre)")
+    pull_out_time: float = spec(lo=0.0, hi=10.0, unit="s",
+                                doc="PASS pulls out once the bumper gap to a slower leader < Δv · this + "
+                                    "pull_out_gap, accelerating in the home lane until then (manoeuvre)")
+    pull_out_gap: float = spec(lo=0.0, hi=100.0, unit="m", doc="see pull_out_time (manoeuvre)")
+    merge_gap_front: float = spec(lo=0.0, hi=100.0, unit="m",
+                                  doc="bumper gap ahead in the home lane to merge back (manoeuvre)")
+    merge_gap_rear: float = spec(lo=0.0, hi=100.0, unit="m",
+                                 doc="bumper gap behind in the home lane to merge back (manoeuvre)")
+    merge_time_rear: float = spec(lo=0.0, hi=10.0, unit="s",
+                                  doc="plus this times the closing speed of the vehicle behind (manoeuvre)")
+    abort_speed_drop: float = spec(lo=0.0, hi=30.0, unit="m/s",
+                                   doc="an abort falls back to this below the vehicle beside (manoeuvre)")
+
+    def _check(self) -> None:
+        if len(self.target_speeds) < 2 or list(self.target_speeds) != sorted(self.target_speeds):
+            raise ConfigError("need at least two speeds in increasing order", key="target_speeds",
+                              value=list(self.target_speeds), expected="e.g. [15, 20, 25, 30]")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObservationConfig:
+    """Kinematic observation of the ego and its K nearest vehicles."""
+
+    vehicles_count: int = spec(lo=1, hi=32, doc="K, vehicles observed (nearest first)")
+    longitudinal_range: float = spec(lo=10.0, hi=1000.0, unit="m", doc="|Δs| beyond it: not seen")
+    lateral_scale: float = spec(lo=1.0, hi=50.0, unit="m", doc="Δd is divided by it")
+    speed_scale: float = spec(lo=1.0, hi=100.0, unit="m/s", doc="the ego's speed is divided by it")
+    relative_speed_scale: float = spec(lo=1.0, hi=200.0, unit="m/s",
+                                       doc="Δv is divided by it (oncoming traffic closes at ~50 m/s)")
+    lane_features: bool = spec(doc="append gaps and closing rates in the ego's lane and its neighbours")
+    gap_scale: float = spec(lo=1.0, hi=500.0, unit="m", doc="g₀ of the lane features' gaps, g / (|g| + g₀)")
+    ttc_scale: float = spec(lo=0.1, hi=60.0, unit="s", doc="the lane features' closing rates are this / TTC")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RewardConfig:
+    """Weights of the reward terms (``overtaking-task.md``, Reward) and their thresholds."""
+
+    K_overtake: float = spec(lo=-1e6, hi=1e6, doc="+ per vehicle passed")
+    K_goback: float = spec(lo=-1e6, hi=1e6, doc="+ on returning to the home lane after a pass")
+    K_collision: float = spec(lo=0.0, hi=1e6, doc="− on a collision (terminates)")
+    K_offroad: float = spec(lo=0.0, hi=1e6, doc="− on leaving the paved road (terminates)")
+    K_lost_control: float = spec(lo=0.0, hi=1e6, doc="− on a spin or excessive sideslip (terminates)")
+    K_speed: float = spec(lo=0.0, hi=1e6, doc="× speed tracking in [0, 1], per second")
+    K_oncoming: float = spec(lo=0.0, hi=1e6, doc="− per second in the oncoming lane")
+    K_comfort: float = spec(lo=0.0, hi=1e6, doc="− per second × (excess a_y + excess jerk), normalised")
+    comfort_accel_threshold: float = spec(lo=0.0, lo_open=True, hi=20.0, unit="m/s²",
+                                          doc="|a_y| above it is penalised")
+    comfort_jerk_threshold: float = spec(lo=0.0, lo_open=True, hi=100.0, unit="m/s³",
+                                         doc="|da_y/dt| above it is penalised")
+    overtake_margin: float = spec(lo=0.0, hi=50.0, unit="m",
+                                  doc="ego rear bumper this far ahead of the front bumper: passed")
+    overtake_start_distance: float = spec(lo=5.0, hi=500.0, unit="m",
+                                          doc="a vehicle further ahead than this is not being passed")
+    K_progress: float = spec(lo=0.0, hi=1e6,
+                             doc="weight of the potential-based progress shaping (0: off); "
+                                 "F = γ K Φ(s') − K Φ(s), Φ in passes (envs/reward.py)")
+    progress_distance: float = spec(lo=1.0, hi=1000.0, unit="m",
+                                    doc="D of the progress potential: Φ rises over the last D metres "
+                                        "of each pass")
+    progress_gamma: float = spec(lo=0.0, hi=1.0,
+                                 doc="γ of the shaping, per policy step: the agent's discount, so that "
+                                     "the optimal policy is unchanged")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnvConfig:
+    """Everything the environment reads. Sections: ``simulation``, ``episode``, ``action``,
+    ``observation``, ``reward``, ``road``, ``traffic``."""
+
+    scenario: str = spec(doc="scenario name (informative)")
+    vehicle: str = spec(doc="ego vehicle: a name under configs/vehicles/ or a YAML path")
+    vehicle_overrides: dict = spec({}, doc="vehicle keys to change, e.g. {road_friction: 0.5}")
+    vehicle_model: Literal["dstp", "full"] = spec(doc="ego dynamics: DSTP (fast) or the 10-DOF model")
+    traffic_vehicles: int | None = spec(None, lo=0, hi=200,
+                                        doc="N vehicles per episode (default: from the densities)")
+    simulation: SimulationConfig = spec()
+    episode: EpisodeConfig = spec()
+    action: ActionConfig = spec()
+    observation: ObservationConfig = spec()
+    reward: RewardConfig = spec()
+    road: RoadConfig = spec()
+    traffic: TrafficConfig = spec()
+
+    @property
+    def physics_dt(self) -> float:
+        """Δt of the vehicle model [s]."""
+        return 1.0 / self.simulation.physics_frequency
+
+    @property
+    def policy_dt(self) -> float:
+        """Δt between two agent decisions [s]."""
+        return 1.0 / self.simulation.policy_frequency
+
+    @property
+    def physics_per_policy(self) -> int:
+        return self.simulation.physics_frequency // self.simulation.policy_frequency
+
+    @property
+    def physics_per_traffic(self) -> int:
+        return self.simulation.physics_frequency // self.simulation.traffic_frequency
+
+
+def read_scenario(name: str | os.PathLike[str]) -> tuple[dict[str, Any], str]:
+    """The raw mapping of a scenario file with its ``extends:`` chain merged; returns (data, source)."""
+    return read_layered("env", name)
+
+
+def load_env_config(scenario: str | os.PathLike[str] = "rural",
+                    overrides: Mapping[str, Any] | Sequence[str] | None = None) -> EnvConfig:
+    """Load, merge and validate a scenario.
+
+    :param scenario: ``"rural"``, ``"highway"`` or a path to a YAML file.
+    :param overrides: nested or dotted mapping, or ``["reward.K_overtake=2"]`` strings.
+    :raises ConfigError: naming the file (``+ overrides`` when they were given), the key, the value.
+    """
+    data, source = read_scenario(scenario)
+    if data.get("scenario") == "base" and Path(source).stem != "base":
+        data["scenario"] = Path(source).stem
+    if overrides:
+        data = apply_overrides(data, overrides)
+        source = f"{source} + overrides"
+    return build(EnvConfig, data, source=source)

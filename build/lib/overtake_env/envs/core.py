@@ -1,0 +1,532 @@
+"""The overtaking task as a batched simulation of E environments: :class:`OvertakeSim`.
+
+Both the single :class:`~overtake_env.envs.OvertakeEnv` (E = 1) and the batched vector env step
+this class, so they share one code path and, environment by environment, one random stream: each
+environment owns a ``numpy.random.Generator`` seeded at its reset, and everything random about it
+(start speed, traffic) is drawn from that generator alone.
+
+One policy step is ``physics_per_policy`` vehicle-model steps. Every ``physics_per_traffic`` of
+them the ego is projected onto the road (Frenet s, d, heading error), the traffic takes one IDM /
+MOBIL step with the ego as a participant, and collisions, road departure, loss of control, the
+overtake events and the per-second reward terms are evaluated. Termination latches: an
+environment that terminated keeps integrating to the end of the policy step (it is reset before
+its next step) but collects no further reward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from overtake_env.envs import kernels as kern
+from overtake_env.envs.config import EnvConfig
+from overtake_env.envs.controllers import (
+    MANOEUVRES,
+    controller_constants,
+    controller_kernel,
+    manoeuvre_constants,
+    manoeuvre_kernel,
+)
+from overtake_env.envs.observation import (
+    EGO_FEATURES,
+    LANE_FEATURES,
+    VEHICLE_FEATURES,
+    observation_dim,
+    observation_vector,
+    observe_kernel,
+)
+from overtake_env.envs.reward import (
+    REWARD_TERMS,
+    TTC_CAP,
+    Term,
+    progress_potential_kernel,
+    reward_vector,
+    success_array,
+)
+from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, episode_tables, road_vector, tracker_tables
+from overtake_env.tables import with_columns
+from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
+from overtake_env.traffic import kernels as traffic_kernels
+from overtake_env.traffic.geometry import to_global_point
+from overtake_env.traffic.simulation import _cfg_array, _init_rows, _lane_counts
+from overtake_env.vehicle import get_model, load_vehicle
+from overtake_env.vehicle.base import lateral_accel
+
+__all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
+           "StepResult", "observation_dim"]
+
+# Discrete meta-actions (highway-env's order).
+LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
+META_ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
+
+
+#: The keys of an env's ``info`` (besides ``rewards``), in order.
+INFO_KEYS = ("time", "overtakes", "returns_home", "manoeuvres", "success", "collision", "collision_kind",
+             "offroad", "lost_control", "time_in_oncoming", "time_out_of_home", "distance", "min_ttc",
+             "speed", "lane", "s", "d", "lateral_accel", "peak_lateral_accel", "peak_jerk", "pass_durations",
+             "steer", "pedal", "episode_rewards")
+#: The info entries that are a column of a state table: key -> (table, column).
+_INFO_COLUMNS: dict[str, tuple[str, int]] = {
+    "time": ("ef", EF.T), "overtakes": ("ei", EI.OVERTAKES), "returns_home": ("ei", EI.RETURNS_HOME),
+    "manoeuvres": ("ei", EI.MANOEUVRES), "offroad": ("eb", EB.OFFROAD),
+    "lost_control": ("eb", EB.LOST_CONTROL), "time_in_oncoming": ("ef", EF.TIME_ONCOMING),
+    "time_out_of_home": ("ef", EF.TIME_OUT_OF_HOME), "min_ttc": ("ef", EF.MIN_TTC), "lane": ("ei", EI.LANE),
+    "s": ("ef", EF.FRENET_S), "d": ("ef", EF.FRENET_D),
+    "peak_lateral_accel": ("ef", EF.PEAK_AY), "peak_jerk": ("ef", EF.PEAK_JERK)}
+_INFO_COLUMNS = {key: (table, int(col)) for key, (table, col) in _INFO_COLUMNS.items()}
+_KIND_NAMES = np.array(COLLISION_KINDS, dtype=object)
+#: (E,) object array of lists -> (E,) object array of copies of them
+_copy_lists = np.frompyfunc(list, 1, 1)
+
+
+@dataclass
+class StepResult:
+    """Outcome of one policy step of E environments (all arrays have a leading axis E)."""
+
+    observation: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    #: (E, 9) reward terms of the step, columns in the order of ``REWARD_TERMS`` (a view: copy to keep)
+    terms: np.ndarray
+
+
+@with_columns(ef=EF, ei=EI, eb=EB, vf=VF, vi=VI, vb=VB)
+class OvertakeSim:
+    """E overtaking environments stepped together as arrays.
+
+    The state beyond the vehicle model's ``x`` (E, n_states) and the traffic is in the tables of
+    :mod:`overtake_env.envs.state`: ``ef``, ``ei``, ``eb`` (episode) and ``vf``, ``vi``, ``vb``
+    (the overtake tracker, per traffic vehicle); every column is also an attribute
+    (``sim.frenet_s`` is the (E,) view ``sim.ef[EF.FRENET_S]``).
+
+    :param config: the validated environment configuration.
+    :param n_envs: E.
+    """
+
+
+    def __init__(self, config: EnvConfig, n_envs: int = 1) -> None:
+        self.cfg = config
+        self.E = E = int(n_envs)
+        self.params = load_vehicle(config.vehicle, config.vehicle_overrides or None)
+        self.p = self.params.to_array()
+        self.model = get_model(config.vehicle_model)
+        if self.model.state_names[:6] != ("x", "y", "yaw", "vx", "vy", "yaw_rate"):
+            raise ValueError(f"vehicle model {self.model.name!r}: the first six states must be "
+                             "x, y, yaw, vx, vy, yaw_rate")
+        self.steer_index = self.model.state_names.index("steer")
+        self.road = Road(config.road)
+        self.seg = np.ascontiguousarray(self.road.segment_table)
+        self.dt = config.physics_dt
+        self.dt_traffic = 1.0 / config.simulation.traffic_frequency
+        self.nsub = self.model.substeps(self.dt)
+        self.obs_dim = observation_dim(config)
+        #: integer actions: the 5 meta-actions (``discrete``) or the manoeuvre decisions (``manoeuvre``)
+        self.discrete = config.action.type in ("discrete", "manoeuvre")
+        self.manoeuvre = config.action.type == "manoeuvre"
+        self.n_actions = len(MANOEUVRES) if self.manoeuvre else len(META_ACTIONS)
+        self.traffic_cfg = _cfg_array(config.traffic)
+        self.controller_c = controller_constants(config.action, self.params)
+        self.manoeuvre_c = manoeuvre_constants(config.action, config.road.speed_limit)
+        self.target_speeds = np.asarray(config.action.target_speeds, dtype=np.float64)
+        self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
+        self.lane_dirs = np.ascontiguousarray(self.road.lane_directions)
+        self.reward_params = reward_vector(config)
+        self.geo = road_vector(self.road, self.params.length, self.params.width, self.dt_traffic)
+        self.obs_c = observation_vector(config, self.params.max_steer)
+        self.progress_weight = float(config.reward.K_progress)
+        self._traffic_counts = _lane_counts(self.road, config.traffic, config.traffic_vehicles)  # per lane
+        self.x = np.zeros((E, self.model.n_states))
+        self.deriv = np.zeros_like(self.x)
+        self.rngs: list[np.random.Generator] = [np.random.default_rng() for _ in range(E)]
+        self.traffic: TrafficState | None = None
+        self.commands = np.zeros((E, 2))
+        self.ego = EgoState.make(0.0, 0.0, 0.0, 0.0, self.params.length, self.params.width, n_envs=E)
+        self.terms = np.zeros((E, len(REWARD_TERMS)))
+        self._obs = np.zeros((E, self.obs_dim))
+        self._all_rows = np.arange(E)
+        self._no_skip = np.zeros(E, dtype=np.bool_)
+        self._alloc_episode_arrays()
+
+    # ------------------------------------------------------------------ state
+    def _alloc_episode_arrays(self) -> None:
+        E = self.E
+        self.ef, self.ei, self.eb = episode_tables(E)
+        self._alloc_tracker(0)
+        self.episode_terms = np.zeros((E, len(REWARD_TERMS)))  # reward terms summed over the episode
+        self.pass_durations: list[list[float]] = [[] for _ in range(E)]
+
+    def _alloc_tracker(self, n_vehicles: int) -> None:
+        self.vf, self.vi, self.vb = tracker_tables(self.E, n_vehicles)
+
+    def reset(self, mask: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:
+        """Start new episodes in the environments where ``mask`` is True (all by default).
+
+        :param mask: (E,) bool.
+        :param seeds: one seed (or None) per environment in the mask, in order; a seed re-creates that
+            environment's generator, None keeps drawing from the current one.
+        :return: (E, obs_dim) observations (rows outside the mask are those of the current state).
+        """
+        E, cfg = self.E, self.cfg
+        mask = np.ones(E, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+        idx = np.flatnonzero(mask)
+        seeds = [None] * len(idx) if seeds is None else list(seeds)
+        N = int(self._traffic_counts.sum())  # vehicles per environment
+        speeds = np.empty(len(idx))
+        uniforms = np.empty((len(idx), N, 5))
+        s0 = cfg.traffic.range_behind + 50.0
+        home_d = float(self.road.lane_center(self.road.home_lane))
+        d0 = np.full(len(idx), home_d)
+        p_pass = cfg.episode.start_in_passing_lane
+        passing_lane = min(self.road.home_lane + 1, self.road.n_lanes - 1)
+        lo, hi = cfg.episode.initial_speed
+        for k, (e, seed) in enumerate(zip(idx, seeds, strict=True)):
+            if seed is not None:
+                self.rngs[e] = np.random.default_rng(seed)
+            rng = self.rngs[e]
+            if getattr(self, "_upos", None) is not None:
+                self._upos[e] = self.UNIFORM_BLOCK  # numbers of the old episode are not used
+            # Each environment draws from its own generator, in this order: start speed, (start lane,)
+            # traffic.
+            speeds[k] = rng.uniform(lo, hi)
+            if p_pass > 0.0 and rng.random() < p_pass:
+                d0[k] = float(self.road.lane_center(passing_lane))
+            rng.random(out=uniforms[k])
+        if len(idx):
+            # (n, 3): X, Y, θ; one projection per distinct start lane (at most two), not per env
+            lanes, which = np.unique(d0, return_inverse=True)
+            pose = np.array([to_global_point(s0, float(d), self.seg) for d in lanes])[which]
+            rows = self.model.initial_state(self.params, speeds, np.ascontiguousarray(pose[:, 2]))
+            rows[:, 0] = pose[:, 0]
+            rows[:, 1] = pose[:, 1]
+            self.x[idx] = rows
+            self.deriv[idx] = 0.0
+            self.t[idx] = 0.0
+            self.start_s[idx] = s0
+            if self.traffic is None or len(idx) == E:
+                new = init_traffic(self.road, cfg.traffic, None, ego_s=s0, ego_speed=speeds, n_envs=len(idx),
+                                   ego_d=d0, ego_length=self.params.length, n_vehicles=cfg.traffic_vehicles,
+                                   uniforms=uniforms)
+                self._merge_traffic(idx, new)
+            else:  # what init_traffic + _merge_traffic do, straight into the rows
+                n = len(idx)
+                _init_rows(self.traffic, idx, uniforms, self._traffic_counts, self.lane_centers,
+                           self.lane_dirs, float(self.road.lane_width), np.full(n, s0), d0,
+                           speeds, float(self.params.length), self.traffic_cfg)
+                self.passing[idx] = False
+                self.pass_lane[idx] = 0
+                self.follow[idx] = False
+        self._reset_episode_rows(idx)
+        self._project()
+        self.prev_lane[idx] = self.lane[idx]
+        if p_pass > 0.0:
+            self._start_passes(idx[d0 != home_d])
+        self.modes[idx] = 0
+        if self.discrete:
+            self.target_lane[idx] = self.lane[idx]
+            speed = self.x[idx, 3]
+            self.target_speed[idx] = np.argmin(np.abs(self.target_speeds[None, :] - speed[:, None]), axis=1)
+        self.commands[idx] = 0.0
+        self.terms[idx] = 0.0
+        self.episode_terms[idx] = 0.0
+        if self.progress_weight:
+            self.potential[idx] = self.progress_weight * self._potential(idx)[idx]
+        return self.observe(idx)
+
+    def _start_passes(self, rows: np.ndarray) -> None:
+        """Episodes that start in the passing lane (``episode.start_in_passing_lane``) start as if the
+        ego had just pulled out there from behind the same-direction vehicles ahead of its rear within
+        ``overtake_start_distance``: their passes are under way (a curriculum's start state)."""
+        tr = self.traffic
+        for e in rows:
+            ds = tr.s[e] - self.frenet_s[e]
+            front_ahead_of_rear = ds + 0.5 * tr.length[e] > -0.5 * self.params.length
+            ahead = (tr.active[e] & (tr.direction[e] > 0) & front_ahead_of_rear
+                     & (ds < self.cfg.reward.overtake_start_distance))
+            self.passing[e] = ahead
+            self.pass_lane[e] = np.where(ahead, self.lane[e], 0)
+
+    def _merge_traffic(self, idx: np.ndarray, new: TrafficState) -> None:
+        if len(idx) == self.E:
+            self.traffic = new
+        elif self.traffic is None:
+            raise RuntimeError("the first reset must reset every environment")
+        else:
+            self.traffic.set_rows(idx, new)
+        N = self.traffic.n_vehicles
+        if self.passing.shape != (self.E, N):
+            self._alloc_tracker(N)
+        self.passing[idx] = False
+        self.pass_lane[idx] = 0
+        self.follow[idx] = False
+
+    def _reset_episode_rows(self, idx: np.ndarray) -> None:
+        for name in ("overtakes", "returns_home", "manoeuvres", "return_lane", "passes_excursion",
+                     "time_oncoming",
+                     "time_out_of_home", "peak_ay", "peak_jerk", "prev_ay", "collision_kind", "pass_time"):
+            getattr(self, name)[idx] = 0
+        self.done[idx] = False
+        self.offroad[idx] = False
+        self.lost_control[idx] = False
+        self.returned_now[idx] = False
+        self.collided_with[idx] = -1
+        self.excursion_start[idx] = -1.0
+        self.min_ttc[idx] = TTC_CAP
+        for e in idx:
+            self.pass_durations[e] = []
+        self._obs[idx] = 0.0
+
+    # ------------------------------------------------------------------ helpers
+    def signals(self) -> dict[str, np.ndarray]:
+        """The vehicle model's signals of every ego (``x``, ``y``, ``yaw``, ``speed``, ``steer``, …),
+        (E,) arrays (see :class:`~overtake_env.vehicle.VehicleModel`)."""
+        return self.model.signals_fn(self.x, self.deriv, self.params)
+
+    def _project(self) -> None:
+        eg = self.ego
+        kern.project_kernel(self.x, self.seg, self.geo, self.ef, self.ei, eg.t, self._no_skip)
+
+    def set_commands(self, e: int, steer: float, pedal: float) -> None:
+        """Continuous action of environment ``e`` (already finite): clipped, scaled commands."""
+        self.commands[e, 0] = min(max(steer, -1.0), 1.0) * self.cfg.action.steer_scale
+        self.commands[e, 1] = min(max(pedal, -1.0), 1.0)
+
+    def action_commands(self, actions: np.ndarray) -> None:
+        """Turn the agents' actions (E, 2) floats or (E,) ints into commands / controller targets."""
+        cfg = self.cfg.action
+        if self.manoeuvre:
+            self.modes[:] = np.asarray(actions).reshape(self.E)
+        elif self.discrete:
+            a = np.asarray(actions).reshape(self.E)
+            n_lanes = self.road.n_lanes
+            self.target_lane = np.where(a == LANE_LEFT, np.minimum(self.target_lane + 1, n_lanes - 1),
+                                        self.target_lane)
+            self.target_lane = np.where(a == LANE_RIGHT, np.maximum(self.target_lane - 1, 0),
+                                        self.target_lane)
+            n_speeds = len(cfg.target_speeds)
+            self.target_speed = np.where(a == FASTER, np.minimum(self.target_speed + 1, n_speeds - 1),
+                                         self.target_speed)
+            self.target_speed = np.where(a == SLOWER, np.maximum(self.target_speed - 1, 0),
+                                         self.target_speed)
+        else:
+            a = np.asarray(actions, dtype=np.float64).reshape(self.E, 2)
+            self.commands[:, 0] = np.clip(a[:, 0], -1.0, 1.0) * cfg.steer_scale
+            self.commands[:, 1] = np.clip(a[:, 1], -1.0, 1.0)
+
+    def _controller_commands(self) -> None:
+        if self.manoeuvre:
+            tr = self.traffic
+            manoeuvre_kernel(self.x, self.ef, self.ei, self.ego.t, tr.f, tr.i, tr.b, self.lane_centers,
+                             self.geo, self.seg, self.p, self.controller_c, self.manoeuvre_c, self.commands)
+            return
+        controller_kernel(self.x, self.ef, self.lane_centers[self.target_lane],
+                          self.target_speeds[self.target_speed], self.seg, self.p, self.controller_c,
+                          self.commands)
+
+    # ------------------------------------------------------------------ step
+    # Per-environment state: every array with a leading axis E, and every column of the tables
+    # (for snapshot / restore).
+    _ROW_ARRAYS = ("x", "deriv", "commands", "terms", "_obs", "episode_terms")
+
+    def _rows(self) -> list[np.ndarray]:
+        rows = [getattr(self, name) for name in self._ROW_ARRAYS]
+        for table in (self.ef, self.ei, self.eb, self.vf, self.vi, self.vb):
+            rows += list(table)
+        rows += self.ego.columns() + self.traffic.columns()
+        return rows
+
+    def snapshot(self, idx: np.ndarray) -> list[np.ndarray]:
+        """Copies of the rows ``idx`` of every per-environment array (the whole state of those
+        environments; the tests check with it that :meth:`step` leaves skipped rows alone)."""
+        return [a[idx].copy() for a in self._rows()]
+
+    def restore(self, idx: np.ndarray, snap: list[np.ndarray]) -> None:
+        """Put back rows taken by :meth:`snapshot`."""
+        for a, saved in zip(self._rows(), snap, strict=True):
+            a[idx] = saved
+
+    #: The per-environment arrays a step changes in the environments it skips (the kernels after
+    #: the vehicle model leave those alone): put back afterwards.
+    _SKIP_RESTORE = ("x", "deriv", "commands", "target_lane", "target_speed", "modes", "_obs")
+
+    def step(self, actions: np.ndarray | None, skip: np.ndarray | None = None) -> StepResult:
+        """One policy step of every environment.
+
+        :param actions: (E, 2) continuous actions, (E,) meta-actions, or None when the commands were
+            set with :meth:`set_commands`.
+        :param skip: (E,) bool: environments left exactly as they are (no random draw, no change),
+            e.g. those a vector env has just reset; their rows of the result are not meaningful.
+        """
+        skipped = None if skip is None or not np.any(skip) else np.flatnonzero(skip)
+        if skipped is None:
+            return self._step(actions, None, self._no_skip)
+        snap = [getattr(self, name)[skipped] for name in self._SKIP_RESTORE]
+        res = self._step(actions, skip, np.ascontiguousarray(skip, dtype=np.bool_))
+        for name, saved in zip(self._SKIP_RESTORE, snap, strict=True):
+            getattr(self, name)[skipped] = saved
+        return res
+
+    #: Policy steps of traffic random numbers drawn at once per environment of a batch.
+    UNIFORM_BLOCK = 64
+
+    def _batched_uniforms(self, shape: tuple[int, ...], skip: np.ndarray | None) -> np.ndarray:
+        """(n_traffic, E, spawns, 7) uniforms for one policy step, each environment from its own
+        generator. Drawn in blocks of ``UNIFORM_BLOCK`` steps: a generator fills an array in order,
+        so a block holds exactly the numbers that step-by-step draws would give."""
+        E, B = self.E, self.UNIFORM_BLOCK
+        buf = getattr(self, "_ubuf", None)
+        if buf is None or buf.shape[2:] != shape:
+            self._ubuf = buf = np.empty((E, B, *shape))
+            self._upos = np.full(E, B, dtype=np.int64)
+        take = np.ones(E, dtype=bool) if skip is None else ~np.asarray(skip, dtype=bool)
+        for e in np.flatnonzero(take & (self._upos >= B)):
+            self.rngs[e].random(out=buf[e])
+            self._upos[e] = 0
+        pos = np.minimum(self._upos, B - 1)
+        out = buf[np.arange(E), pos]  # (E, n_traffic, spawns, 7)
+        self._upos += take
+        return np.ascontiguousarray(out.swapaxes(0, 1))
+
+    def _step(self, actions: np.ndarray | None, skip: np.ndarray | None, skip_mask: np.ndarray) -> StepResult:
+        cfg = self.cfg
+        tr = self.traffic
+        eg = self.ego
+        alive = ~self.done
+        self.terms[:] = 0.0
+        if actions is not None:
+            self.action_commands(actions)
+        per_traffic = cfg.physics_per_traffic
+        n_traffic = cfg.physics_per_policy // per_traffic
+        # One generator per environment: a batch draws exactly what each environment alone would.
+        spawns = cfg.traffic.max_spawns_per_step
+        shape = (n_traffic, spawns, traffic_kernels.N_SPAWN_UNIFORMS)
+        if self.E == 1 and skip is None:
+            uniforms = self.rngs[0].random(shape)[:, None]
+        else:
+            uniforms = self._batched_uniforms(shape, skip)
+        for k in range(n_traffic):
+            if self.discrete:
+                self._controller_commands()
+            self.model.step_many(self.x, self.commands, self.p, self.dt, per_traffic, self.deriv, self.nsub)
+            n_returned = kern.interval_kernel(
+                self.x, self.deriv, self.seg, self.geo, self.ef, self.ei, self.eb, eg.t, tr.f, tr.i, tr.b,
+                self.vf, self.vi, self.vb, self.lane_centers, self.lane_dirs, self.traffic_cfg, uniforms[k],
+                self.terms, self.reward_params, skip_mask)
+            if n_returned:
+                for e in np.flatnonzero(self.returned_now):
+                    if skip is None or not skip[e]:
+                        self.pass_durations[e].append(float(self.pass_time[e]))
+                    self.returned_now[e] = False
+        terminated = self.done & alive
+        truncated = alive & ~self.done & (self.t >= cfg.episode.duration - 1e-9)
+        if self.progress_weight:
+            self._progress_term(alive, terminated, skip)
+        reward = self.terms.sum(axis=1)
+        self.episode_terms += self.terms
+        return StepResult(self.observe(), reward, terminated, truncated, self.terms)
+
+    # ------------------------------------------------------------------ progress shaping
+    def _potential(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """Φ (E,) of :func:`~overtake_env.envs.reward.progress_potential_kernel` (rows outside
+        ``rows`` are not meaningful)."""
+        sel = self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
+        tr = self.traffic
+        out = np.zeros(self.E)
+        progress_potential_kernel(self.frenet_s, self.ego.length, tr.s, tr.length, tr.direction, tr.active,
+                                  self.overtakes, self.cfg.reward.overtake_margin,
+                                  self.cfg.reward.progress_distance, out, sel)
+        return out
+
+    def _progress_term(self, alive: np.ndarray, terminated: np.ndarray, skip: np.ndarray | None) -> None:
+        """F = γ K Φ(s') − K Φ(s) for the environments alive at the start of the step, with
+        Φ(s') = 0 where the step terminated (Ng et al. 1999: an absorbing state has no potential)."""
+        live = alive if skip is None else alive & ~np.asarray(skip, dtype=bool)
+        rows = np.flatnonzero(live)
+        if not len(rows):
+            return
+        phi = self.progress_weight * self._potential(rows)[rows]
+        nxt = np.where(terminated[rows], 0.0, phi)
+        self.terms[rows, Term.PROGRESS] = self.cfg.reward.progress_gamma * nxt - self.potential[rows]
+        self.potential[rows] = phi
+
+    # ------------------------------------------------------------------ observation
+    def observe(self, rows: np.ndarray | None = None) -> np.ndarray:
+        """(E, obs_dim) float32 in [-1, 1]; features documented in :class:`OvertakeEnv`.
+
+        :param rows: environments whose state changed since the last call (all by default); the
+            other rows are those of the last call.
+        """
+        tr = self.traffic
+        sel = self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
+        observe_kernel(self.x, self.steer_index, self.ef, self.ei, self.ego.t, tr.f, tr.i, tr.b, self.obs_c,
+                       self.geo, self.lane_centers, self._obs, sel)
+        return self._obs.astype(np.float32)
+
+    # ------------------------------------------------------------------ info
+    def _derived_info(self, r: slice) -> dict[str, np.ndarray]:
+        """The info entries that are not a column of the tables, for the environments ``r``."""
+        x = self.x[r]
+        collided = self.collided_with[r] >= 0
+        return {
+            "success": success_array(self.overtakes[r], self.returns_home[r], collided, self.offroad[r],
+                                     self.lost_control[r]),
+            "collision": collided,
+            "collision_kind": _KIND_NAMES[self.collision_kind[r]],
+            "distance": self.frenet_s[r] - self.start_s[r],
+            "speed": np.hypot(x[:, 3], x[:, 4]),
+            "lateral_accel": lateral_accel(self.deriv[r, 4], x[:, 5], x[:, 3]),
+            "steer": self.commands[r, 0].copy(),
+            "pedal": self.commands[r, 1].copy(),
+        }
+
+    def info_arrays(self) -> dict[str, Any]:
+        """What evaluation needs about every environment (cumulative over the episode), the entries
+        of :meth:`info` as (E,) arrays (copies), ``pass_durations`` an object array of lists and
+        ``episode_rewards`` a dict of (E,) arrays, one per reward term."""
+        derived = self._derived_info(slice(None))
+        out: dict[str, Any] = {}
+        for key in INFO_KEYS:
+            if key in _INFO_COLUMNS:
+                table, col = _INFO_COLUMNS[key]
+                out[key] = getattr(self, table)[col].copy()
+            elif key == "pass_durations":
+                out[key] = _copy_lists(np.fromiter(self.pass_durations, dtype=object, count=self.E))
+            elif key == "episode_rewards":
+                out[key] = {name: self.episode_terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
+            else:
+                out[key] = derived[key]
+        return out
+
+    def infos(self) -> list[dict[str, Any]]:
+        """:meth:`info` of every environment, built from :meth:`info_arrays` in one pass (what a
+        vector env of single-env dicts, e.g. SB3's, returns every step)."""
+        arrays = self.info_arrays()
+        episode = {name: v.tolist() for name, v in arrays.pop("episode_rewards").items()}
+        columns = {key: v.tolist() for key, v in arrays.items()}
+        out = []
+        for e in range(self.E):
+            info = {key: columns[key][e] for key in columns}
+            info["episode_rewards"] = {name: v[e] for name, v in episode.items()}
+            out.append(info)
+        return out
+
+    def info(self, e: int) -> dict[str, Any]:
+        """What evaluation needs about environment ``e`` (cumulative over the episode), as Python
+        numbers, strings and lists (the single env's ``info``): the entries of :meth:`info_arrays`."""
+        rows = {"ef": self.ef[:, e].tolist(), "ei": self.ei[:, e].tolist(), "eb": self.eb[:, e].tolist()}
+        derived = self._derived_info(slice(e, e + 1))
+        out: dict[str, Any] = {}
+        for key in INFO_KEYS:
+            if key in _INFO_COLUMNS:
+                table, col = _INFO_COLUMNS[key]
+                out[key] = rows[table][col]
+            elif key == "pass_durations":
+                out[key] = list(self.pass_durations[e])
+            elif key == "episode_rewards":
+                out[key] = dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True))
+            else:
+                value = derived[key][0]
+                out[key] = value.item() if isinstance(value, np.generic) else value
+        return out

@@ -1,0 +1,148 @@
+"""The reward of the overtaking task: its terms, their weights, the progress potential and success.
+
+The terms (``overtaking-task.md``, Reward), in the column order of ``StepResult.terms`` and of
+``info["rewards"]``:
+
+=============  ======================================================================================
+overtake       +K_overtake per vehicle passed, at the step the pass completes (the ego's rear bumper
+               ``overtake_margin`` ahead of the passed vehicle's front bumper, in whatever lane)
+goback         +K_goback once per manoeuvre, at the step the ego is back in the home lane (highway: a
+               lane right of the one it passed in) after at least one completed pass
+collision      −K_collision, terminates
+offroad        −K_offroad, terminates
+lost_control   −K_lost_control, terminates
+speed          +K_speed · clip(1 − |u − v_lim| / v_lim, 0, 1) per second
+oncoming       −K_oncoming per second in the oncoming lane
+comfort        −K_comfort per second · (excess |a_y| / a_th + excess |jerk| / j_th)
+progress       optional potential-based shaping (Ng, Harada and Russell 1999), 0 unless K_progress > 0:
+               F = γ Φ(s') − Φ(s) per policy step with Φ(terminal) = 0, so it leaves the optimal
+               policy unchanged (see :func:`progress_potential_kernel` for Φ)
+=============  ======================================================================================
+
+The overtake and go-back events are tracked in :func:`overtake_env.envs.kernels.evaluate_kernel`
+(pass start, completion, abort per vehicle; the manoeuvre's return per environment); this module
+owns the names, the packing of the weights into the kernels' vector (:class:`RW`) and the definition
+of an episode's success (:func:`is_success`).
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from overtake_env.tables import pack
+
+__all__ = ["REWARD_TERMS", "RW", "TTC_CAP", "Term", "is_success", "progress_potential_kernel",
+           "reward_vector", "success_array"]
+
+#: Names of the reward terms reported in ``info["rewards"]``, in column order.
+REWARD_TERMS = ("overtake", "goback", "collision", "offroad", "lost_control", "speed", "oncoming",
+                "comfort", "progress")
+#: Time-to-collision reported when nothing is closing in [s].
+TTC_CAP = 100.0
+#: [m] a vehicle whose s jumps by more than this in one traffic step was recycled.
+RECYCLE_JUMP = 30.0
+
+
+class Term(enum.IntEnum):
+    """Columns of the (E, 9) reward-term array (order of :data:`REWARD_TERMS`)."""
+
+    OVERTAKE = 0
+    GOBACK = 1
+    COLLISION = 2
+    OFFROAD = 3
+    LOST_CONTROL = 4
+    SPEED = 5
+    ONCOMING = 6
+    COMFORT = 7
+    PROGRESS = 8
+
+
+class RW(enum.IntEnum):
+    """Entries of the reward vector the evaluation kernel reads (:func:`reward_vector`)."""
+
+    K_OVERTAKE = 0
+    K_GOBACK = 1
+    K_COLLISION = 2
+    K_OFFROAD = 3
+    K_LOST_CONTROL = 4
+    K_SPEED = 5
+    K_ONCOMING = 6
+    K_COMFORT = 7
+    ACCEL_THRESHOLD = 8      # a_th [m/s²]
+    JERK_THRESHOLD = 9       # j_th [m/s³]
+    OVERTAKE_MARGIN = 10     # [m]
+    START_DISTANCE = 11      # [m]
+    MAX_SIDESLIP = 12        # [rad]
+    MAX_HEADING_ERROR = 13   # [rad]
+    SPEED_LIMIT = 14         # v_lim [m/s]
+    TTC_CAP = 15             # [s]
+    RECYCLE_JUMP = 16        # [m]
+
+
+#: Where each :class:`RW` entry comes from: a path into the env config, or a module constant.
+_RW_SOURCE: dict[RW, str | float] = {
+    RW.K_OVERTAKE: "reward.K_overtake", RW.K_GOBACK: "reward.K_goback",
+    RW.K_COLLISION: "reward.K_collision", RW.K_OFFROAD: "reward.K_offroad",
+    RW.K_LOST_CONTROL: "reward.K_lost_control", RW.K_SPEED: "reward.K_speed",
+    RW.K_ONCOMING: "reward.K_oncoming", RW.K_COMFORT: "reward.K_comfort",
+    RW.ACCEL_THRESHOLD: "reward.comfort_accel_threshold",
+    RW.JERK_THRESHOLD: "reward.comfort_jerk_threshold",
+    RW.OVERTAKE_MARGIN: "reward.overtake_margin",
+    RW.START_DISTANCE: "reward.overtake_start_distance",
+    RW.MAX_SIDESLIP: "episode.max_sideslip", RW.MAX_HEADING_ERROR: "episode.max_heading_error",
+    RW.SPEED_LIMIT: "road.speed_limit", RW.TTC_CAP: TTC_CAP, RW.RECYCLE_JUMP: RECYCLE_JUMP,
+}
+
+
+def reward_vector(cfg: Any) -> np.ndarray:
+    """The vector of :class:`RW` entries of an :class:`~overtake_env.envs.config.EnvConfig`."""
+    return pack(RW, _RW_SOURCE, cfg)
+
+
+@njit(cache=True)
+def progress_potential_kernel(fs, ego_L, tr_s, tr_len, tr_dir, tr_active, overtakes, margin, distance,
+                              out, rows):
+    """Φ of the progress shaping, per environment of ``rows``, into ``out`` (E,) [passes].
+
+    Φ = n_passed + Σ_j clip(1 − g_j / D, 0, 1) over the active same-direction vehicles j not yet
+    passed (g_j ≥ 0), where g_j = s_j + L_j / 2 + margin − (s_ego − L_ego / 2) [m] is the distance the
+    ego still has to gain on j until its pass completes and D = ``distance`` [m]. Closing up on a
+    vehicle ahead and driving past it raise Φ smoothly to the next integer, where the pass event takes
+    over the unit (Φ is continuous through a counted pass); an aborted pass gives the gain back.
+    A vehicle left behind without a counted pass (the ego was never behind it in its lane) drops out
+    and takes its unit with it, as the pass definition says it earned nothing.
+    """
+    N = tr_s.shape[1]
+    for e in rows:
+        phi = float(overtakes[e])
+        s_rear = fs[e] - 0.5 * ego_L[e]
+        for j in range(N):
+            if not tr_active[e, j] or tr_dir[e, j] < 0:
+                continue
+            g = tr_s[e, j] + 0.5 * tr_len[e, j] + margin - s_rear
+            if 0.0 <= g < distance:
+                phi += 1.0 - g / distance
+        out[e] = phi
+
+
+def success_array(overtakes: np.ndarray, returns_home: np.ndarray, collided: np.ndarray,
+                  offroad: np.ndarray, lost_control: np.ndarray) -> np.ndarray:
+    """(E,) bool: a whole, clean manoeuvre so far (see :func:`is_success`)."""
+    return (overtakes >= 1) & (returns_home >= 1) & ~collided & ~offroad & ~lost_control
+
+
+def is_success(info: Mapping[str, Any]) -> bool:
+    """Overtake success of an episode from its final ``info``: at least one completed pass followed
+    by going back (``returns_home`` ≥ 1 counts only returns after a pass), and the episode ended by
+    neither a collision, leaving the road, nor loss of control (``overtaking-task.md``, Evaluation
+    metrics). The one definition every report uses."""
+    if "success" in info:
+        return bool(info["success"])
+    return bool(int(info.get("overtakes", 0)) >= 1 and int(info.get("returns_home", 0)) >= 1
+                and not info.get("collision", False) and not info.get("offroad", False)
+                and not info.get("lost_control", False))

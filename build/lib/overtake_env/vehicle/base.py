@@ -1,0 +1,122 @@
+"""What every ego vehicle model shares: the :class:`VehicleModel` interface and the body signals.
+
+Kept apart from the registry (:mod:`overtake_env.vehicle.models`) so that a model's module imports
+this and nothing imports back.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numba import vectorize
+
+from overtake_env.vehicle.params import VehicleParams
+
+__all__ = ["PARALLEL_MIN_BATCH", "VehicleModel", "body_signals", "lateral_accel"]
+
+
+@vectorize(["float64(float64, float64, float64)"], cache=True)
+def lateral_accel(v_dot, r, u):
+    """Lateral acceleration of the body a_y = v̇ + r u [m/s²] from the lateral velocity's derivative
+    v̇ [m/s²], the yaw rate r [rad/s] and the longitudinal velocity u [m/s] (a ufunc: scalars in
+    the compiled kernels, arrays elsewhere)."""
+    return v_dot + r * u
+
+
+#: Batches at least this large are stepped by the threaded kernel when the model has one. Off by
+#: default (None): measured in the batched env on this 2-core machine, the threaded DSTP is 3.4x
+#: faster on an idle machine but 17x slower when another process holds a core (its threads wait for
+#: the busy one at every one of the ten parallel regions of a step). Opt in with the environment
+#: variable OVERTAKE_ENV_PARALLEL_MIN_BATCH=256 on a machine with cores to spare.
+PARALLEL_MIN_BATCH: int | None = int(os.environ.get("OVERTAKE_ENV_PARALLEL_MIN_BATCH", "0")) or None
+
+
+@dataclass(frozen=True)
+class VehicleModel:
+    """One ego vehicle model.
+
+    :param name: registry name (``"dstp"``, ``"full"``).
+    :param state_names: name of each state column.
+    :param max_step: largest integration step the model is accurate and stable with [s];
+        a control interval ``dt`` is split into ``ceil(dt / max_step)`` substeps.
+    :param initial_state: ``(params, speed (N,), yaw (N,)) -> (N, n_states)`` straight-line state.
+    :param step_fn: compiled ``(states, commands, p, dt, substeps, deriv) -> None`` (in place).
+    :param parallel_step_fn: the same step with the batch shared among numba's threads, used for
+        batches of at least ``PARALLEL_MIN_BATCH`` vehicles (results are identical).
+    :param repeat_fn: compiled ``(states, commands, p, dt, substeps, deriv, n)``: ``n`` intervals of
+        ``step_fn`` in one call (identical results; saves the call overhead of small batches).
+    :param signals_fn: ``(states, deriv, params) -> dict`` of per-vehicle signals: ``x, y, yaw,
+        speed, vx, vy, yaw_rate, sideslip, lateral_accel, longitudinal_accel, steer`` plus extras.
+    """
+
+    name: str
+    state_names: tuple[str, ...]
+    max_step: float
+    initial_state: Callable[[VehicleParams, np.ndarray, np.ndarray], np.ndarray]
+    step_fn: Callable[..., None]
+    signals_fn: Callable[[np.ndarray, np.ndarray, VehicleParams], dict[str, np.ndarray]]
+    parallel_step_fn: Callable[..., None] | None = None
+    repeat_fn: Callable[..., None] | None = None
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_names)
+
+    def substeps(self, dt: float) -> int:
+        """Number of integration steps per control interval ``dt``."""
+        return max(1, int(np.ceil(dt / self.max_step - 1e-9)))
+
+    def _threaded(self, states: np.ndarray) -> bool:
+        return (self.parallel_step_fn is not None and PARALLEL_MIN_BATCH is not None
+                and states.shape[0] >= PARALLEL_MIN_BATCH)
+
+    def step_many(self, states: np.ndarray, commands: np.ndarray, p: np.ndarray, dt: float, n: int,
+                  deriv: np.ndarray, substeps: int | None = None) -> None:
+        """``n`` control intervals of ``dt`` with the same commands, in one compiled call."""
+        nsub = int(substeps or self.substeps(dt))
+        if self.repeat_fn is None or self._threaded(states):
+            for _ in range(n):
+                self.step(states, commands, p, dt, nsub, deriv)
+        else:
+            self.repeat_fn(states, commands, p, float(dt), nsub, deriv, int(n))
+
+    def step(self, states: np.ndarray, commands: np.ndarray, p: np.ndarray, dt: float,
+             substeps: int | None = None, deriv: np.ndarray | None = None) -> np.ndarray:
+        """Advance ``states`` (N, n_states) in place by ``dt`` under ``commands`` (N, 2); returns deriv."""
+        if deriv is None:
+            deriv = np.empty_like(states)
+        fn = self.parallel_step_fn if self._threaded(states) else self.step_fn
+        fn(states, commands, p, float(dt), int(substeps or self.substeps(dt)), deriv)
+        return deriv
+
+
+def body_signals(states: np.ndarray, deriv: np.ndarray, steer_index: int, coupled: bool
+                 ) -> dict[str, np.ndarray]:
+    """Signals every model shares, from the common layout of its first six states (X, Y, ψ, u, v, r).
+
+    :param states: (..., n_states) states; ``deriv`` their derivatives.
+    :param steer_index: column of the road-wheel angle δ.
+    :param coupled: the longitudinal acceleration is u̇ − r v (full model); False: the DSTP's
+        decoupled m V̇ = F_x, for which a_x = V̇.
+    """
+    u = states[..., 3]
+    v = states[..., 4]
+    r = states[..., 5]
+    return {
+        "x": states[..., 0],
+        "y": states[..., 1],
+        "yaw": states[..., 2],
+        "vx": u,
+        "vy": v,
+        "speed": np.hypot(u, v),
+        "yaw_rate": r,
+        "sideslip": np.arctan2(v, np.maximum(u, 1e-9)),
+        "lateral_accel": lateral_accel(deriv[..., 4], r, u),
+        "longitudinal_accel": deriv[..., 3] - r * v if coupled else deriv[..., 3],
+        "steer": states[..., steer_index],
+    }
+
+
