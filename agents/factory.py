@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import inspect
+import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -148,6 +149,47 @@ def _suggest(key: str, known: Sequence[str]) -> str:
     return f"; did you mean {close[0]!r}?" if close else ""
 
 
+#: Ranges of the SB3 constructor arguments a config may set: key -> (kind, low, high, low open),
+#: kind "int" or "float" (a number; a schedule string is not accepted), bounds inclusive unless open.
+ALGO_KWARG_RANGES: dict[str, tuple[str, float, float, bool]] = {
+    "learning_rate": ("float", 0.0, 1.0, True), "gamma": ("float", 0.0, 1.0, False),
+    "gae_lambda": ("float", 0.0, 1.0, False), "clip_range": ("float", 0.0, 10.0, True),
+    "clip_range_vf": ("float", 0.0, 1e6, True), "ent_coef": ("float", 0.0, 10.0, False),
+    "vf_coef": ("float", 0.0, 100.0, False), "max_grad_norm": ("float", 0.0, 1e6, True),
+    "target_kl": ("float", 0.0, 100.0, True), "n_steps": ("int", 1, 1e7, False),
+    "batch_size": ("int", 1, 1e7, False), "n_epochs": ("int", 1, 1e4, False),
+    "buffer_size": ("int", 1, 1e9, False), "learning_starts": ("int", 0, 1e9, False),
+    "tau": ("float", 0.0, 1.0, True), "train_freq": ("int", 1, 1e7, False),
+    "gradient_steps": ("int", -1, 1e6, False), "target_update_interval": ("int", 1, 1e9, False),
+    "exploration_fraction": ("float", 0.0, 1.0, False), "exploration_initial_eps": ("float", 0.0, 1.0, False),
+    "exploration_final_eps": ("float", 0.0, 1.0, False), "policy_delay": ("int", 1, 1e6, False),
+    "target_policy_noise": ("float", 0.0, 10.0, False), "target_noise_clip": ("float", 0.0, 10.0, False),
+}
+
+
+def _check_algo_kwarg(key: str, value: Any, source: str) -> None:
+    """A known SB3 argument must be a finite number of its kind inside its range (checked before
+    anything is built: a NaN discount or a negative epoch count would only fail, or silently train
+    nothing, minutes later)."""
+    if key not in ALGO_KWARG_RANGES or value is None:
+        return
+    if key == "ent_coef" and isinstance(value, str) and value.startswith("auto"):
+        return  # SAC's learnt entropy coefficient
+    kind, lo, hi, lo_open = ALGO_KWARG_RANGES[key]
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind == "int":
+        ok = number and float(value).is_integer()
+        expected = f"an integer in [{lo:g}, {hi:g}]"
+    else:
+        ok = number and math.isfinite(value)
+        expected = f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}]"
+    if ok:
+        ok = (value > lo if lo_open else value >= lo) and value <= hi
+    if not ok:
+        raise ConfigError("out of range" if number else "wrong type", source=source, key=f"algo_kwargs.{key}",
+                          value=value, expected=expected)
+
+
 def _validate(cfg: TrainConfig, source: str) -> None:
     """Cross-checks that need the env config and the SB3 class."""
     try:
@@ -176,6 +218,8 @@ def _validate(cfg: TrainConfig, source: str) -> None:
             raise ConfigError(f"not an argument of {algo_cls.__name__}{_suggest(key, allowed)}",
                               source=source, key=f"algo_kwargs.{key}", value=cfg.algo_kwargs[key],
                               expected="one of " + ", ".join(allowed))
+    for key, value in cfg.algo_kwargs.items():
+        _check_algo_kwarg(key, value, source)
     if cfg.policy_kwargs.action_log_std is not None and (cfg.algo != "ppo"
                                                          or env_cfg.action.type != "continuous"):
         raise ConfigError("only for PPO's Gaussian policy on continuous actions", source=source,

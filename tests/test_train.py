@@ -89,6 +89,10 @@ def test_resume_continues_the_step_count(tmp_path):
     ({"n_envs": 0}, "n_envs"),
     ({"vec_env": "ray"}, "vec_env"),
     ({"policy_kwargs": {"net_arch": [16, -3]}}, "policy_kwargs.net_arch[1]"),
+    ({"algo_kwargs": {"gamma": float("nan")}}, "algo_kwargs.gamma"),        # not minutes later in torch
+    ({"algo_kwargs": {"clip_range": float("nan")}}, "algo_kwargs.clip_range"),  # would train to the end
+    ({"algo_kwargs": {"n_epochs": -1}}, "algo_kwargs.n_epochs"),
+    ({"algo_kwargs": {"learning_rate": "abc"}}, "algo_kwargs.learning_rate"),
 ])
 def test_bad_config_fails_with_config_error_before_training(change, key, tmp_path, monkeypatch):
     def no_env(*args, **kwargs):
