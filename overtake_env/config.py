@@ -79,7 +79,10 @@ class ConfigError(ValueError):
         if source:
             parts.append(f"{source}:")
         if key:
-            parts.append(f"{key} = {value!r}:")
+            shown = repr(value)
+            if len(shown) > 120:  # a whole file read as one value is not echoed back
+                shown = shown[:100] + f"... ({len(shown)} characters)"
+            parts.append(f"{key} = {shown}:")
         if message:
             parts.append(message)
         if expected:
@@ -304,13 +307,18 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise ConfigError(f"cannot read config file: {err.strerror}", source=str(path)) from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"not UTF-8 text (byte {err.start}: {err.object[err.start:err.start + 1]!r})",
+                          source=str(path), expected="a YAML text file") from None
     try:
         data = safe_load(text)
     except yaml.YAMLError as err:
         raise ConfigError(f"invalid YAML: {err}", source=str(path)) from None
+    except RecursionError:
+        raise ConfigError("nested too deeply", source=str(path), expected="a config mapping") from None
     if data is None:
         return {}
     if not isinstance(data, dict):

@@ -201,3 +201,29 @@ def test_exponent_floats_parse_as_floats_in_overrides_and_files(tmp_path):
     data = load_yaml(path)
     assert data == {"learning_rate": 1e-4, "n": 10, "name": "1e4x"}
     assert isinstance(data["learning_rate"], float)
+
+
+def test_files_and_arguments_that_are_no_config_give_config_errors(tmp_path):
+    """Not UTF-8, nested too deeply, a whole text file as one value (not echoed back), a config=
+    that is no mapping: each a ConfigError naming what it is, never a UnicodeDecodeError,
+    RecursionError, ValueError or TypeError."""
+    import gymnasium as gym
+
+    from overtake_env.envs import load_env_config
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(b"reward:\n  K_overtake: \xff\xfe\n")
+    with pytest.raises(ConfigError, match="not UTF-8"):
+        load_env_config(bad)
+    bad.write_text("a: " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(ConfigError, match="nested too deeply"):
+        load_env_config(bad)
+    bad.write_text("a line of some system file " * 100 + "\n")
+    with pytest.raises(ConfigError, match="must hold a mapping") as err:
+        load_env_config(bad)
+    assert len(str(err.value)) < 400 and "characters" in str(err.value)
+    for config in ("abc", 42, [("reward.K_overtake", 1.0)]):
+        with pytest.raises(ConfigError, match="expected a mapping of overrides"):
+            gym.make("overtake/Rural-v0", config=config)
+        with pytest.raises(ConfigError, match="expected a mapping of overrides"):
+            gym.make_vec("overtake/Rural-v0", num_envs=2, config=config)

@@ -203,6 +203,18 @@ def read_scenario(name: str | os.PathLike[str]) -> tuple[dict[str, Any], str]:
     return read_layered("env", name)
 
 
+def as_overrides(config: Any) -> dict[str, Any]:
+    """The ``config=`` argument of an env as a dict of overrides (None: none).
+
+    :raises ConfigError: when it is not a mapping (a string, a number, a list of pairs, ...)."""
+    if config is None:
+        return {}
+    if not isinstance(config, Mapping):
+        raise ConfigError("wrong type", source="config", key="config", value=config,
+                          expected='a mapping of overrides, e.g. {"reward.K_overtake": 2.0}, or None')
+    return dict(config)
+
+
 def load_env_config(scenario: str | os.PathLike[str] = "rural",
                     overrides: Mapping[str, Any] | Sequence[str] | None = None) -> EnvConfig:
     """Load, merge and validate a scenario.
@@ -211,6 +223,9 @@ def load_env_config(scenario: str | os.PathLike[str] = "rural",
     :param overrides: nested or dotted mapping, or ``["reward.K_overtake=2"]`` strings.
     :raises ConfigError: naming the file (``+ overrides`` when they were given), the key, the value.
     """
+    if not isinstance(overrides, (Mapping, list, tuple, type(None))):
+        raise ConfigError("wrong type", source="config", key="config", value=overrides,
+                          expected='a mapping of overrides, e.g. {"reward.K_overtake": 2.0}, or None')
     data, source = read_scenario(scenario)
     if data.get("scenario") == "base" and Path(source).stem != "base":
         data["scenario"] = Path(source).stem

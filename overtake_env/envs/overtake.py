@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from overtake_env.envs.config import EnvConfig, load_env_config
+from overtake_env.envs.config import EnvConfig, as_overrides, load_env_config
 from overtake_env.envs.controllers import MANOEUVRES
 from overtake_env.envs.core import META_ACTIONS, OvertakeSim, observation_dim
 from overtake_env.envs.reward import REWARD_TERMS
@@ -167,7 +167,7 @@ class OvertakeEnv(gym.Env):
     def __init__(self, scenario: str = "rural", config: Mapping[str, Any] | None = None,
                  render_mode: str | None = None) -> None:
         self.scenario = scenario
-        self._overrides: dict[str, Any] = dict(config or {})
+        self._overrides: dict[str, Any] = as_overrides(config)
         self.config = load_env_config(scenario, self._overrides)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, "

@@ -24,7 +24,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 import overtake_env
 from overtake_env.config import apply_overrides
-from overtake_env.envs.config import load_env_config
+from overtake_env.envs.config import as_overrides, load_env_config
 from overtake_env.envs.core import OvertakeSim
 from overtake_env.envs.overtake import make_spaces
 from overtake_env.envs.reward import REWARD_TERMS
@@ -80,7 +80,7 @@ class OvertakeSB3VecEnv(VecEnv):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.env_id = env_id
         self.scenario, registered = resolve_env_id(env_id)
-        self._base_overrides = apply_overrides(registered, dict(config or {}))
+        self._base_overrides = apply_overrides(registered, as_overrides(config))
         self.config = load_env_config(self.scenario, self._base_overrides)
         action_space, observation_space = make_spaces(self.config)
         self.render_mode = render_mode

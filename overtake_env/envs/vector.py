@@ -26,7 +26,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from overtake_env.envs.config import load_env_config
+from overtake_env.envs.config import as_overrides, load_env_config
 from overtake_env.envs.core import OvertakeSim
 from overtake_env.envs.overtake import make_spaces
 from overtake_env.envs.reward import REWARD_TERMS
@@ -101,7 +101,7 @@ class OvertakeVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.num_envs = num_envs
         self.scenario = scenario
-        overrides = dict(config or {})
+        overrides = as_overrides(config)
         self.config = load_env_config(scenario, overrides)
         if max_episode_steps is not None:
             try:
