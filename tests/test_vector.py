@@ -209,3 +209,10 @@ def test_batched_env_renders_and_takes_max_episode_steps():
     with pytest.raises(ValueError, match="max_episode_steps"):
         gym.make_vec("overtake/Rural-v0", num_envs=1, max_episode_steps=3)
     env.close()
+
+
+def test_numpy_integers_are_integers():
+    env = gym.make_vec("overtake/Rural-v0", num_envs=np.int64(2))
+    a, _ = env.reset(seed=np.int64(5))
+    b, _ = env.reset(seed=5)
+    assert env.num_envs == 2 and np.array_equal(a, b)

@@ -138,8 +138,8 @@ class OvertakeVectorEnv(VectorEnv):
         N = self.num_envs
         if seed is None:
             seeds: list[int | None] = [None] * N
-        elif isinstance(seed, int):
-            seeds = [seed + i for i in range(N)]
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(N)]
         else:
             seeds = list(seed)
             if len(seeds) != N:
