@@ -266,7 +266,8 @@ class OvertakeEnv(gym.Env):
         try:
             steer, pedal = (float(v) for v in np.asarray(action).reshape(-1))
         except (TypeError, ValueError):
-            raise ValueError(f"action must be two numbers [steer, pedal], got {action!r}") from None
+            raise ValueError(f"action must be two numbers [steer, pedal] (shape (2,)), got {action!r} "
+                             f"of shape {np.shape(action)}") from None
         if not (math.isfinite(steer) and math.isfinite(pedal)):
             raise ValueError(f"action must be finite, got {action!r}")
         return steer, pedal
