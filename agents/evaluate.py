@@ -51,6 +51,7 @@ import math
 import os
 import sys
 import time
+import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -617,6 +618,21 @@ def format_table(results: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _count(low: int) -> Any:
+    """argparse type: an integer ≥ ``low``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+        return value
+
+    return parse
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0],
@@ -635,11 +651,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--vehicle-model", choices=("dstp", "full"), default="dstp",
                         help="'full': also replay every agent on the full 10-DOF model, report full − dstp")
     parser.add_argument("--video", default=None, metavar="DIR", help="write MP4s of the first episodes")
-    parser.add_argument("--video-episodes", type=int, default=2, help="videos per agent (default 2)")
+    parser.add_argument("--video-episodes", type=_count(0), default=2, help="videos per agent (default 2)")
     parser.add_argument("--batch", type=int, default=20,
                         help="episodes simulated side by side (default 20; results depend on it only "
                              "through a model's batched inference)")
-    parser.add_argument("--plots", type=int, default=2, help="trajectory plots per agent (default 2)")
+    parser.add_argument("--plots", type=_count(0), default=2, help="trajectory plots per agent (default 2)")
     parser.add_argument("--out", default="runs/eval", help="output folder (default runs/eval)")
     args = parser.parse_args(argv)
     try:
@@ -664,6 +680,15 @@ def main(argv: list[str] | None = None) -> int:
                 (out / f"{label}_sim_to_sim_gap.json").write_text(json.dumps(gaps[label], indent=2))
     except (ConfigError, FileNotFoundError) as err:
         print(f"agents.evaluate: {err}", file=sys.stderr)
+        return 2
+    except gym.error.Error as err:  # an unknown --env id
+        print(f"agents.evaluate: --env {args.env}: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # e.g. an unwritable --out
+        print(f"agents.evaluate: {err.strerror or err}: {err.filename or args.out}", file=sys.stderr)
+        return 2
+    except (ValueError, KeyError, zipfile.BadZipFile) as err:  # a model.zip SB3 cannot read
+        print(f"agents.evaluate: cannot load the agent: {err}", file=sys.stderr)
         return 2
     table = format_table(results)
     print(f"\n{args.episodes} episodes per agent, seeds {args.seed}..{args.seed + args.episodes - 1} "

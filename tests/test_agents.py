@@ -162,3 +162,24 @@ def test_baseline_constants_come_from_its_yaml_and_the_env_action_block(tmp_path
         load_baseline_params(env.unwrapped.config.action, bad)
     assert err.value.key == "min_gap"
     env.close()
+
+
+@pytest.mark.parametrize("args", [
+    ["--agent", "baseline", "--episodes", "0"],
+    ["--agent", "baseline", "--episodes", "-1"],
+    ["--agent", "baseline", "--env", "overtake/Nope-v0", "--episodes", "1"],
+    ["--agent", "{bad}", "--episodes", "1"],
+])
+def test_evaluate_cli_refuses_bad_input_with_a_message_not_a_traceback(args, tmp_path, capsys):
+    """No episodes, an unknown env id, a model.zip that is no zip: exit 2 and one line that says
+    what is wrong (not NaN summaries with exit 0, not a traceback)."""
+    bad = tmp_path / "model.zip"
+    bad.write_bytes(b"not a zip file")
+    argv = [a.replace("{bad}", str(bad)) for a in args] + ["--out", str(tmp_path / "eval")]
+    try:
+        code = main(argv)
+    except SystemExit as exit_:  # argparse refuses the value
+        code = exit_.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and err.strip()
