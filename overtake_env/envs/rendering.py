@@ -76,3 +76,17 @@ def render_frame(sim: OvertakeSim, rewards: Mapping[str, float], renderer: Rende
     if renderer is None:
         renderer = Renderer(road_geometry(sim.road), mode=mode, render_fps=fps)
     return renderer.render(scene(sim, rewards, e)), renderer
+
+
+def render_frames(sim: OvertakeSim, terms: np.ndarray, renderers: dict[int, Renderer], envs: Any,
+                  fps: int) -> tuple[np.ndarray, ...]:
+    """Frames of the environments ``envs`` of ``sim`` with the reward terms ``terms`` (E, 9) of their
+    last step; ``renderers`` (env -> Renderer) is filled on first use and reused."""
+    from overtake_env.envs.reward import REWARD_TERMS
+
+    frames = []
+    for e in envs:
+        rewards = dict(zip(REWARD_TERMS, terms[e].tolist(), strict=True))
+        frame, renderers[e] = render_frame(sim, rewards, renderers.get(e), fps=fps, e=e)
+        frames.append(frame)
+    return tuple(frames)

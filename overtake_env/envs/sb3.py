@@ -181,12 +181,7 @@ class OvertakeSB3VecEnv(VecEnv):
         """(H, W, 3) frames of every sub-environment with ``render_mode="rgb_array"`` (else None)."""
         if self.render_mode is None:
             return [None for _ in range(self.num_envs)]
-        from overtake_env.envs.rendering import render_frame
+        from overtake_env.envs.rendering import render_frames
 
-        frames = []
-        for e in range(self.num_envs):
-            rewards = dict(zip(REWARD_TERMS, self._last_terms[e].tolist(), strict=True))
-            frame, self._renderers[e] = render_frame(self.sim, rewards, self._renderers.get(e), e=e,
-                                                     fps=self.config.simulation.policy_frequency)
-            frames.append(frame)
-        return frames
+        return list(render_frames(self.sim, self._last_terms, self._renderers, range(self.num_envs),
+                                  self.config.simulation.policy_frequency))

@@ -181,15 +181,10 @@ class OvertakeVectorEnv(VectorEnv):
         None without a render mode. Each sub-environment gets its own renderer on first use."""
         if self.render_mode is None:
             return None
-        from overtake_env.envs.rendering import render_frame
+        from overtake_env.envs.rendering import render_frames
 
-        frames = []
-        for e in self.render_envs:
-            rewards = dict(zip(REWARD_TERMS, self._last_terms[e].tolist(), strict=True))
-            frame, self._renderers[e] = render_frame(self.sim, rewards, self._renderers.get(e),
-                                                     fps=self.metadata["render_fps"], e=e)
-            frames.append(frame)
-        return tuple(frames)
+        return render_frames(self.sim, self._last_terms, self._renderers, self.render_envs,
+                             self.metadata["render_fps"])
 
     def _check_actions(self, actions: Any) -> np.ndarray:
         a = np.asarray(actions)
