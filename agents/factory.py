@@ -65,8 +65,8 @@ class _Lazy(Mapping[str, Any]):
 #: The supported algorithms, by config name.
 ALGORITHMS: Mapping[str, Any] = _Lazy()
 #: Which action type each algorithm accepts.
-ACTION_TYPES = {"ppo": ("continuous", "discrete", "manoeuvre"), "sac": ("continuous",),
-                "td3": ("continuous",), "dqn": ("discrete", "manoeuvre")}
+ACTION_TYPES = {"ppo": ("continuous", "lateral", "discrete", "manoeuvre"), "sac": ("continuous", "lateral"),
+                "td3": ("continuous", "lateral"), "dqn": ("discrete", "manoeuvre")}
 #: Constructor arguments set by train.py itself, not by ``algo_kwargs``.
 RESERVED_KWARGS = ("self", "policy", "env", "policy_kwargs", "seed", "tensorboard_log", "verbose", "device",
                    "_init_setup_model", "action_noise")
@@ -220,8 +220,8 @@ def _validate(cfg: TrainConfig, source: str) -> None:
                               expected="one of " + ", ".join(allowed))
     for key, value in cfg.algo_kwargs.items():
         _check_algo_kwarg(key, value, source)
-    if cfg.policy_kwargs.action_log_std is not None and (cfg.algo != "ppo"
-                                                         or env_cfg.action.type != "continuous"):
+    gaussian = env_cfg.action.type in ("continuous", "lateral")
+    if cfg.policy_kwargs.action_log_std is not None and (cfg.algo != "ppo" or not gaussian):
         raise ConfigError("only for PPO's Gaussian policy on continuous actions", source=source,
                           key="policy_kwargs.action_log_std", value=list(cfg.policy_kwargs.action_log_std),
                           expected="null")

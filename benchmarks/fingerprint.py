@@ -9,7 +9,7 @@ rewards, the reward terms, terminated / truncated flags and the info values that
 
 - the single env (``gymnasium.make``) and the batched vector env (``gymnasium.make_vec``, 8 envs,
   NEXT_STEP autoresets included) on both scenarios (rural, highway) and the three action types
-  (continuous, discrete meta-actions, manoeuvre decisions), with seeded random actions;
+  (continuous, lateral targets, discrete meta-actions, manoeuvre decisions), with seeded random actions;
 - the derivatives of the DSTP and of the full model at seeded random states and inputs, and a
   20-step integration of each.
 
@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, write_json
 
 SCENARIOS = ("overtake/Rural-v0", "overtake/Highway-v0")
-ACTION_TYPES = ("continuous", "discrete", "manoeuvre")
+ACTION_TYPES = ("continuous", "lateral", "discrete", "manoeuvre")
 
 
 class _Hash:

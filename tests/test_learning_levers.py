@@ -154,6 +154,60 @@ def test_rule_based_agent_drives_the_manoeuvre_actions():
     assert sum(r["success"] for r in records) >= 16 and sum(r["collision"] for r in records) == 0
 
 
+# ------------------------------------------------------------------------ lateral targets
+def test_lateral_action_holds_the_home_lane_and_changes_lane_on_the_target():
+    """a₀ ≤ 0 keeps the home lane's centre; a₀ = 1 takes the ego into the oncoming lane's centre within
+    a few seconds without losing control; a₀ in between targets a point in between; out-of-range
+    actions are clipped."""
+    env = gym.make("overtake/Rural-v0", config={"action.type": "lateral", "traffic_vehicles": 0,
+                                                "traffic.oncoming_density": 0.0,
+                                                "episode.initial_speed": [22.0, 22.0]})
+    assert env.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    for _ in range(50):  # 5 s at 10 Hz
+        _, _, term, _, info = env.step(np.array([-5.0, 0.3], np.float32))
+        assert not term
+    assert abs(info["d"] + 1.75) < 0.1 and info["lane"] == 0
+    assert sim.commands[0, 1] == pytest.approx(0.3)  # the pedal is the agent's
+    steps = 0
+    while abs(info["d"] - 1.75) >= 0.1 and steps < 40:
+        _, _, term, _, info = env.step(np.array([1.0, 0.3], np.float32))
+        steps += 1
+        assert not term, info
+    assert steps < 35 and info["lane"] == 1 and not info["lost_control"]
+    for _ in range(60):
+        _, _, term, _, info = env.step(np.array([0.5, 0.3], np.float32))
+    assert abs(info["d"]) < 0.15 and not term  # halfway: the centre line
+
+
+def test_rule_based_agent_drives_the_lateral_actions():
+    records, _ = rollout_batched(make_batch_policy("baseline", _config("lateral"), 10), "overtake/Rural-v0",
+                                 {"action.type": "lateral"}, range(4_000_000, 4_000_020), n_envs=10)
+    assert sum(r["success"] for r in records) >= 17 and sum(r["collision"] for r in records) == 0
+
+
+@pytest.mark.parametrize("action_type", ["continuous", "lateral"])
+def test_a_car_braked_to_standstill_does_not_lose_control(action_type):
+    """At standstill the sideslip atan2(v, u) of two vanishing velocities is any angle: β is taken over
+    at least SIDESLIP_MIN_SPEED, so a stopped car (steering wobbling) ends neither lost nor with a
+    non-finite observation."""
+    env = gym.make("overtake/Rural-v0", config={"action.type": action_type, "traffic_vehicles": 0,
+                                                "traffic.oncoming_density": 0.0,
+                                                "episode.initial_speed": [8.0, 8.0]})
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    speeds = []
+    for _ in range(200):
+        a = np.array([rng.uniform(-1.0, 1.0) if action_type == "continuous" else rng.uniform(-0.3, 0.3),
+                      -0.3], np.float32)
+        obs, reward, term, _, info = env.step(a)
+        speeds.append(info["speed"])
+        assert np.all(np.isfinite(obs)) and np.isfinite(reward)
+        assert not info["lost_control"], info
+    assert min(speeds[-50:]) < 0.05 and not term  # stopped, still running
+
+
 def _config(action_type: str):
     from overtake_env.envs.config import load_env_config
 

@@ -44,6 +44,8 @@ __all__ = [
     "idm_target_speed",
     "lane_steering",
     "lane_steering_scalar",
+    "lateral_kernel",
+    "lateral_span",
     "manoeuvre_constants",
     "manoeuvre_kernel",
     "speed_pedal",
@@ -115,6 +117,26 @@ def controller_kernel(x, ef, d_target, v_target, seg, p, c, commands):
     fs, fd, fhe = ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR]
     for e in range(x.shape[0]):
         _lane_command(e, x, fs, fd, fhe, d_target[e], v_target[e], seg, p, c, commands)
+
+
+def lateral_span(road) -> tuple[float, float]:
+    """(d at a₀ ≤ 0, d at a₀ = 1) [m] of ``action.type: lateral``: the centre of the home lane and
+    of the passing lane furthest left (rural road: the oncoming lane; highway: the leftmost lane).
+    ``road`` is a :class:`~overtake_env.traffic.Road`."""
+    far = road.lanes_forward - 1 if road.lanes_forward > 1 else min(road.home_lane + 1, road.n_lanes - 1)
+    return float(road.lane_center(road.home_lane)), float(road.lane_center(far))
+
+
+@njit(cache=True)
+def lateral_kernel(x, ef, seg, c, commands):
+    """Steering commands (E,) of ``action.type: lateral`` into ``commands[:, 0]``: the lane controller
+    toward the lateral offset ``ef[EF.LATERAL_TARGET]`` [m]; the pedal (``commands[:, 1]``) is the
+    agent's own."""
+    fs, fd, fhe, target = ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR], ef[EF.LATERAL_TARGET]
+    for e in range(x.shape[0]):
+        commands[e, 0] = lane_steering_scalar(
+            fd[e], target[e], fhe[e], x[e, 3], curvature_at(fs[e], seg), c[LC.WHEELBASE], c[LC.UNDERSTEER],
+            c[LC.MAX_STEER], c[LC.TAU_LAT], c[LC.MAX_LATERAL_SPEED], c[LC.TAU_PSI], c[LC.MAX_LATERAL_ACCEL])
 
 
 class M(enum.IntEnum):

@@ -26,6 +26,8 @@ from overtake_env.envs.controllers import (
     MANOEUVRES,
     controller_constants,
     controller_kernel,
+    lateral_kernel,
+    lateral_span,
     manoeuvre_constants,
     manoeuvre_kernel,
 )
@@ -126,6 +128,10 @@ class OvertakeSim:
         #: integer actions: the 5 meta-actions (``discrete``) or the manoeuvre decisions (``manoeuvre``)
         self.discrete = config.action.type in ("discrete", "manoeuvre")
         self.manoeuvre = config.action.type == "manoeuvre"
+        #: ``lateral``: [lateral position target, pedal], the lane controller steers
+        self.lateral = config.action.type == "lateral"
+        #: the controllers turn targets into commands every traffic interval
+        self.controlled = self.discrete or self.lateral
         self.n_actions = len(MANOEUVRES) if self.manoeuvre else len(META_ACTIONS)
         self.traffic_cfg = _cfg_array(config.traffic)
         self.controller_c = controller_constants(config.action, self.params)
@@ -133,6 +139,7 @@ class OvertakeSim:
         self.target_speeds = np.asarray(config.action.target_speeds, dtype=np.float64)
         self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
         self.lane_dirs = np.ascontiguousarray(self.road.lane_directions)
+        self.lateral_d = lateral_span(self.road)  # d* [m] at action[0] <= 0 and = 1 (lateral)
         self.reward_params = reward_vector(config)
         self.geo = road_vector(self.road, self.params.length, self.params.width, self.dt_traffic)
         self.obs_c = observation_vector(config, self.params.max_steer)
@@ -228,6 +235,8 @@ class OvertakeSim:
             self.target_lane[idx] = self.lane[idx]
             speed = self.x[idx, 3]
             self.target_speed[idx] = np.argmin(np.abs(self.target_speeds[None, :] - speed[:, None]), axis=1)
+        if self.lateral:
+            self.lateral_target[idx] = self.frenet_d[idx]
         self.commands[idx] = 0.0
         self.terms[idx] = 0.0
         self.episode_terms[idx] = 0.0
@@ -310,12 +319,20 @@ class OvertakeSim:
                                          self.target_speed)
             self.target_speed = np.where(a == SLOWER, np.maximum(self.target_speed - 1, 0),
                                          self.target_speed)
+        elif self.lateral:
+            a = np.asarray(actions, dtype=np.float64).reshape(self.E, 2)
+            d0, d1 = self.lateral_d
+            self.lateral_target[:] = d0 + np.clip(a[:, 0], 0.0, 1.0) * (d1 - d0)
+            self.commands[:, 1] = np.clip(a[:, 1], -1.0, 1.0)
         else:
             a = np.asarray(actions, dtype=np.float64).reshape(self.E, 2)
             self.commands[:, 0] = np.clip(a[:, 0], -1.0, 1.0) * cfg.steer_scale
             self.commands[:, 1] = np.clip(a[:, 1], -1.0, 1.0)
 
     def _controller_commands(self) -> None:
+        if self.lateral:
+            lateral_kernel(self.x, self.ef, self.seg, self.controller_c, self.commands)
+            return
         if self.manoeuvre:
             tr = self.traffic
             manoeuvre_kernel(self.x, self.ef, self.ei, self.ego.t, tr.f, tr.i, tr.b, self.lane_centers,
@@ -349,7 +366,8 @@ class OvertakeSim:
 
     #: The per-environment arrays a step changes in the environments it skips (the kernels after
     #: the vehicle model leave those alone): put back afterwards.
-    _SKIP_RESTORE = ("x", "deriv", "commands", "target_lane", "target_speed", "modes", "_obs")
+    _SKIP_RESTORE = ("x", "deriv", "commands", "target_lane", "target_speed", "modes", "lateral_target",
+                     "_obs")
 
     def step(self, actions: np.ndarray | None, skip: np.ndarray | None = None) -> StepResult:
         """One policy step of every environment.
@@ -407,7 +425,7 @@ class OvertakeSim:
         else:
             uniforms = self._batched_uniforms(shape, skip)
         for k in range(n_traffic):
-            if self.discrete:
+            if self.controlled:
                 self._controller_commands()
             self.model.step_many(self.x, self.commands, self.p, self.dt, per_traffic, self.deriv, self.nsub)
             n_returned = kern.interval_kernel(

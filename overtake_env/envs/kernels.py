@@ -26,7 +26,7 @@ from overtake_env.traffic.collision import ego_hit
 from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.geometry import frenet_point, lane_of
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
-from overtake_env.vehicle.base import lateral_accel
+from overtake_env.vehicle.base import lateral_accel, sideslip
 
 __all__ = ["evaluate_kernel", "interval_kernel", "project_kernel"]
 
@@ -108,7 +108,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
         u = x[e, 3]
         v = x[e, 4]
         r = x[e, 5]
-        beta = math.atan2(v, max(u, 1e-9))
+        beta = sideslip(u, v)
         ay = lateral_accel(deriv[e, 4], r, u)
         s_e = fs[e]
         d_e = fd[e]

@@ -55,6 +55,20 @@ class OvertakeEnv(gym.Env):
     Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``. The command goes through the
     steering actuator (rate limit 0.5 rad/s, |δ| ≤ 0.5 rad) and the powertrain, as on the real car.
 
+    ``action.type: lateral``: ``Box(-1, 1, (2,), float32)``, continuous control of the lateral position
+    and the pedal
+
+    | index | action | mapping |
+    |---|---|---|
+    | 0 | lateral position target | d* = d_home + clip(a₀, 0, 1) (d_pass − d_home) [m] |
+    | 1 | pedal | as above |
+
+    a₀ ≤ 0 targets the home lane's centre, a₀ = 1 the passing lane's (rural: the oncoming lane;
+    highway: the leftmost lane), in between linearly.
+
+    The lane controller (:func:`~overtake_env.envs.controllers.lateral_kernel`) steers toward d* at
+    20 Hz, at most ``max_lateral_speed`` sideways and ``max_lateral_accel``; the pedal is the agent's.
+
     ``action.type: discrete``: ``Discrete(5)`` meta-actions, 0 LANE_LEFT, 1 IDLE, 2 LANE_RIGHT,
     3 FASTER, 4 SLOWER. They set a target lane and a target speed (``target_speeds``); a lane
     controller and a speed controller (:mod:`overtake_env.envs.controllers`) turn them into steering
@@ -223,6 +237,8 @@ class OvertakeEnv(gym.Env):
             return obs.copy(), 0.0, terminated, truncated, info
         if self.sim.discrete:
             res = self.sim.step(self._check_action(action)[None])
+        elif self.sim.lateral:
+            res = self.sim.step(np.array([self._check_action(action)]))
         else:
             steer, pedal = self._check_action(action)
             self.sim.set_commands(0, steer, pedal)

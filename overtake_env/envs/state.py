@@ -41,6 +41,7 @@ class EF(IntEnum):
     PEAK_AY = 11  #: largest |a_y| [m/s²]
     PEAK_JERK = 12  #: largest |ȧ_y| [m/s³]
     PASS_TIME = 13  #: duration of the manoeuvre that just went back [s]
+    LATERAL_TARGET = 14  #: lateral offset d* the lane controller steers to (``action.type: lateral``) [m]
 
 
 class EI(IntEnum):

@@ -6,6 +6,7 @@ this and nothing imports back.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,7 +16,12 @@ from numba import vectorize
 
 from overtake_env.vehicle.params import VehicleParams
 
-__all__ = ["PARALLEL_MIN_BATCH", "VehicleModel", "body_signals", "lateral_accel"]
+__all__ = ["PARALLEL_MIN_BATCH", "SIDESLIP_MIN_SPEED", "VehicleModel", "body_signals", "lateral_accel",
+           "sideslip"]
+
+#: [m/s] below it the body sideslip is taken over this speed: a car at standstill has no sideslip
+#: (atan2 of two vanishing velocities is any angle, and a stopped car would "lose control").
+SIDESLIP_MIN_SPEED = 1.0
 
 
 @vectorize(["float64(float64, float64, float64)"], cache=True)
@@ -24,6 +30,13 @@ def lateral_accel(v_dot, r, u):
     v̇ [m/s²], the yaw rate r [rad/s] and the longitudinal velocity u [m/s] (a ufunc: scalars in
     the compiled kernels, arrays elsewhere)."""
     return v_dot + r * u
+
+
+@vectorize(["float64(float64, float64)"], cache=True)
+def sideslip(u, v):
+    """Body sideslip β = atan2(v, max(u, ``SIDESLIP_MIN_SPEED``)) [rad] from the longitudinal and
+    lateral velocities u, v [m/s] of the body frame (a ufunc, as :func:`lateral_accel`)."""
+    return math.atan2(v, max(u, SIDESLIP_MIN_SPEED))
 
 
 #: Batches at least this large are stepped by the threaded kernel when the model has one. Off by
@@ -113,7 +126,7 @@ def body_signals(states: np.ndarray, deriv: np.ndarray, steer_index: int, couple
         "vy": v,
         "speed": np.hypot(u, v),
         "yaw_rate": r,
-        "sideslip": np.arctan2(v, np.maximum(u, 1e-9)),
+        "sideslip": sideslip(u, v),
         "lateral_accel": lateral_accel(deriv[..., 4], r, u),
         "longitudinal_accel": deriv[..., 3] - r * v if coupled else deriv[..., 3],
         "steer": states[..., steer_index],
