@@ -84,6 +84,8 @@ class PolicyKwargs:
     action_log_std: tuple[float, ...] | None = spec(
         lo=-5.0, hi=2.0, doc="PPO: initial log std per action dimension, e.g. [-2.5, -1.0] for "
                                    "[steer, pedal] (overrides log_std_init; null: all alike)")
+    bounded_mean: bool = spec(doc="PPO on Box actions: tanh on the Gaussian's mean, which then stays "
+                                  "inside [-1, 1] (agents/policies.py)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -225,6 +227,9 @@ def _validate(cfg: TrainConfig, source: str) -> None:
         raise ConfigError("only for PPO's Gaussian policy on continuous actions", source=source,
                           key="policy_kwargs.action_log_std", value=list(cfg.policy_kwargs.action_log_std),
                           expected="null")
+    if cfg.policy_kwargs.bounded_mean and (cfg.algo != "ppo" or not gaussian or cfg.policy != "MlpPolicy"):
+        raise ConfigError("only for PPO's Gaussian MlpPolicy on Box actions", source=source,
+                          key="policy_kwargs.bounded_mean", value=True, expected="false")
     if cfg.policy_kwargs.log_std_init is not None and cfg.algo not in ("ppo", "sac"):
         raise ConfigError("only for the Gaussian policies of PPO and SAC", source=source,
                           key="policy_kwargs.log_std_init", value=cfg.policy_kwargs.log_std_init,
@@ -467,8 +472,13 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
 
         dim = env.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), cfg.action_noise * np.ones(dim))
+    policy: Any = cfg.policy
+    if pk.bounded_mean:
+        from agents.policies import BoundedMeanPolicy
+
+        policy = BoundedMeanPolicy
     try:
-        model = algo_cls(cfg.policy, env, policy_kwargs=policy_kwargs, seed=cfg.seed, device=cfg.device,
+        model = algo_cls(policy, env, policy_kwargs=policy_kwargs, seed=cfg.seed, device=cfg.device,
                          tensorboard_log=tensorboard_log, verbose=verbose, **kwargs)
     except (TypeError, ValueError, AssertionError) as err:
         raise ConfigError(f"{algo_cls.__name__} rejected the configuration: {err}", key="algo_kwargs",
