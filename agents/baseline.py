@@ -6,8 +6,8 @@ is the one documented in :class:`overtake_env.envs.OvertakeEnv`). It works with 
 
 - ``continuous``: a target lane and a target speed become ``[steer / steer_scale, pedal]`` through
   :func:`~overtake_env.envs.controllers.lane_steering` and :func:`~overtake_env.envs.controllers.speed_pedal`;
-- ``lateral``: the target lane becomes the lateral target a₀ (0 home, 1 the passing lane) and the
-  target speed the pedal of :func:`~overtake_env.envs.controllers.speed_pedal`;
+- ``lateral``: the target lane becomes the lateral target a₀ (+1 / −1 one lane left / right of the
+  current lane, 0 stay) and the target speed the pedal of :func:`~overtake_env.envs.controllers.speed_pedal`;
 - ``manoeuvre``: its PASS state is PASS, every other state FOLLOW;
 - ``discrete``: the same targets become meta-actions (0 LANE_LEFT, 1 IDLE, 2 LANE_RIGHT, 3 FASTER,
   4 SLOWER), the agent keeping track of the env's target lane and speed index itself.
@@ -51,9 +51,8 @@ import numpy as np
 
 from agents.base import Agent
 from overtake_env.config import ConfigError, build, find_config, load_yaml, spec
-from overtake_env.envs.controllers import lane_steering, lateral_span, speed_pedal
+from overtake_env.envs.controllers import lane_steering, speed_pedal
 from overtake_env.envs.observation import decode as decode_observation
-from overtake_env.traffic import Road
 from overtake_env.traffic.geometry import lane_of
 from overtake_env.vehicle import load_vehicle
 
@@ -159,9 +158,6 @@ class RuleBasedAgent(Agent):
         self.discrete = self.cfg.action.type == "discrete"
         self.manoeuvre = self.cfg.action.type == "manoeuvre"
         self.lateral = self.cfg.action.type == "lateral"
-        d_home, d_pass = lateral_span(Road(road))
-        self.lateral_a0 = (self.lane_centers - d_home) / (d_pass - d_home) if d_pass != d_home else \
-            np.zeros(self.n_lanes)  # a₀ of each lane's centre (lateral)
         self.target_speeds = np.asarray(self.cfg.action.target_speeds)
         if self.manoeuvre:  # the env's controllers pass at v_lim + pass_overspeed
             self.v_pass = road.speed_limit + self.cfg.action.pass_overspeed
@@ -192,8 +188,8 @@ class RuleBasedAgent(Agent):
             return self._meta_action(ego, lane_target, speed_target)
         if self.lateral:
             pedal = speed_pedal(np.array([ego["V"]]), np.array([speed_target]), self.vehicle, self.cfg.action)
-            return np.array([self.lateral_a0[lane_target], max(pedal[0], -self.p.max_brake)],
-                            dtype=np.float32)
+            a0 = float(np.clip(lane_target - ego["lane"], -1, 1))  # one lane left / right / stay
+            return np.array([a0, max(pedal[0], -self.p.max_brake)], dtype=np.float32)
         d_target = self.lane_centers[lane_target]
         steer = lane_steering(np.array([ego["d"]]), np.array([d_target]), np.array([ego["heading_error"]]),
                               np.array([ego["V"]]), np.array([self.curvature]), self.vehicle, self.cfg.action)

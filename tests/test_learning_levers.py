@@ -155,36 +155,42 @@ def test_rule_based_agent_drives_the_manoeuvre_actions():
 
 
 # ------------------------------------------------------------------------ lateral targets
-def test_lateral_action_holds_the_home_lane_and_changes_lane_on_the_target():
-    """a₀ ≤ 0 keeps the home lane's centre; a₀ = 1 takes the ego into the oncoming lane's centre within
-    a few seconds without losing control; a₀ in between targets a point in between; out-of-range
-    actions are clipped."""
+def test_lateral_action_changes_lane_on_one_command_and_keeps_it():
+    """|a₀| ≤ ½ keeps the lane; one a₀ > ½ starts a change into the oncoming lane that completes
+    within a few seconds without losing control, however a₀ goes on (|a₀| ≤ ½); a₀ < −½ brings it
+    back; out-of-range actions are clipped, and the pedal is the agent's."""
     env = gym.make("overtake/Rural-v0", config={"action.type": "lateral", "traffic_vehicles": 0,
                                                 "traffic.oncoming_density": 0.0,
                                                 "episode.initial_speed": [22.0, 22.0]})
     assert env.action_space == gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
     env.reset(seed=0)
     sim = env.unwrapped.sim
-    for _ in range(50):  # 5 s at 10 Hz
-        _, _, term, _, info = env.step(np.array([-5.0, 0.3], np.float32))
+    rng = np.random.default_rng(0)
+    for _ in range(50):  # 5 s at 10 Hz of |a0| <= 1/2
+        _, _, term, _, info = env.step(np.array([rng.uniform(-0.5, 0.5), 0.3], np.float32))
         assert not term
     assert abs(info["d"] + 1.75) < 0.1 and info["lane"] == 0
-    assert sim.commands[0, 1] == pytest.approx(0.3)  # the pedal is the agent's
-    steps = 0
+    assert sim.commands[0, 1] == pytest.approx(0.3)
+    env.step(np.array([5.0, 0.3], np.float32))  # one command (clipped to 1)
+    steps = 1
     while abs(info["d"] - 1.75) >= 0.1 and steps < 40:
-        _, _, term, _, info = env.step(np.array([1.0, 0.3], np.float32))
+        _, _, term, _, info = env.step(np.array([rng.uniform(-0.5, 0.5), 0.3], np.float32))
         steps += 1
         assert not term, info
     assert steps < 35 and info["lane"] == 1 and not info["lost_control"]
-    for _ in range(60):
-        _, _, term, _, info = env.step(np.array([0.5, 0.3], np.float32))
-    assert abs(info["d"]) < 0.15 and not term  # halfway: the centre line
+    for _ in range(30):  # the target stays
+        _, _, term, _, info = env.step(np.array([0.4, 0.3], np.float32))
+    assert abs(info["d"] - 1.75) < 0.1 and not term
+    env.step(np.array([-1.0, 0.3], np.float32))
+    for _ in range(40):
+        _, _, term, _, info = env.step(np.array([0.0, 0.3], np.float32))
+    assert abs(info["d"] + 1.75) < 0.1 and info["lane"] == 0 and not term
 
 
 def test_rule_based_agent_drives_the_lateral_actions():
     records, _ = rollout_batched(make_batch_policy("baseline", _config("lateral"), 10), "overtake/Rural-v0",
                                  {"action.type": "lateral"}, range(4_000_000, 4_000_020), n_envs=10)
-    assert sum(r["success"] for r in records) >= 17 and sum(r["collision"] for r in records) == 0
+    assert sum(r["success"] for r in records) >= 16 and sum(r["collision"] for r in records) == 0
 
 
 @pytest.mark.parametrize("action_type", ["continuous", "lateral"])

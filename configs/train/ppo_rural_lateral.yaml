@@ -1,13 +1,13 @@
-# PPO on the rural road with continuous [lateral position target, pedal] actions (action.type: lateral: the
-# lane controller steers toward the target, the pedal is the agent's), learnt from the reward alone: no
-# demonstrations. The nearest thing to ppo_rural.yaml ([steer, pedal]) that learns the task: see
-# docs/learning.md, "Continuous lateral targets". Keys: `python train.py --help`.
+# PPO on the rural road with continuous [lane change, pedal] actions (action.type: lateral: a0 > 1/2 or < -1/2
+# starts a change to the next lane left or right, which the lane controller steers; the pedal is the agent's),
+# learnt from the reward alone: no demonstrations. The nearest thing to ppo_rural.yaml ([steer, pedal]) that
+# learns the task: docs/learning.md, "Continuous pedal, lane commands". Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
 env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
   action:
-    type: lateral                 # Box(-1, 1, (2,)): a0 <= 0 home lane ... 1 oncoming lane; a1 pedal
-                                  # (the rule-based agent on it: 96 % success, 0 % collisions)
+    type: lateral                 # Box(-1, 1, (2,)): a0 > 1/2 one lane left, < -1/2 right, else keep; a1 pedal
+                                  # (the rule-based agent on it: 93 % success, 0 % collisions, at 5 and 10 Hz)
   simulation:
     policy_frequency: 5           # [Hz] an action every 0.2 s
   reward:
@@ -45,7 +45,8 @@ policy_kwargs:
   activation: tanh
   ortho_init: true
   log_std_init: null
-  action_log_std: [-1.0, -1.0]  # std 0.37 of the lateral target and of the pedal
+  action_log_std: [-1.0, -1.0]  # std 0.37: a lane change is explored at 9 % of the decisions at first
+  bounded_mean: true            # tanh on the mean: unbounded, it drifted to 8-13 (docs/learning.md)
 algo_kwargs:
   learning_rate: 3.0e-4
   n_steps: 256                  # per env: 4096 actions per update

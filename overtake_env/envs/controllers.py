@@ -120,9 +120,9 @@ def controller_kernel(x, ef, d_target, v_target, seg, p, c, commands):
 
 
 def lateral_span(road) -> tuple[float, float]:
-    """(d at a₀ ≤ 0, d at a₀ = 1) [m] of ``action.type: lateral``: the centre of the home lane and
-    of the passing lane furthest left (rural road: the oncoming lane; highway: the leftmost lane).
-    ``road`` is a :class:`~overtake_env.traffic.Road`."""
+    """(d_home, d_pass) [m]: the span of the lateral target of ``action.type: lateral``, from the centre
+    of the home lane to that of the passing lane furthest left (rural road: the oncoming lane; highway:
+    the leftmost lane). ``road`` is a :class:`~overtake_env.traffic.Road`."""
     far = road.lanes_forward - 1 if road.lanes_forward > 1 else min(road.home_lane + 1, road.n_lanes - 1)
     return float(road.lane_center(road.home_lane)), float(road.lane_center(far))
 

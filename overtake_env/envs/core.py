@@ -65,6 +65,9 @@ META_ACTIONS = ("LANE_LEFT", "IDLE", "LANE_RIGHT", "FASTER", "SLOWER")
 
 
 #: The keys of an env's ``info`` (besides ``rewards``), in order.
+#: ``action.type: lateral``: |a₀| above it starts a change to the next lane left (a₀ > 0) or right.
+LATERAL_THRESHOLD = 0.5
+
 INFO_KEYS = ("time", "overtakes", "returns_home", "manoeuvres", "success", "collision", "collision_kind",
              "offroad", "lost_control", "time_in_oncoming", "time_out_of_home", "distance", "min_ttc",
              "speed", "lane", "s", "d", "lateral_accel", "peak_lateral_accel", "peak_jerk", "pass_durations",
@@ -139,7 +142,7 @@ class OvertakeSim:
         self.target_speeds = np.asarray(config.action.target_speeds, dtype=np.float64)
         self.lane_centers = np.ascontiguousarray(self.road.lane_centers, dtype=np.float64)
         self.lane_dirs = np.ascontiguousarray(self.road.lane_directions)
-        self.lateral_d = lateral_span(self.road)  # d* [m] at action[0] <= 0 and = 1 (lateral)
+        self.lateral_d = lateral_span(self.road)  # the span of d* [m] (lateral)
         self.reward_params = reward_vector(config)
         self.geo = road_vector(self.road, self.params.length, self.params.width, self.dt_traffic)
         self.obs_c = observation_vector(config, self.params.max_steer)
@@ -319,10 +322,14 @@ class OvertakeSim:
                                          self.target_speed)
             self.target_speed = np.where(a == SLOWER, np.maximum(self.target_speed - 1, 0),
                                          self.target_speed)
-        elif self.lateral:
+        elif self.lateral:  # a0 > 1/2 (< -1/2): d* = the centre of the next lane left (right); else kept
             a = np.asarray(actions, dtype=np.float64).reshape(self.E, 2)
             d0, d1 = self.lateral_d
-            self.lateral_target[:] = d0 + np.clip(a[:, 0], 0.0, 1.0) * (d1 - d0)
+            step = np.where(a[:, 0] > LATERAL_THRESHOLD, 1.0,
+                            np.where(a[:, 0] < -LATERAL_THRESHOLD, -1.0, 0.0))
+            d = self.lane_centers[self.lane] + step * self.road.lane_width
+            self.lateral_target[:] = np.where(step != 0.0, np.clip(d, min(d0, d1), max(d0, d1)),
+                                              self.lateral_target)
             self.commands[:, 1] = np.clip(a[:, 1], -1.0, 1.0)
         else:
             a = np.asarray(actions, dtype=np.float64).reshape(self.E, 2)

@@ -55,19 +55,20 @@ class OvertakeEnv(gym.Env):
     Values outside [−1, 1] are clipped; NaN or inf raise ``ValueError``. The command goes through the
     steering actuator (rate limit 0.5 rad/s, |δ| ≤ 0.5 rad) and the powertrain, as on the real car.
 
-    ``action.type: lateral``: ``Box(-1, 1, (2,), float32)``, continuous control of the lateral position
-    and the pedal
+    ``action.type: lateral``: ``Box(-1, 1, (2,), float32)``, the lane as a continuous command and the
+    pedal
 
     | index | action | mapping |
     |---|---|---|
-    | 0 | lateral position target | d* = d_home + clip(a₀, 0, 1) (d_pass − d_home) [m] |
+    | 0 | lane change | a₀ > ½ (< −½): d* = the centre of the lane left (right) of the ego's; else d* kept |
     | 1 | pedal | as above |
 
-    a₀ ≤ 0 targets the home lane's centre, a₀ = 1 the passing lane's (rural: the oncoming lane;
-    highway: the leftmost lane), in between linearly.
-
-    The lane controller (:func:`~overtake_env.envs.controllers.lateral_kernel`) steers toward d* at
-    20 Hz, at most ``max_lateral_speed`` sideways and ``max_lateral_accel``; the pedal is the agent's.
+    So one a₀ > ½ starts a lane change, which completes unless a₀ < −½ calls it back; d* stays
+    between the centres of the home lane and of the passing lane furthest left (rural: the oncoming
+    lane; highway: the leftmost lane). The lane controller
+    (:func:`~overtake_env.envs.controllers.lateral_kernel`) steers toward d* at 20 Hz, at most
+    ``max_lateral_speed`` sideways and ``max_lateral_accel``; the pedal is the agent's (unlike the
+    meta-actions, whose speed controller brakes at most ``max_brake_pedal``).
 
     ``action.type: discrete``: ``Discrete(5)`` meta-actions, 0 LANE_LEFT, 1 IDLE, 2 LANE_RIGHT,
     3 FASTER, 4 SLOWER. They set a target lane and a target speed (``target_speeds``); a lane

@@ -34,8 +34,10 @@ def lateral_accel(v_dot, r, u):
 
 @vectorize(["float64(float64, float64)"], cache=True)
 def sideslip(u, v):
-    """Body sideslip β = atan2(v, max(u, ``SIDESLIP_MIN_SPEED``)) [rad] from the longitudinal and
-    lateral velocities u, v [m/s] of the body frame (a ufunc, as :func:`lateral_accel`)."""
+    """Body sideslip as the env reads it, β = atan2(v, max(u, ``SIDESLIP_MIN_SPEED``)) [rad], from the
+    longitudinal and lateral velocities u, v [m/s] of the body frame (a ufunc, as :func:`lateral_accel`):
+    the observation and the loss-of-control test (|β| > ``max_sideslip``). Faded below 1 m/s, where a
+    stopped car's β is noise; :func:`body_signals` reports the exact atan2(v, u) for analysis."""
     return math.atan2(v, max(u, SIDESLIP_MIN_SPEED))
 
 
@@ -126,7 +128,7 @@ def body_signals(states: np.ndarray, deriv: np.ndarray, steer_index: int, couple
         "vy": v,
         "speed": np.hypot(u, v),
         "yaw_rate": r,
-        "sideslip": sideslip(u, v),
+        "sideslip": np.arctan2(v, np.maximum(u, 1e-9)),  # exact (kinematic β at a crawl); not faded
         "lateral_accel": lateral_accel(deriv[..., 4], r, u),
         "longitudinal_accel": deriv[..., 3] - r * v if coupled else deriv[..., 3],
         "steer": states[..., steer_index],
