@@ -96,17 +96,17 @@ def test_wrong_type(vehicle_file):
 
 
 def test_negative_mass(vehicle_file):
-    _raises(vehicle_file(mass=-1500.0), "mass", "-1500.0", "> 0.0 kg")
+    _raises(vehicle_file(mass=-1500.0), "mass", "-1500.0", "[100.0, 60000.0] kg")
 
 
 def test_wheelbase_not_positive(vehicle_file):
     _raises(vehicle_file(cg_to_front=0.0, cg_to_rear=0.0), "cg_to_front", "0.0", "a + b > 0")
-    _raises(vehicle_file(cg_to_rear=-1.0), "cg_to_rear", "-1.0", ">= 0.0")
+    _raises(vehicle_file(cg_to_rear=-1.0), "cg_to_rear", "-1.0", "[0.0, 10.0]")
 
 
 def test_friction_not_positive(vehicle_file):
-    _raises(vehicle_file(road_friction=0.0), "road_friction", "0.0", "(0.0, 2.0]")
-    _raises(vehicle_file(road_friction=-0.3), "road_friction", "-0.3", "(0.0, 2.0]")
+    _raises(vehicle_file(road_friction=0.0), "road_friction", "0.0", "[0.05, 2.0]")
+    _raises(vehicle_file(road_friction=-0.3), "road_friction", "-0.3", "[0.05, 2.0]")
 
 
 def test_pacejka_wrong_length(vehicle_file):

@@ -34,68 +34,80 @@ __all__ = ["P", "VehicleParams", "derive_dstp_tyre",
            "load_vehicle"]
 
 GRAVITY = 9.81  # g [m/s²]
+#: Plausibility limits of :meth:`VehicleParams._check`: roll natural frequency [Hz], roll damping
+#: ratio, and peak drive force over the weight (no road vehicle is near them; beyond them the full
+#: model's roll and wheel-spin modes are too fast for its integration step).
+MAX_ROLL_FREQUENCY = 10.0
+MAX_ROLL_DAMPING_RATIO = 5.0
+MAX_DRIVE_ACCEL = 5.0
 
 @dataclass(frozen=True, kw_only=True)
 class VehicleParams:
-    """Parameters of one vehicle, shared by the DSTP and the full model (SI units)."""
+    """Parameters of one vehicle, shared by the DSTP and the full model (SI units).
+
+    The ranges are those of road vehicles from a light car to a heavy truck (mass 100–60 000 kg, ...):
+    inside them every combination that passes the consistency checks of ``_check`` integrates to
+    finite states (``tests/test_dstp.py`` drives the corners of the ranges).
+    """
 
     name: str = spec("vehicle", doc="display name")
-    mass: float = spec(lo=0.0, lo_open=True, unit="kg", doc="m, total mass")
-    yaw_inertia: float = spec(lo=0.0, lo_open=True, unit="kg m²", doc="J_z")
-    cg_to_front: float = spec(lo=0.0, unit="m", doc="a, CG to front axle")
-    cg_to_rear: float = spec(lo=0.0, unit="m", doc="b, CG to rear axle")
-    track_front: float = spec(lo=0.0, lo_open=True, unit="m", doc="T_f")
-    track_rear: float = spec(lo=0.0, lo_open=True, unit="m", doc="T_r")
-    cg_height: float = spec(lo=0.0, unit="m", doc="h_g")
-    roll_inertia: float = spec(lo=0.0, lo_open=True, unit="kg m²", doc="J_x")
-    roll_centre_front: float = spec(lo=0.0, unit="m", doc="h_rc,f")
-    roll_centre_rear: float = spec(lo=0.0, unit="m", doc="h_rc,r")
-    roll_stiffness_front: float = spec(lo=0.0, lo_open=True, unit="N m/rad", doc="K_f")
-    roll_stiffness_rear: float = spec(lo=0.0, lo_open=True, unit="N m/rad", doc="K_r")
-    roll_damping_front: float = spec(lo=0.0, unit="N m s/rad", doc="C_f")
-    roll_damping_rear: float = spec(lo=0.0, unit="N m s/rad", doc="C_r")
-    wheel_radius: float = spec(lo=0.0, lo_open=True, unit="m", doc="R_0, unloaded radius")
-    wheel_inertia: float = spec(lo=0.0, lo_open=True, unit="kg m²", doc="I_w, per wheel")
-    tyre_radial_stiffness: float = spec(lo=0.0, lo_open=True, unit="N/m", doc="k_z")
-    road_friction: float = spec(lo=0.0, lo_open=True, hi=2.0, doc="λ_μ, road adherence")
-    drag_area: float = spec(lo=0.0, unit="m²", doc="C_x A_f")
-    air_density: float = spec(lo=0.0, unit="kg/m³", doc="ρ")
-    aero_centre_height: float = spec(lo=0.0, unit="m", doc="h_a")
+    mass: float = spec(lo=100.0, hi=60000.0, unit="kg", doc="m, total mass")
+    yaw_inertia: float = spec(lo=10.0, hi=1e6, unit="kg m²", doc="J_z")
+    cg_to_front: float = spec(lo=0.0, hi=10.0, unit="m", doc="a, CG to front axle")
+    cg_to_rear: float = spec(lo=0.0, hi=10.0, unit="m", doc="b, CG to rear axle")
+    track_front: float = spec(lo=0.5, hi=3.5, unit="m", doc="T_f")
+    track_rear: float = spec(lo=0.5, hi=3.5, unit="m", doc="T_r")
+    cg_height: float = spec(lo=0.0, hi=3.0, unit="m", doc="h_g")
+    roll_inertia: float = spec(lo=1.0, hi=2e5, unit="kg m²", doc="J_x")
+    roll_centre_front: float = spec(lo=0.0, hi=3.0, unit="m", doc="h_rc,f")
+    roll_centre_rear: float = spec(lo=0.0, hi=3.0, unit="m", doc="h_rc,r")
+    roll_stiffness_front: float = spec(lo=1e3, hi=1e7, unit="N m/rad", doc="K_f")
+    roll_stiffness_rear: float = spec(lo=1e3, hi=1e7, unit="N m/rad", doc="K_r")
+    roll_damping_front: float = spec(lo=0.0, hi=1e6, unit="N m s/rad", doc="C_f")
+    roll_damping_rear: float = spec(lo=0.0, hi=1e6, unit="N m s/rad", doc="C_r")
+    wheel_radius: float = spec(lo=0.15, hi=1.0, unit="m", doc="R_0, unloaded radius")
+    wheel_inertia: float = spec(lo=0.05, hi=100.0, unit="kg m²", doc="I_w, per wheel")
+    tyre_radial_stiffness: float = spec(lo=1e4, hi=1e8, unit="N/m", doc="k_z")
+    road_friction: float = spec(lo=0.05, hi=2.0, doc="λ_μ, road adherence")
+    drag_area: float = spec(lo=0.0, hi=20.0, unit="m²", doc="C_x A_f")
+    air_density: float = spec(lo=0.0, hi=2.0, unit="kg/m³", doc="ρ")
+    aero_centre_height: float = spec(lo=0.0, hi=5.0, unit="m", doc="h_a")
     rolling_f0: float = spec(lo=0.0, hi=0.5, doc="f0, rolling resistance coefficient")
-    rolling_f2: float = spec(lo=0.0, unit="s²/m²", doc="f2, speed-squared rolling term")
-    relaxation_long: float = spec(lo=0.0, lo_open=True, unit="m", doc="L_rel,L")
-    relaxation_lat: float = spec(lo=0.0, lo_open=True, unit="m", doc="L_rel,T")
-    motor_max_torque: float = spec(lo=0.0, lo_open=True, unit="N m", doc="T_max")
-    motor_max_power: float = spec(lo=0.0, lo_open=True, unit="W", doc="P_max")
-    motor_max_speed: float = spec(lo=0.0, lo_open=True, unit="rad/s",
+    rolling_f2: float = spec(lo=0.0, hi=1e-3, unit="s²/m²", doc="f2, speed-squared rolling term")
+    relaxation_long: float = spec(lo=0.1, hi=5.0, unit="m", doc="L_rel,L")
+    relaxation_lat: float = spec(lo=0.1, hi=5.0, unit="m", doc="L_rel,T")
+    motor_max_torque: float = spec(lo=1.0, hi=1e5, unit="N m", doc="T_max")
+    motor_max_power: float = spec(lo=100.0, hi=5e6, unit="W", doc="P_max")
+    motor_max_speed: float = spec(lo=10.0, hi=5000.0, unit="rad/s",
                                   doc="motor cut-off speed (torque tapers to 0 over its last 5 %)")
-    gear_ratio: float = spec(lo=0.0, lo_open=True, doc="i_g, fixed reduction")
+    gear_ratio: float = spec(lo=0.5, hi=50.0, doc="i_g, fixed reduction")
     driveline_efficiency: float = spec(lo=0.0, lo_open=True, hi=1.0, doc="η")
-    brake_max_torque: float = spec(lo=0.0, unit="N m", doc="C_b,max, all four wheels")
+    brake_max_torque: float = spec(lo=0.0, hi=2e5, unit="N m", doc="C_b,max, all four wheels")
     brake_balance_front: float = spec(lo=0.0, hi=1.0, doc="share of brake torque at the front")
     max_steer: float = spec(lo=0.0, lo_open=True, hi=1.2, unit="rad", doc="δ_max, road wheel")
-    max_steer_rate: float = spec(lo=0.0, lo_open=True, unit="rad/s", doc="road-wheel rate limit")
+    max_steer_rate: float = spec(lo=0.01, hi=1000.0, unit="rad/s",
+                                 doc="road-wheel rate limit (1000: an ideal actuator, for tests)")
     pacejka_a: tuple[float, ...] = spec(length=14,
                                         doc="Pacejka '89 lateral a0..a13 (F_z in kN, α in deg)")
     pacejka_b: tuple[float, ...] = spec(length=11,
                                         doc="Pacejka '89 longitudinal b0..b10 (F_z in kN, σ in %)")
-    dstp_p2: float | None = spec(None, lo=0.0, lo_open=True, hi=3.0, doc="p2 = C, shape factor")
-    dstp_p4: float | None = spec(None, hi=1.0, doc="p4 = E, curvature factor")
-    dstp_p3_front: float | None = spec(None, lo=0.0, lo_open=True, unit="1/rad", doc="p3_f = B_f")
-    dstp_p3_rear: float | None = spec(None, lo=0.0, lo_open=True, unit="1/rad", doc="p3_r = B_r")
-    dstp_mu_front: float | None = spec(None, lo=0.0, lo_open=True, doc="μ_f: p1_f = λ_μ μ_f F_zf")
-    dstp_mu_rear: float | None = spec(None, lo=0.0, lo_open=True, doc="μ_r: p1_r = λ_μ μ_r F_zr")
+    dstp_p2: float | None = spec(None, lo=0.1, hi=3.0, doc="p2 = C, shape factor")
+    dstp_p4: float | None = spec(None, lo=-20.0, hi=1.0, doc="p4 = E, curvature factor")
+    dstp_p3_front: float | None = spec(None, lo=0.1, hi=100.0, unit="1/rad", doc="p3_f = B_f")
+    dstp_p3_rear: float | None = spec(None, lo=0.1, hi=100.0, unit="1/rad", doc="p3_r = B_r")
+    dstp_mu_front: float | None = spec(None, lo=0.05, hi=3.0, doc="μ_f: p1_f = λ_μ μ_f F_zf")
+    dstp_mu_rear: float | None = spec(None, lo=0.05, hi=3.0, doc="μ_r: p1_r = λ_μ μ_r F_zr")
     # Model constants (vehicle-models.md 1, 2.2, 2.5); kept here so a constant lives in one place.
-    low_speed_blend: float = spec(2.0, lo=0.0, lo_open=True, unit="m/s",
+    low_speed_blend: float = spec(2.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s",
                                   doc="V_blend: below it the DSTP blends into the kinematic bicycle")
-    standstill_speed: float = spec(0.2, lo=0.0, lo_open=True, unit="m/s",
+    standstill_speed: float = spec(0.2, lo=0.0, lo_open=True, hi=5.0, unit="m/s",
                                    doc="speed over which brake and rolling forces fade in (tanh)")
-    slip_guard_speed: float = spec(0.1, lo=0.0, lo_open=True, unit="m/s",
+    slip_guard_speed: float = spec(0.1, lo=0.0, lo_open=True, hi=5.0, unit="m/s",
                                    doc="guard of the slip-ratio denominators (full model)")
-    relaxation_min_speed: float = spec(1.0, lo=0.0, lo_open=True, unit="m/s",
+    relaxation_min_speed: float = spec(1.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s",
                                        doc="lower clamp of V_cr in the relaxation time constants")
-    length: float = spec(lo=0.5, unit="m", doc="body length (collisions, rendering)")
-    width: float = spec(lo=0.5, unit="m", doc="body width (collisions, rendering)")
+    length: float = spec(lo=0.5, hi=30.0, unit="m", doc="body length (collisions, rendering)")
+    width: float = spec(lo=0.5, hi=3.5, unit="m", doc="body width (collisions, rendering)")
 
     # ------------------------------------------------------------------ derived quantities
     @property
@@ -186,6 +198,29 @@ class VehicleParams:
                 raise ConfigError(f"the tyre has no longitudinal grip at the static {where} wheel "
                                   f"load ({load:.2f} kN)", key="pacejka_b",
                                   value=list(self.pacejka_b[:3]), expected="(b1 F_z + b2) F_z > 0")
+        # Plausibility of the dynamic modes (no road vehicle is outside; the full model's 2 ms step is
+        # stable well inside): the roll mode and the peak drive force.
+        lever = self.cg_height - (self.cg_to_rear * self.roll_centre_front + self.cg_to_front *
+                                  self.roll_centre_rear) / self.wheelbase  # CG above the roll axis [m]
+        K_roll = self.roll_stiffness_front + self.roll_stiffness_rear  # springs (gravity softens it)
+        J_roll = self.roll_inertia + self.mass * lever**2
+        f_roll = math.sqrt(K_roll / J_roll) / (2 * math.pi)
+        if f_roll > MAX_ROLL_FREQUENCY:
+            raise ConfigError(f"roll mode at {f_roll:.1f} Hz (cars: 1-3 Hz)", key="roll_inertia",
+                              value=self.roll_inertia,
+                              expected=f"a roll frequency <= {MAX_ROLL_FREQUENCY} Hz")
+        zeta = (self.roll_damping_front + self.roll_damping_rear) / (2 * math.sqrt(K_roll * J_roll))
+        if zeta > MAX_ROLL_DAMPING_RATIO:
+            raise ConfigError(f"roll damping ratio {zeta:.1f} (cars: 0.2-1)", key="roll_damping_front",
+                              value=self.roll_damping_front,
+                              expected=f"a damping ratio <= {MAX_ROLL_DAMPING_RATIO} with roll_damping_rear "
+                                       f"= {self.roll_damping_rear}")
+        drive = self.motor_max_torque * self.gear_ratio * self.driveline_efficiency / self.wheel_radius
+        if drive > MAX_DRIVE_ACCEL * self.mass * GRAVITY:
+            raise ConfigError(f"peak drive force {drive:.0f} N is {drive / (self.mass * GRAVITY):.1f} m g",
+                              key="motor_max_torque", value=self.motor_max_torque,
+                              expected=f"T_max i_g η / R_0 <= {MAX_DRIVE_ACCEL:g} m g (gear_ratio = "
+                                       f"{self.gear_ratio})")
         if self.motor_max_speed <= self.motor_base_speed * 0.5:
             raise ConfigError("motor cut-off speed below half its base speed P_max / T_max",
                               key="motor_max_speed", value=self.motor_max_speed,
@@ -283,11 +318,16 @@ def _finish(params: VehicleParams, *, source: str) -> VehicleParams:
     if not missing:
         return params
     derived = derive_dstp_tyre(params.pacejka_a, params.mass, params.cg_to_front, params.cg_to_rear)
+    meta = {f.name: f.metadata for f in dataclasses.fields(VehicleParams)}
     for key in missing:
         value = derived[key]
-        if not math.isfinite(value) or (key != "dstp_p4" and value <= 0):
-            raise ConfigError("the Pacejka '89 set gives an unusable DSTP tyre coefficient",
-                              source=source, key=key, value=value, expected="a finite positive value")
+        lo, hi = meta[key].get("lo"), meta[key].get("hi")
+        inside = math.isfinite(value) and (lo is None or value >= lo) and (hi is None or value <= hi)
+        if not inside:
+            raise ConfigError(f"the Pacejka '89 set (pacejka_a, at the static loads) gives an unusable DSTP "
+                              f"tyre coefficient {key}", source=source, key="pacejka_a",
+                              value=list(params.pacejka_a[:5]),
+                              expected=f"{key} in [{lo}, {hi}] (or give {key} itself)")
     return dataclasses.replace(params, **{k: derived[k] for k in missing})
 
 
