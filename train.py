@@ -9,7 +9,9 @@ The training itself is :func:`agents.training.train`; its run directory ``<out>/
 ``config.yaml``, ``model.zip`` (final), ``best_model.zip`` (best on the validation seeds),
 ``obs_normalization.npz`` (with ``normalize_observation``), ``checkpoints/``, ``logs/progress.csv``
 and TensorBoard events (``tensorboard --logdir runs``), ``learning_curve.csv`` / ``.png`` (validation
-success, collisions and return against env steps) and ``metrics.json``.
+success, collisions and return against env steps) and ``metrics.json``. ``--resume`` loads the
+checkpoint without running code stored in it (``agents.safe_load``); ``--trust-model`` uses SB3's
+unpickling instead, which runs code stored in the file: only for files you made.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import sys
 from pathlib import Path
 
 from agents.factory import fields_doc, find_run_config, load_train_config
+from agents.safe_load import TRUST_HELP, UntrustedFileError
 from agents.training import train
 from overtake_env.config import ConfigError, read_layered
 
@@ -46,6 +49,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--resume", default=None, metavar="ZIP",
                         help="continue from a checkpoint; the run's config.yaml is used unless --config is "
                              "given, and the step count carries on (total_timesteps is the overall budget)")
+    parser.add_argument("--trust-model", action="store_true",
+                        help="--resume: " + TRUST_HELP + " (default: the checkpoint is loaded without "
+                             "unpickling, its spaces, policy and schedules rebuilt from the config, its "
+                             "VecNormalize state from the .npz the training wrote)")
     parser.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
     args = parser.parse_args(argv)
     try:
@@ -61,7 +68,10 @@ def main(argv: list[str] | None = None) -> int:
         load_train_config(source, args.overrides)  # fail early, with the file named
         data, _ = read_layered("train", source)
         train({**data, "extends": None}, source=source, overrides=args.overrides, out=args.out,
-              run_name=args.name, resume=args.resume, verbose=args.verbose)
+              run_name=args.name, resume=args.resume, verbose=args.verbose, trust_model=args.trust_model)
+    except UntrustedFileError as err:  # --resume of a file that cannot be loaded safely
+        print(f"train.py: cannot resume: {err}", file=sys.stderr)
+        return 2
     except ConfigError as err:
         print(f"train.py: configuration error: {err}", file=sys.stderr)
         return 2

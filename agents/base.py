@@ -55,16 +55,18 @@ class RandomAgent(Agent):
 def normalization_file(model_path: str | os.PathLike[str]) -> Path | None:
     """The observation statistics saved with a model by ``normalize_observation``, if any:
     ``obs_normalization.npz`` beside ``model.zip`` (and any other ``<name>.zip`` but
-    ``best_model.zip``, whose are ``best_obs_normalization.npz``); SB3's
-    ``<prefix>_vecnormalize_<N>_steps.pkl`` beside a checkpoint ``<prefix>_<N>_steps.zip``."""
+    ``best_model.zip``, whose are ``best_obs_normalization.npz``); beside a checkpoint
+    ``<prefix>_<N>_steps.zip`` the ``<prefix>_vecnormalize_<N>_steps.npz`` the training writes, else
+    SB3's ``<prefix>_vecnormalize_<N>_steps.pkl`` (a pickle: loaded only when trusted)."""
     path = Path(model_path)
     if path.parent.name == "checkpoints":
         stem = path.stem
         if stem.endswith("_steps"):
             prefix, _, steps = stem[: -len("_steps")].rpartition("_")
-            pkl = path.parent / f"{prefix}_vecnormalize_{steps}_steps.pkl"
-            if pkl.is_file():
-                return pkl
+            for suffix in (".npz", ".pkl"):
+                candidate = path.parent / f"{prefix}_vecnormalize_{steps}_steps{suffix}"
+                if candidate.is_file():
+                    return candidate
         return None
     name = "best_obs_normalization.npz" if path.name == "best_model.zip" else "obs_normalization.npz"
     if path.name == "cloned_model.zip":
@@ -73,17 +75,49 @@ def normalization_file(model_path: str | os.PathLike[str]) -> Path | None:
     return candidate if candidate.is_file() else None
 
 
-def load_normalization(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """``{"mean", "var", "clip", "epsilon"}`` from an ``.npz`` (or SB3's VecNormalize ``.pkl``)."""
+def load_normalization(path: str | os.PathLike[str], trust: bool = False) -> dict[str, Any] | None:
+    """``{"mean", "var", "clip", "epsilon"}`` from an ``.npz``: ``obs_normalization.npz`` (keys
+    ``mean``, ``var``, ``clip``, ``epsilon``) or a ``vecnormalize.npz`` of the training (``obs_mean``,
+    ``obs_var``, ``clip_obs``, ``epsilon``, ``norm_obs``; None when it did not normalise observations).
+    Read with ``allow_pickle=False``. SB3's VecNormalize ``.pkl`` (a pickle: unpickling runs code
+    stored in the file) only with ``trust``.
+
+    :raises UntrustedFileError: a ``.pkl`` without ``trust``, or another kind of file.
+    :raises ConfigError: an ``.npz`` without the keys above.
+    """
+    from agents.safe_load import UntrustedFileError
+
     path = Path(path)
     if path.suffix == ".npz":
-        with np.load(path) as z:
-            return {"mean": z["mean"], "var": z["var"], "clip": float(z["clip"]),
-                    "epsilon": float(z["epsilon"])}
+        with np.load(path, allow_pickle=False) as z:
+            keys = set(z.files)
+            if {"mean", "var", "clip", "epsilon"} <= keys:
+                return {"mean": z["mean"], "var": z["var"], "clip": float(z["clip"]),
+                        "epsilon": float(z["epsilon"])}
+            if {"norm_obs", "clip_obs", "epsilon"} <= keys:
+                if not bool(z["norm_obs"]):
+                    return None
+                if {"obs_mean", "obs_var"} <= keys:
+                    return {"mean": z["obs_mean"], "var": z["obs_var"], "clip": float(z["clip_obs"]),
+                            "epsilon": float(z["epsilon"])}
+        raise UntrustedFileError("not a file of observation statistics", source=str(path), key="keys",
+                                 value=sorted(keys),
+                                 expected="mean, var, clip, epsilon (or obs_mean, obs_var, clip_obs, "
+                                          "epsilon, norm_obs)")
+    if path.suffix != ".pkl":
+        raise UntrustedFileError("unknown kind of statistics file", source=str(path), key="suffix",
+                                 value=path.suffix, expected=".npz (or a trusted .pkl)")
+    if not trust:
+        raise UntrustedFileError(
+            "SB3's VecNormalize statistics are a pickle: unpickling runs code stored in the file",
+            source=str(path), expected="the .npz beside it written by the training, or pass --trust-model "
+                                       "to load a file you made with SB3's unpickling")
     import pickle
 
-    with open(path, "rb") as f:  # written by SB3's CheckpointCallback beside a checkpoint of this run
+    with open(path, "rb") as f:  # trusted: SB3's CheckpointCallback wrote it beside a checkpoint of the run
         vec = pickle.load(f)
+    if not getattr(vec, "norm_obs", True):
+        return None
     return {"mean": np.asarray(vec.obs_rms.mean), "var": np.asarray(vec.obs_rms.var),
             "clip": float(vec.clip_obs), "epsilon": float(vec.epsilon)}
 

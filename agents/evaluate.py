@@ -33,7 +33,10 @@ return                 sum of rewards; ``reward_<term>``: the sum of each term o
 Rollouts are batched (:func:`rollout_batched`: ``--batch`` episodes side by side in one simulation,
 episode ``i`` on slot ``i mod batch``), which is bit-for-bit the single env per episode; a model's
 observation statistics (``obs_normalization.npz`` beside ``model.zip``, from ``normalize_observation``)
-are applied to what it sees.
+are applied to what it sees. A model is loaded without running code stored in its zip
+(:mod:`agents.safe_load`: what SB3 would unpickle is rebuilt from the run's ``config.yaml``, or from
+the evaluation env without one; anything else is refused, exit 2); ``--trust-model`` loads it with
+SB3's unpickling, which runs code stored in the file: only for files you made.
 
 ``summary.json`` holds, for every metric, the mean over the episodes where it is defined, with a
 95 % interval: the Wilson score interval for the 0/1 metrics (rates) and a percentile bootstrap
@@ -63,6 +66,7 @@ import numpy as np
 import overtake_env
 from agents.base import Agent, RandomAgent
 from agents.learned import SB3Agent
+from agents.safe_load import TRUST_HELP
 from overtake_env.config import ConfigError, apply_overrides, parse_overrides
 from overtake_env.envs.reward import REWARD_TERMS, is_success
 from overtake_env.vehicle.base import lateral_accel
@@ -386,8 +390,10 @@ def _env_stub(config: Any) -> Any:
     return stub
 
 
-def make_agent(spec: str, env: gym.Env | Any, seed: int = 0) -> Agent:
-    """``baseline``, ``random`` or the path of an SB3 ``.zip`` (for one env)."""
+def make_agent(spec: str, env: gym.Env | Any, seed: int = 0, trust_model: bool = False) -> Agent:
+    """``baseline``, ``random`` or the path of an SB3 ``.zip`` (for one env), loaded without running
+    code stored in it unless ``trust_model`` (:meth:`SB3Agent.load`; the env's config rebuilds what
+    the file would unpickle when the model has no run ``config.yaml``)."""
     if spec == "baseline":
         from agents.baseline import RuleBasedAgent
 
@@ -396,17 +402,19 @@ def make_agent(spec: str, env: gym.Env | Any, seed: int = 0) -> Agent:
         return RandomAgent(env, seed=seed)
     if not Path(spec).is_file():
         raise FileNotFoundError(f"--agent {spec!r}: not 'baseline', 'random' or an existing model .zip")
-    return SB3Agent.load(spec)
+    return SB3Agent.load(spec, env_config=getattr(getattr(env, "unwrapped", env), "config", None),
+                         trust=trust_model)
 
 
-def make_batch_policy(spec: str, config: Any, n_envs: int, seed: int = 0) -> BatchPolicy:
+def make_batch_policy(spec: str, config: Any, n_envs: int, seed: int = 0, trust_model: bool = False
+                      ) -> BatchPolicy:
     """The :class:`BatchPolicy` of an agent spec for ``n_envs`` slots of the env ``config``: a model
     acts on the whole batch, the baseline and the random agent have one instance per slot (the
     random one seeded ``seed + slot``)."""
     if spec in ("baseline", "random"):
         stub = _env_stub(config)
         return SlotAgents([make_agent(spec, stub, seed=seed + i) for i in range(n_envs)])
-    agent = make_agent(spec, _env_stub(config))
+    agent = make_agent(spec, _env_stub(config), trust_model=trust_model)
     return FunctionPolicy(agent.act)
 
 
@@ -455,7 +463,8 @@ def outcome_text(record: Mapping[str, Any]) -> str:
 def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = None,
                    overrides: Mapping[str, Any] | None = None, out: str | Path | None = None,
                    video: str | Path | None = None, video_episodes: int = 2, plots: int = 2,
-                   name: str | None = None, verbose: bool = True, batch: int = 20) -> dict[str, Any]:
+                   name: str | None = None, verbose: bool = True, batch: int = 20,
+                   trust_model: bool = False) -> dict[str, Any]:
     """Evaluate one agent on ``episodes`` seeds ``seed, seed + 1, ...`` (batched, :func:`rollout_batched`).
 
     :param spec: ``baseline``, ``random`` or a model ``.zip``.
@@ -466,6 +475,7 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
     :param plots: trajectory plots of the first this many episodes.
     :param name: label (default: from ``spec``).
     :param batch: episodes simulated side by side.
+    :param trust_model: load the model with SB3's unpickling (runs code stored in the file).
     :returns: ``{"agent", "env_id", "env_config", "episodes": [records], "summary": {...}}``.
     """
     from overtake_env.envs.config import load_env_config
@@ -481,7 +491,7 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
     out_dir = Path(out) if out is not None else None
     seeds = list(range(seed, seed + episodes))
     n = min(batch, episodes)
-    policy = make_batch_policy(spec, config, n, seed=seed)
+    policy = make_batch_policy(spec, config, n, seed=seed, trust_model=trust_model)
     t0 = time.perf_counter()
     records, trajectories = rollout_batched(policy, env_id, env_cfg, seeds, n_envs=n, config=config,
                                             record=range(min(plots, episodes)) if out_dir is not None else ())
@@ -492,7 +502,7 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
                      title=f"{label}, {env_id}, seed {seeds[k]}: {outcome_text(records[k])}",
                      road=config.road)
     if video:
-        _record_videos(spec, env_id, env_cfg, seeds[:video_episodes], Path(video), label)
+        _record_videos(spec, env_id, env_cfg, seeds[:video_episodes], Path(video), label, trust_model)
     result = {"agent": label, "spec": spec, "env_id": env_id, "env_config": env_cfg, "first_seed": seed,
               "episodes": records, "summary": summarise(records)}
     if out_dir is not None:
@@ -501,14 +511,14 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
 
 
 def _record_videos(spec: str, env_id: str, env_cfg: Mapping[str, Any], seeds: Sequence[int], folder: Path,
-                   label: str) -> None:
+                   label: str, trust_model: bool = False) -> None:
     """MP4s of the episodes ``seeds`` (single env, rendered)."""
     from gymnasium.wrappers import RecordVideo
 
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     folder.mkdir(parents=True, exist_ok=True)
     env = gym.make(env_id, config=dict(env_cfg), render_mode="rgb_array")
-    agent = make_agent(spec, env, seed=seeds[0] if seeds else 0)
+    agent = make_agent(spec, env, seed=seeds[0] if seeds else 0, trust_model=trust_model)
     env = RecordVideo(env, str(folder), episode_trigger=lambda i: True, name_prefix=label.replace("/", "_"),
                       disable_logger=True)
     for s in seeds:
@@ -657,6 +667,9 @@ def main(argv: list[str] | None = None) -> int:
                              "through a model's batched inference)")
     parser.add_argument("--plots", type=_count(0), default=2, help="trajectory plots per agent (default 2)")
     parser.add_argument("--out", default="runs/eval", help="output folder (default runs/eval)")
+    parser.add_argument("--trust-model", action="store_true", help=TRUST_HELP + " (default: a model "
+                        "is loaded without unpickling, its spaces, policy and schedules rebuilt from its "
+                        "run's config.yaml or the evaluation env)")
     args = parser.parse_args(argv)
     try:
         overrides = parse_overrides(args.overrides)
@@ -668,13 +681,13 @@ def main(argv: list[str] | None = None) -> int:
                                  overrides=overrides, out=out / label,
                                  video=Path(args.video) / label if args.video else None,
                                  video_episodes=args.video_episodes, plots=args.plots, name=label,
-                                 batch=args.batch)
+                                 batch=args.batch, trust_model=args.trust_model)
             results.append(res)
             if args.vehicle_model == "full":
                 full = evaluate_agent(spec, episodes=args.episodes, seed=args.seed, env_id=args.env,
                                       overrides=apply_overrides(overrides, {"vehicle_model": "full"}),
                                       out=out / f"{label}_full", plots=args.plots, name=f"{label} (full)",
-                                      batch=args.batch)
+                                      batch=args.batch, trust_model=args.trust_model)
                 results.append(full)
                 gaps[label] = paired_difference(res["episodes"], full["episodes"])
                 (out / f"{label}_sim_to_sim_gap.json").write_text(json.dumps(gaps[label], indent=2))

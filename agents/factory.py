@@ -444,6 +444,31 @@ class LinearSchedule:
         return self.initial * progress_remaining
 
 
+def policy_kwargs_of(cfg: TrainConfig) -> dict[str, Any]:
+    """The ``policy_kwargs`` of the SB3 constructor for ``cfg`` (:func:`make_model`; the safe loader
+    of :mod:`agents.safe_load` rebuilds a saved model's with it)."""
+    import torch
+
+    pk = cfg.policy_kwargs
+    out: dict[str, Any] = {"net_arch": list(pk.net_arch),
+                           "activation_fn": {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pk.activation]}
+    if cfg.algo == "ppo":
+        out["ortho_init"] = pk.ortho_init
+    if pk.log_std_init is not None:
+        out["log_std_init"] = pk.log_std_init
+    return out
+
+
+def policy_class_of(cfg: TrainConfig) -> type:
+    """The policy class of ``cfg``: SB3's alias ``cfg.policy`` of the algorithm, or
+    :class:`~agents.policies.BoundedMeanPolicy` with ``policy_kwargs.bounded_mean``."""
+    if cfg.policy_kwargs.bounded_mean:
+        from agents.policies import BoundedMeanPolicy
+
+        return BoundedMeanPolicy
+    return ALGORITHMS[cfg.algo].policy_aliases[cfg.policy]
+
+
 def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, verbose: int = 0) -> Any:
     """The SB3 model of ``cfg`` on the vector env ``env``.
 
@@ -454,14 +479,7 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
 
     algo_cls = ALGORITHMS[cfg.algo]
     pk = cfg.policy_kwargs
-    policy_kwargs: dict[str, Any] = {
-        "net_arch": list(pk.net_arch),
-        "activation_fn": {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pk.activation],
-    }
-    if cfg.algo == "ppo":
-        policy_kwargs["ortho_init"] = pk.ortho_init
-    if pk.log_std_init is not None:
-        policy_kwargs["log_std_init"] = pk.log_std_init
+    policy_kwargs = policy_kwargs_of(cfg)
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.algo_kwargs.items()}
     if cfg.lr_schedule == "linear":  # SB3 calls it with the progress remaining, 1 -> 0
         lr0 = float(kwargs.get("learning_rate", inspect.signature(algo_cls.__init__).parameters[
@@ -472,11 +490,7 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
 
         dim = env.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), cfg.action_noise * np.ones(dim))
-    policy: Any = cfg.policy
-    if pk.bounded_mean:
-        from agents.policies import BoundedMeanPolicy
-
-        policy = BoundedMeanPolicy
+    policy = policy_class_of(cfg)
     try:
         model = algo_cls(policy, env, policy_kwargs=policy_kwargs, seed=cfg.seed, device=cfg.device,
                          tensorboard_log=tensorboard_log, verbose=verbose, **kwargs)

@@ -34,18 +34,35 @@ class SB3Agent(Agent):
         self.normalization = normalization
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], algo: str | None = None) -> SB3Agent:
-        """Load ``model.zip`` (or a checkpoint); the algorithm is read from the run's ``config.yaml``
-        next to it (or one folder up, for checkpoints) unless ``algo`` names it."""
+    def load(cls, path: str | os.PathLike[str], algo: str | None = None, *, env_config: Any = None,
+             trust: bool = False) -> SB3Agent:
+        """Load ``model.zip`` (or a checkpoint) without running code stored in it
+        (:func:`agents.safe_load.load_sb3_model`): the spaces, policy and schedules SB3 would unpickle
+        are rebuilt from the run's ``config.yaml`` next to it (or one folder up, for checkpoints), which
+        also names the algorithm unless ``algo`` does; without one from ``env_config`` (the
+        :class:`~overtake_env.envs.EnvConfig` it is evaluated on), the algorithm then read from the
+        file's keys. Its observation statistics are read from ``.npz`` files only.
+
+        :param trust: SB3's own load and VecNormalize ``.pkl`` statistics: unpickling runs code stored
+            in the file, only for files you made.
+        :raises agents.safe_load.UntrustedFileError: something in the file cannot be loaded safely, or
+            no configuration to rebuild it from.
+        """
         from agents.factory import ALGORITHMS, find_run_config, load_train_config
+        from agents.safe_load import load_sb3_model
 
         path = Path(path)
-        if algo is None:
-            run_cfg = find_run_config(path)
-            algo = load_train_config(run_cfg).algo if run_cfg is not None else None
-        if algo is not None:
+        run_cfg_path = find_run_config(path)
+        run_cfg = load_train_config(run_cfg_path) if run_cfg_path is not None else None
+        if algo is None and run_cfg is not None:
+            algo = run_cfg.algo
+        if not trust:
+            model = load_sb3_model(path, ALGORITHMS[algo] if algo is not None else None, run_config=run_cfg,
+                                   env_config=env_config, device="cpu",
+                                   source=str(run_cfg_path) if run_cfg_path is not None else None)
+        elif algo is not None:
             model = ALGORITHMS[algo].load(path, device="cpu")
-        else:  # no config: try every class
+        else:  # trusted, no config: try every class
             errors = []
             for cls_ in ALGORITHMS.values():
                 try:
@@ -57,7 +74,7 @@ class SB3Agent(Agent):
                 raise ValueError(f"cannot load {path} with any of {list(ALGORITHMS)}: " + "; ".join(errors))
         stats = normalization_file(path)
         return cls(model, name=type(model).__name__.lower(),
-                   normalization=load_normalization(stats) if stats is not None else None)
+                   normalization=load_normalization(stats, trust=trust) if stats is not None else None)
 
     def act(self, obs: np.ndarray) -> Any:
         action, _ = self.model.predict(normalize(obs, self.normalization), deterministic=True)

@@ -9,10 +9,14 @@ A run directory ``<out>/<name>/`` holds
 - ``model.zip``: the final model; ``best_model.zip``: the best on the validation seeds
   (``eval_seed``..); ``cloned_model.zip``: the policy cloned from the baseline before RL
   (``pretrain.demo_steps`` > 0),
-- ``obs_normalization.npz`` (and SB3's ``vecnormalize.pkl``) with ``normalize_observation``: the
-  running mean and variance the policy was trained with (``agents.evaluate`` applies them);
-  ``best_obs_normalization.npz`` the ones saved with ``best_model.zip``,
-- ``checkpoints/``: periodic checkpoints (resume from any with ``--resume``),
+- ``obs_normalization.npz`` with ``normalize_observation``: the running mean and variance the policy
+  was trained with (``agents.evaluate`` applies them); ``best_obs_normalization.npz`` the ones saved
+  with ``best_model.zip``; ``vecnormalize.npz`` (with ``normalize_observation`` or
+  ``normalize_reward``): the whole VecNormalize state, observation and return statistics and
+  settings, from which ``--resume`` restores it (no pickle; SB3's ``vecnormalize.pkl`` is also
+  written, loaded only with ``--trust-model``),
+- ``checkpoints/``: periodic checkpoints (resume from any with ``--resume``), each
+  ``<algo>_<N>_steps.zip`` with its ``<algo>_vecnormalize_<N>_steps.npz`` (and SB3's ``.pkl``),
 - ``logs/``: SB3's ``progress.csv`` (one row per PPO update: losses, entropy, and the
   ``episodes/*`` diagnostics of :class:`EpisodeDiagnostics`) and TensorBoard events,
 - ``learning_curve.csv`` / ``learning_curve.png``: validation success, collisions and return against
@@ -46,11 +50,12 @@ from agents.factory import (
     resolve_train_config,
     train_config_to_dict,
 )
+from agents.safe_load import UntrustedFileError, inspect_model_file, load_sb3_model
 from overtake_env.envs.reward import REWARD_TERMS, is_success
 
-__all__ = ["EpisodeDiagnostics", "LiveStats", "Validation", "curriculum_callback", "plot_diagnostics",
-           "plot_learning_curve",
-           "save_obs_normalization", "train"]
+__all__ = ["Checkpoints", "EpisodeDiagnostics", "LiveStats", "Validation", "curriculum_callback",
+           "load_vecnormalize", "plot_diagnostics", "plot_learning_curve", "resume_vecnormalize_file",
+           "save_obs_normalization", "save_vecnormalize", "train"]
 
 #: How an episode ended, in the order of the diagnostics' ``episodes/end_*`` columns.
 END_KINDS = ("rear-end", "head-on", "side", "offroad", "lost_control", "timeout")
@@ -320,6 +325,112 @@ def save_obs_normalization(normalizer: Any, path: Path) -> None:
         np.savez(path, **stats)
 
 
+#: The arrays of a ``vecnormalize.npz`` (``obs_*`` only with ``norm_obs``).
+VECNORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon", "ret_mean",
+                     "ret_var", "ret_count")
+
+
+def save_vecnormalize(normalizer: Any, path: Path) -> None:
+    """The state of a ``VecNormalize`` as a plain ``.npz`` (no pickle): its settings (``norm_obs``,
+    ``norm_reward``, ``clip_obs``, ``clip_reward``, ``gamma``, ``epsilon``), the return statistics
+    ``ret_mean`` / ``ret_var`` / ``ret_count`` and, with ``norm_obs``, the observation statistics
+    ``obs_mean`` / ``obs_var`` / ``obs_count``. :func:`load_vecnormalize` restores it."""
+    state: dict[str, Any] = {
+        "norm_obs": bool(normalizer.norm_obs), "norm_reward": bool(normalizer.norm_reward),
+        "clip_obs": float(normalizer.clip_obs), "clip_reward": float(normalizer.clip_reward),
+        "gamma": float(normalizer.gamma), "epsilon": float(normalizer.epsilon),
+        "ret_mean": np.asarray(normalizer.ret_rms.mean, dtype=np.float64),
+        "ret_var": np.asarray(normalizer.ret_rms.var, dtype=np.float64),
+        "ret_count": float(normalizer.ret_rms.count)}
+    if normalizer.norm_obs:
+        rms = normalizer.obs_rms
+        state.update(obs_mean=np.asarray(rms.mean, dtype=np.float64),
+                     obs_var=np.asarray(rms.var, dtype=np.float64), obs_count=float(rms.count))
+    np.savez(path, **state)
+
+
+def load_vecnormalize(path: Path, venv: Any) -> Any:
+    """A fresh ``VecNormalize`` around ``venv`` (training mode) with the state
+    :func:`save_vecnormalize` wrote to ``path`` (read with ``allow_pickle=False``).
+
+    :raises UntrustedFileError: a key is missing, or the observation statistics do not fit ``venv``.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    with np.load(path, allow_pickle=False) as z:
+        state = {k: z[k] for k in z.files}
+    missing = [k for k in VECNORMALIZE_KEYS if k not in state]
+    if bool(state.get("norm_obs", False)):
+        missing += [k for k in ("obs_mean", "obs_var", "obs_count") if k not in state]
+    if missing:
+        raise UntrustedFileError("not a VecNormalize state written by the training", source=str(path),
+                                 key=missing[0], value=None, expected="keys " + ", ".join(VECNORMALIZE_KEYS)
+                                 + " (and obs_mean, obs_var, obs_count with norm_obs)")
+    vec = VecNormalize(venv, training=True, norm_obs=bool(state["norm_obs"]),
+                       norm_reward=bool(state["norm_reward"]), clip_obs=float(state["clip_obs"]),
+                       clip_reward=float(state["clip_reward"]), gamma=float(state["gamma"]),
+                       epsilon=float(state["epsilon"]))
+    if vec.norm_obs:
+        shape = vec.obs_rms.mean.shape
+        for key in ("obs_mean", "obs_var"):
+            if state[key].shape != shape:
+                raise UntrustedFileError("observation statistics of another observation space",
+                                         source=str(path), key=key, value=f"shape {state[key].shape}",
+                                         expected=f"shape {shape} (the env's observation)")
+        vec.obs_rms.mean = state["obs_mean"].astype(np.float64)
+        vec.obs_rms.var = state["obs_var"].astype(np.float64)
+        vec.obs_rms.count = float(state["obs_count"])
+    vec.ret_rms.mean = np.asarray(state["ret_mean"], dtype=np.float64).reshape(())
+    vec.ret_rms.var = np.asarray(state["ret_var"], dtype=np.float64).reshape(())
+    vec.ret_rms.count = float(state["ret_count"])
+    return vec
+
+
+def resume_vecnormalize_file(resume: Path, run_dir: Path, trust: bool = False) -> Path | None:
+    """The VecNormalize state a resumed training continues from: the checkpoint's own
+    (``<algo>_vecnormalize_<N>_steps.npz`` beside ``<algo>_<N>_steps.zip``), else the run's
+    ``vecnormalize.npz``; SB3's ``.pkl`` of either only with ``trust``. None: nothing saved.
+
+    :raises UntrustedFileError: only a ``.pkl`` exists and ``trust`` is false.
+    """
+    stems = []
+    if resume.parent.name == "checkpoints" and resume.stem.endswith("_steps"):
+        prefix, _, steps = resume.stem[: -len("_steps")].rpartition("_")
+        stems.append(resume.parent / f"{prefix}_vecnormalize_{steps}_steps")
+    stems.append(run_dir / "vecnormalize")
+    for suffix in (".npz", ".pkl"):
+        for stem in stems:
+            candidate = stem.parent / (stem.name + suffix)
+            if candidate.is_file():
+                if suffix == ".pkl" and not trust:
+                    raise UntrustedFileError(
+                        "the run's VecNormalize statistics exist only as SB3's pickle (unpickling runs code "
+                        "stored in the file)", source=str(candidate),
+                        expected=f"{stem.name}.npz beside it, or pass --trust-model to load a file you made "
+                                 "with SB3's unpickling")
+                return candidate
+    return None
+
+
+def Checkpoints(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
+    """Callback: SB3's ``CheckpointCallback`` every ``checkpoint_freq`` env steps
+    (``checkpoints/<algo>_<N>_steps.zip``, with SB3's ``<algo>_vecnormalize_<N>_steps.pkl``) that also
+    writes the VecNormalize state as ``<algo>_vecnormalize_<N>_steps.npz`` (:func:`save_vecnormalize`,
+    no pickle), which evaluation and ``--resume`` read."""
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    class _Checkpoints(CheckpointCallback):
+        def _on_step(self) -> bool:
+            result = super()._on_step()
+            if normalizer is not None and self.n_calls % self.save_freq == 0:
+                save_vecnormalize(normalizer, Path(self._checkpoint_path("vecnormalize_", extension="npz")))
+            return result
+
+    return _Checkpoints(save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
+                        save_path=str(run_dir / "checkpoints"), name_prefix=cfg.algo,
+                        save_vecnormalize=normalizer is not None)
+
+
 # ---------------------------------------------------------------------------------------- outputs
 def write_rows(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     """A list of flat mappings as CSV (header from the first row)."""
@@ -454,7 +565,7 @@ def plot_diagnostics(run_dir: Path, title: str = "") -> Path | None:
 # ------------------------------------------------------------------------------------------ train
 def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] | None = None,
           out: str | os.PathLike[str] = "runs", run_name: str | None = None,
-          resume: str | os.PathLike[str] | None = None, verbose: int = 0) -> Path:
+          resume: str | os.PathLike[str] | None = None, verbose: int = 0, trust_model: bool = False) -> Path:
     """Train from a config mapping; returns the run directory (see the module docstring).
 
     :param cfg_data: the raw train config mapping (from YAML).
@@ -462,21 +573,33 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     :param overrides: ``key.sub=value`` strings applied over ``cfg_data``.
     :param out: parent folder of the run directory.
     :param run_name: name of the run directory (default ``<config>_<algo>_<YYYYmmdd-HHMMSS>``).
-    :param resume: a checkpoint or model ``.zip`` to continue; its step count carries on.
+    :param resume: a checkpoint or model ``.zip`` to continue; its step count carries on. It is loaded
+        without running code stored in it (:func:`agents.safe_load.load_sb3_model`: spaces, policy and
+        schedules rebuilt from the config, as for a new model), its VecNormalize state from the
+        ``.npz`` of :func:`resume_vecnormalize_file`.
     :param verbose: SB3 verbosity.
+    :param trust_model: load ``resume`` and a VecNormalize ``.pkl`` with SB3's unpickling (runs code
+        stored in the files: only for files you made).
+    :raises UntrustedFileError: ``resume`` (or its statistics) cannot be loaded safely; before anything
+        is built or written.
     """
     cfg = resolve_train_config(cfg_data, overrides, source=source)  # raises before anything is built
 
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
+    vecnormalize_state = None
     if resume is not None:
         resume = Path(resume)
         run_cfg = find_run_config(resume)
         run_dir = run_cfg.parent if run_cfg else Path(out) / resume.stem
+        if not trust_model:  # refuse an unsafe file before anything is built or written
+            inspect_model_file(resume, ALGORITHMS[cfg.algo], run_config=cfg, source=source)
+        if cfg.normalize_observation or cfg.normalize_reward:
+            vecnormalize_state = resume_vecnormalize_file(resume, run_dir, trust=trust_model)
     else:
         stem = Path(source.split(" ")[0]).stem if source != "<dict>" else "run"
         run_dir = Path(out) / (run_name or f"{stem}_{cfg.algo}_{time.strftime('%Y%m%d-%H%M%S')}")
@@ -490,14 +613,17 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     normalizer = None
     gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
     if cfg.normalize_observation or cfg.normalize_reward:
-        if resume is not None and (run_dir / "vecnormalize.pkl").is_file():
-            env = VecNormalize.load(str(run_dir / "vecnormalize.pkl"), env)
+        if vecnormalize_state is not None and vecnormalize_state.suffix == ".npz":
+            env = load_vecnormalize(vecnormalize_state, env)
+        elif vecnormalize_state is not None:  # a .pkl, trusted (--trust-model)
+            env = VecNormalize.load(str(vecnormalize_state), env)
         else:
             env = VecNormalize(env, norm_obs=cfg.normalize_observation, norm_reward=cfg.normalize_reward,
                                gamma=gamma, clip_obs=10.0)
         normalizer = env
     if resume is not None:
-        model = ALGORITHMS[cfg.algo].load(resume, env=env, device=cfg.device)
+        model = load_sb3_model(resume, ALGORITHMS[cfg.algo], run_config=cfg, env=env, device=cfg.device,
+                               trust=trust_model, source=source)
         print(f"[train] resumed {resume} at step {model.num_timesteps}", flush=True)
     else:
         model = make_model(cfg, env, verbose=verbose)
@@ -542,9 +668,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         validation = Validation(cfg, run_dir, normalizer)
         callbacks.append(validation)
     if cfg.checkpoint_freq:
-        callbacks.append(CheckpointCallback(save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
-                                            save_path=str(run_dir / "checkpoints"), name_prefix=cfg.algo,
-                                            save_vecnormalize=normalizer is not None))
+        callbacks.append(Checkpoints(cfg, run_dir, normalizer))
     start_steps = int(model.num_timesteps)
     remaining = max(cfg.total_timesteps - start_steps, 0) if resume is not None else cfg.total_timesteps
     print(f"[train] {cfg.algo.upper()} on {cfg.env_id}, {cfg.n_envs} env(s), {remaining} steps "
@@ -558,9 +682,13 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     model.save(run_dir / "model.zip")
     if normalizer is not None:
         normalizer.save(str(run_dir / "vecnormalize.pkl"))
+        save_vecnormalize(normalizer, run_dir / "vecnormalize.npz")
         save_obs_normalization(normalizer, run_dir / "obs_normalization.npz")
     (run_dir / "checkpoints").mkdir(exist_ok=True)
     model.save(run_dir / "checkpoints" / f"{cfg.algo}_{model.num_timesteps}_steps.zip")
+    if normalizer is not None:
+        steps = model.num_timesteps
+        save_vecnormalize(normalizer, run_dir / "checkpoints" / f"{cfg.algo}_vecnormalize_{steps}_steps.npz")
 
     final_eval = validation.evaluate() if validation is not None else None
     trained = int(model.num_timesteps) - (start_steps if resume is not None else 0)
