@@ -30,13 +30,15 @@ normalize_reward: true          # VecNormalize of the returns
 normalize_observation: true     # and of the observations
 curriculum:                     # training levels, easiest first; validation and evaluation on the full task
   levels:
-    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 0.5}   # learn that passing pays
+    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0]}
+                                                    # a flying start in the passing lane: passing pays
+    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 0.5}   # and going back
     - {traffic.oncoming_density: 0.0}                                        # pull out from behind
     - {traffic.oncoming_density: 1.5}                                        # judge gaps, half the traffic
     - {}                                                                     # the full task
   advance_at: 0.6
   window: 200
-  min_steps: 100000
+  min_steps: 50000
 pretrain:
   demo_steps: 0                 # no demonstrations
 policy: MlpPolicy
@@ -45,7 +47,7 @@ policy_kwargs:
   activation: tanh
   ortho_init: true
   log_std_init: null
-  action_log_std: [-1.0, -1.0]  # std 0.37: a lane change is explored at 9 % of the decisions at first
+  action_log_std: [-1.5, -1.0]  # std 0.22 / 0.37: at first 1.2 % of the decisions start a lane change
   bounded_mean: true            # tanh on the mean: unbounded, it drifted to 8-13 (docs/learning.md)
 algo_kwargs:
   learning_rate: 3.0e-4
