@@ -47,7 +47,7 @@ policy_kwargs:
   activation: tanh
   ortho_init: true
   log_std_init: null
-  action_log_std: [-1.5, -1.0]  # std 0.22 / 0.37: at first 1.2 % of the decisions start a lane change
+  action_log_std: [-1.2, -1.0]  # std 0.30 / 0.37: at first 4.8 % of the decisions start a lane change each way
   bounded_mean: true            # tanh on the mean: unbounded, it drifted to 8-13 (docs/learning.md)
 algo_kwargs:
   learning_rate: 3.0e-4
