@@ -11,7 +11,7 @@ Importing :mod:`agents` loads neither torch nor matplotlib; the submodules that 
 them when used.
 """
 
-from agents.base import Agent, RandomAgent
-from agents.learned import SB3Agent
+from .base import Agent, RandomAgent
+from .learned import SB3Agent
 
 __all__ = ["Agent", "RandomAgent", "SB3Agent"]

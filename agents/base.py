@@ -85,7 +85,7 @@ def load_normalization(path: str | os.PathLike[str], trust: bool = False) -> dic
     :raises UntrustedFileError: a ``.pkl`` without ``trust``, or another kind of file.
     :raises ConfigError: an ``.npz`` without the keys above.
     """
-    from agents.safe_load import UntrustedFileError
+    from .safe_load import UntrustedFileError
 
     path = Path(path)
     if path.suffix == ".npz":

@@ -49,12 +49,13 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.base import Agent
 from overtake_env.config import ConfigError, build, find_config, load_yaml, spec
 from overtake_env.envs.controllers import lane_steering, speed_pedal
 from overtake_env.envs.observation import decode as decode_observation
 from overtake_env.traffic.geometry import lane_of
 from overtake_env.vehicle import load_vehicle
+
+from .base import Agent
 
 __all__ = ["SHARED_WITH_ACTION", "BaselineParams", "RuleBasedAgent", "load_baseline_params"]
 

@@ -64,12 +64,14 @@ import gymnasium as gym
 import numpy as np
 
 import overtake_env
-from agents.base import Agent, RandomAgent
-from agents.learned import SB3Agent
-from agents.safe_load import TRUST_HELP
 from overtake_env.config import ConfigError, apply_overrides, parse_overrides
 from overtake_env.envs.reward import REWARD_TERMS, is_success
+from overtake_env.paths import check_writable_dir
 from overtake_env.vehicle.base import lateral_accel
+
+from .base import Agent, RandomAgent
+from .learned import SB3Agent
+from .safe_load import TRUST_HELP
 
 __all__ = ["BINARY_METRICS", "METRICS", "Trajectory", "episode_record", "evaluate_agent", "make_agent",
            "paired_difference", "plot_episode", "run_episode", "summarise"]
@@ -395,7 +397,7 @@ def make_agent(spec: str, env: gym.Env | Any, seed: int = 0, trust_model: bool =
     code stored in it unless ``trust_model`` (:meth:`SB3Agent.load`; the env's config rebuilds what
     the file would unpickle when the model has no run ``config.yaml``)."""
     if spec == "baseline":
-        from agents.baseline import RuleBasedAgent
+        from .baseline import RuleBasedAgent
 
         return RuleBasedAgent(env)
     if spec == "random":
@@ -436,7 +438,7 @@ def agent_env(spec: str, env_id: str | None, overrides: Mapping[str, Any]) -> tu
     """The env id and config an agent is evaluated on: a run's own env for a model, plus overrides."""
     base_id, base_cfg = "overtake/Rural-v0", {}
     if spec not in ("baseline", "random"):
-        from agents.factory import find_run_config, load_train_config
+        from .factory import find_run_config, load_train_config
 
         run_cfg = find_run_config(spec)
         if run_cfg is not None:
@@ -643,9 +645,9 @@ def _count(low: int) -> Any:
     return parse
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0],
+        prog=prog or f"python -m {__package__}.evaluate", description=__doc__.split("\n\n")[0],
         epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--agent", action="append", required=True,
                         help="runs/<run>/model.zip (or best_model.zip, a checkpoint), 'baseline' or "
@@ -671,10 +673,16 @@ def main(argv: list[str] | None = None) -> int:
                         "is loaded without unpickling, its spaces, policy and schedules rebuilt from its "
                         "run's config.yaml or the evaluation env)")
     args = parser.parse_args(argv)
+    results: list[dict[str, Any]] = []
+    gaps: dict[str, Any] = {}
     try:
         overrides = parse_overrides(args.overrides)
-        out = Path(args.out)
-        results, gaps = [], {}
+        if args.episodes < 1:
+            raise ConfigError("at least one episode is needed", key="--episodes", value=args.episodes,
+                              expected="an integer >= 1")
+        out = check_writable_dir(args.out, flag="--out")  # before any episode is run
+        if args.video:
+            check_writable_dir(args.video, flag="--video")
         for spec in args.agent:
             label = agent_label(spec)
             res = evaluate_agent(spec, episodes=args.episodes, seed=args.seed, env_id=args.env,
@@ -703,6 +711,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, KeyError, zipfile.BadZipFile) as err:  # a model.zip SB3 cannot read
         print(f"agents.evaluate: cannot load the agent: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        done = ", ".join(r["agent"] for r in results) or "none"
+        print(f"{parser.prog}: interrupted; agents evaluated completely: {done} (their results are under "
+              f"{args.out}/<agent>/)", file=sys.stderr)
+        return 130
     table = format_table(results)
     print(f"\n{args.episodes} episodes per agent, seeds {args.seed}..{args.seed + args.episodes - 1} "
           "(rates: Wilson 95 % intervals in summary.json; others: bootstrap)\n")

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import inspect
 import math
 import os
@@ -28,7 +29,6 @@ from typing import Any, ClassVar, Literal
 import gymnasium as gym
 
 import overtake_env
-from agents.pretrain import PretrainConfig
 from overtake_env.config import (
     ConfigError,
     apply_overrides,
@@ -39,6 +39,8 @@ from overtake_env.config import (
     with_base,
 )
 from overtake_env.envs import EnvConfig, load_env_config
+
+from .pretrain import PretrainConfig
 
 __all__ = ["ALGORITHMS", "EnvStepTimer", "EpisodeSeeds", "PolicyKwargs", "TrainConfig", "env_config_of",
            "find_run_config", "held_out_eval_callback", "load_train_config", "make_env", "make_model",
@@ -357,6 +359,17 @@ class EnvStepTimer(gym.Wrapper):
         return out
 
 
+def _without_sigint(thunk: Callable[[], gym.Env]) -> gym.Env:
+    """``thunk()`` in a SubprocVecEnv worker that ignores SIGINT from then on. A Ctrl-C reaches the
+    whole process group: the training (main process) stops at the next step and saves a checkpoint
+    (``agents.training.stop_on_sigint``), which needs the workers; a worker ending on the signal would
+    break that step. The workers end when the main process closes the env, or dies."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return thunk()
+
+
 def make_env(env_id: str, env_config: Mapping[str, Any], first_seed: int, stride: int = 1,
              cycle: int | None = None, render_mode: str | None = None, timer: bool = False
              ) -> Callable[[], gym.Env]:
@@ -412,7 +425,10 @@ def make_vec_env(cfg: TrainConfig, *, n_envs: int | None = None, first_seed: int
         return VecMonitor(venv, info_keywords=("overtakes", "collision", "returns_home"))
     thunks = [make_env(cfg.env_id, env_config, first + rank, n, cycle, timer=timer) for rank in range(n)]
     # SubprocVecEnv (forkserver): each worker builds its env with gymnasium.make and registers on its own
-    venv = SubprocVecEnv(thunks) if kind == "subproc" and n > 1 else DummyVecEnv(thunks)
+    if kind == "subproc" and n > 1:
+        venv = SubprocVecEnv([functools.partial(_without_sigint, thunk) for thunk in thunks])
+    else:
+        venv = DummyVecEnv(thunks)
     return VecMonitor(venv, info_keywords=("overtakes", "collision", "returns_home"))
 
 
@@ -463,7 +479,7 @@ def policy_class_of(cfg: TrainConfig) -> type:
     """The policy class of ``cfg``: SB3's alias ``cfg.policy`` of the algorithm, or
     :class:`~agents.policies.BoundedMeanPolicy` with ``policy_kwargs.bounded_mean``."""
     if cfg.policy_kwargs.bounded_mean:
-        from agents.policies import BoundedMeanPolicy
+        from .policies import BoundedMeanPolicy
 
         return BoundedMeanPolicy
     return ALGORITHMS[cfg.algo].policy_aliases[cfg.policy]

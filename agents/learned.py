@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import Agent, load_normalization, normalization_file, normalize
+from .base import Agent, load_normalization, normalization_file, normalize
 
 __all__ = ["SB3Agent"]
 
@@ -48,8 +48,8 @@ class SB3Agent(Agent):
         :raises agents.safe_load.UntrustedFileError: something in the file cannot be loaded safely, or
             no configuration to rebuild it from.
         """
-        from agents.factory import ALGORITHMS, find_run_config, load_train_config
-        from agents.safe_load import load_sb3_model
+        from .factory import ALGORITHMS, find_run_config, load_train_config
+        from .safe_load import load_sb3_model
 
         path = Path(path)
         run_cfg_path = find_run_config(path)
@@ -60,8 +60,8 @@ class SB3Agent(Agent):
             model = load_sb3_model(path, ALGORITHMS[algo] if algo is not None else None, run_config=run_cfg,
                                    env_config=env_config, device="cpu",
                                    source=str(run_cfg_path) if run_cfg_path is not None else None)
-        elif algo is not None:
-            model = ALGORITHMS[algo].load(path, device="cpu")
+        elif algo is not None:  # SB3's own load; a damaged file is an UntrustedFileError all the same
+            model = load_sb3_model(path, ALGORITHMS[algo], device="cpu", trust=True)
         else:  # trusted, no config: try every class
             errors = []
             for cls_ in ALGORITHMS.values():
@@ -69,7 +69,7 @@ class SB3Agent(Agent):
                     model = cls_.load(path, device="cpu")
                     break
                 except Exception as err:
-                    errors.append(f"{cls_.__name__}: {err}")
+                    errors.append(f"{cls_.__name__}: {' '.join(str(err).split())[:200]}")  # one line
             else:
                 raise ValueError(f"cannot load {path} with any of {list(ALGORITHMS)}: " + "; ".join(errors))
         stats = normalization_file(path)

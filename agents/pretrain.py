@@ -74,9 +74,10 @@ def demo_key(env_id: str, env_config: dict[str, Any], steps: int, noise: float, 
     """Cache key of a demonstration set: everything that changes it. The reward weights do not (the
     baseline ignores the reward), so every cell of a K_overtake × K_goback sweep shares one set."""
     import overtake_env
-    from agents import baseline
     from overtake_env.config import config_to_dict
     from overtake_env.envs import load_env_config
+
+    from . import baseline
 
     cfg = config_to_dict(load_env_config(overtake_env.ENV_IDS[env_id], env_config))
     cfg.pop("reward", None)
@@ -97,8 +98,9 @@ def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, 
     """
     import gymnasium as gym
 
-    from agents.baseline import RuleBasedAgent
     from overtake_env.envs.reward import is_success
+
+    from .baseline import RuleBasedAgent
 
     env = gym.make(env_id, config=env_config)
     agent = RuleBasedAgent(env)

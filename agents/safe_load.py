@@ -35,6 +35,7 @@ import io
 import json
 import math
 import os
+import pickle
 import re
 import zipfile
 from collections.abc import Mapping
@@ -43,8 +44,8 @@ from typing import Any
 
 from overtake_env.config import ConfigError
 
-__all__ = ["TRUST_HELP", "UntrustedFileError", "guess_algorithm", "inspect_model_file", "load_sb3_model",
-           "read_model_data", "safe_custom_objects"]
+__all__ = ["TRUST_HELP", "UntrustedFileError", "check_weights", "guess_algorithm", "inspect_model_file",
+           "load_sb3_model", "read_model_data", "safe_custom_objects"]
 
 #: The help text of the ``--trust-model`` flags.
 TRUST_HELP = ("load model and normalisation files with SB3's unpickling: runs code stored in the file: "
@@ -203,7 +204,7 @@ def _schedules(data: Mapping[str, Any], algo_cls: type, cfg: Any, action_space: 
     import numpy as np
     from stable_baselines3.common.utils import FloatSchedule
 
-    from agents.factory import LinearSchedule
+    from .factory import LinearSchedule
 
     out: dict[str, Any] = {}
     if cfg is not None:
@@ -263,7 +264,7 @@ def safe_custom_objects(data: Mapping[str, Any], path: str | os.PathLike[str], a
         raise UntrustedFileError("SB3 does not save an env in a model", source=path, key="env",
                                  value=data["env"], expected="no such entry")
     if run_config is not None:
-        from agents.factory import env_config_of
+        from .factory import env_config_of
 
         env_config = env_config_of(run_config)
         source = source or "the run config"
@@ -274,8 +275,8 @@ def safe_custom_objects(data: Mapping[str, Any], path: str | os.PathLike[str], a
             expected=f"the run's config.yaml, or {_trust_hint()}")
     source = source or "the env config"
     action_space, observation_space = make_spaces(env_config)
-    from agents.factory import policy_class_of, policy_kwargs_of
-    from agents.policies import POLICIES
+    from .factory import policy_class_of, policy_kwargs_of
+    from .policies import POLICIES
 
     policy = run_config.policy if run_config is not None else "MlpPolicy"
     if policy not in algo_cls.policy_aliases:
@@ -317,6 +318,41 @@ def safe_custom_objects(data: Mapping[str, Any], path: str | os.PathLike[str], a
     return custom
 
 
+#: What SB3 and torch raise for weights that do not fit the policy, or for a damaged file: a bad
+#: ``.pth`` member (``torch.load(weights_only=True)``: ``UnpicklingError``), a truncated one
+#: (``RuntimeError`` of torch's zip reader, ``EOFError``), a bad CRC (``BadZipFile``).
+LOAD_ERRORS: tuple[type[BaseException], ...] = (RuntimeError, ValueError, LookupError, AssertionError,
+                                                TypeError, pickle.UnpicklingError, EOFError,
+                                                zipfile.BadZipFile)
+
+
+def check_weights(raw: bytes, path: str) -> None:
+    """Every ``.pth`` member of the model zip ``raw`` must read with ``torch.load(weights_only=True)``
+    (tensors and plain containers only): a damaged one raises whatever its bytes lead torch to
+    (``UnpicklingError``, ``IndexError``, ``UnicodeDecodeError``, a negative seek, ...), which is
+    reported here as one error naming the member, before SB3 loads anything.
+
+    :raises UntrustedFileError: a member is damaged (or its CRC does not match).
+    """
+    import warnings
+
+    import torch
+
+    with zipfile.ZipFile(io.BytesIO(raw)) as archive:
+        for name in archive.namelist():
+            if not name.endswith(".pth"):
+                continue
+            try:
+                with warnings.catch_warnings():  # e.g. "Detected pickle protocol 153" of random bytes
+                    warnings.simplefilter("ignore")
+                    torch.load(io.BytesIO(archive.read(name)), map_location="cpu", weights_only=True)
+            except Exception as err:  # any error of a damaged member
+                detail = " ".join(str(err).split()).split(". ")[0][:120]
+                raise UntrustedFileError(f"the member {name} of the zip is damaged ({type(err).__name__}: "
+                                         f"{detail})", source=path,
+                                         expected="an SB3 model .zip as the training saved it") from None
+
+
 def _load_error(err: BaseException, path: str, source: str) -> UntrustedFileError:
     """One line for what SB3 / torch raise when the weights do not fit the rebuilt policy."""
     text = str(err)
@@ -331,6 +367,14 @@ def _load_error(err: BaseException, path: str, source: str) -> UntrustedFileErro
         return UntrustedFileError(
             f"the stored weights do not fit the policy rebuilt from {source}: {missing.group(1).lower()} "
             f"parameters {missing.group(2)[:200]}", source=path)
+    if isinstance(err, pickle.UnpicklingError):  # torch.load(weights_only=True) of a damaged member
+        return UntrustedFileError("the weights in the zip (policy.pth, policy.optimizer.pth or "
+                                  "pytorch_variables.pth) are damaged or hold more than tensors", source=path,
+                                  expected="an SB3 model .zip as the training saved it")
+    if isinstance(err, (EOFError, zipfile.BadZipFile)) or "PytorchStreamReader failed" in text:
+        detail = " ".join(text.split()).split(". ")[0][:120]  # torch's first sentence
+        return UntrustedFileError(f"a member of the zip is truncated or damaged ({detail})", source=path,
+                                  expected="an SB3 model .zip as the training saved it")
     first = " ".join(text.split())[:300]
     return UntrustedFileError(f"cannot load the model with the policy rebuilt from {source}: "
                               f"{type(err).__name__}: {first}", source=path)
@@ -346,7 +390,7 @@ def inspect_model_file(path: str | os.PathLike[str], algo_cls: type | None = Non
     :raises UntrustedFileError: no such file, not an SB3 zip, another algorithm than ``algo_cls``, or
         see :func:`safe_custom_objects`.
     """
-    from agents.factory import ALGORITHMS
+    from .factory import ALGORITHMS
 
     path = Path(path)
     if not path.is_file():
@@ -385,12 +429,17 @@ def load_sb3_model(path: str | os.PathLike[str], algo_cls: type | None = None, r
         if algo_cls is None:
             raise UntrustedFileError("which algorithm made the model is not known", source=str(path),
                                      expected="the run's config.yaml")
-        return algo_cls.load(path, env=env, device=device)
+        try:
+            check_weights(Path(path).read_bytes(), str(path))
+            return algo_cls.load(path, env=env, device=device)
+        except (*LOAD_ERRORS, OSError) as err:  # a corrupt or truncated file, trusted or not
+            raise _load_error(err, str(path), "SB3's own load (--trust-model)") from None
     raw, algo_cls, custom = inspect_model_file(path, algo_cls, run_config, env_config, source)
+    check_weights(raw, str(path))
     try:
         return algo_cls.load(io.BytesIO(raw), env=env, device=device, custom_objects=custom)
     except UntrustedFileError:
         raise
-    except (RuntimeError, ValueError, KeyError, AssertionError, TypeError) as err:
+    except LOAD_ERRORS as err:
         raise _load_error(err, str(path), source or ("the run config" if run_config is not None
                                                      else "the env config")) from None

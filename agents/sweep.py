@@ -51,7 +51,9 @@ import json
 import math
 import os
 import re
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Mapping, Sequence
@@ -73,6 +75,7 @@ from overtake_env.config import (
     spec,
     with_base,
 )
+from overtake_env.paths import OutputDirError, check_writable_dir
 
 __all__ = ["METRIC_COLUMNS", "Cell", "SweepConfig", "aggregate", "load_sweep_config", "main", "make_cells",
            "run_cell", "run_sweep", "t_quantile"]
@@ -261,7 +264,7 @@ def make_cells(cfg: SweepConfig, train_data: Mapping[str, Any], train_source: st
     """The cells of ``cfg`` in grid order (last key fastest, seeds innermost), each with its resolved
     train config (``train_data`` + overrides) validated; a cell that fails validation is returned with
     ``status = invalid``."""
-    from agents.factory import resolve_train_config
+    from .factory import resolve_train_config
 
     keys = list(cfg.grid)
     names = short_names(keys)
@@ -322,7 +325,7 @@ def run_cell(cell: Cell, *, train_data: Mapping[str, Any], train_source: str, sw
     import torch
 
     torch.set_num_threads(1)
-    from agents.evaluate import evaluate_agent
+    from .evaluate import evaluate_agent
 
     names = short_names(list(cfg.grid))
     cell_dir = sweep_dir / "cells" / cell.cell_id
@@ -334,7 +337,7 @@ def run_cell(cell: Cell, *, train_data: Mapping[str, Any], train_source: str, sw
         for token in filter(None, os.environ.get(FAIL_ENV, "").split(",")):
             if token in cell.cell_id:
                 raise RuntimeError(f"injected failure ({FAIL_ENV} contains {token!r})")
-        from agents.training import train
+        from .training import train
 
         t0 = time.perf_counter()
         run_dir = train(dict(train_data), source=train_source, overrides=list(cell.overrides), out=cell_dir,
@@ -391,9 +394,62 @@ def _ray_init(address: str | None) -> None:
                        "excludes": [".git", ".venv", "runs", "docs", "*.zip", "*.mp4", "*.parquet"]}
         ray.init(address=address, runtime_env=runtime_env, log_to_driver=True)
     else:
-        ray.init(address="local", num_cpus=os.cpu_count(), include_dashboard=False,
-                 runtime_env={"env_vars": env_vars},
-                 log_to_driver=True, configure_logging=True, logging_level="WARNING")
+        _init_local_ray(num_cpus=os.cpu_count(), include_dashboard=False, runtime_env={"env_vars": env_vars},
+                        log_to_driver=True, configure_logging=True, logging_level="WARNING")
+
+
+def _init_local_ray(**kwargs: Any) -> None:
+    """``ray.init`` of a new Ray on this machine only: every server it starts (GCS, raylet, object
+    manager, agents, workers, the dashboard's head) listens on 127.0.0.1, none on the network.
+
+    ``_node_ip_address="127.0.0.1"`` alone does not do it in Ray 2.60 (it is "resolved" to the
+    machine's network address again, and the servers listen on every interface); Ray's single-machine
+    mode (its default on macOS and Windows, ``ray_constants.ENABLE_RAY_CLUSTER = False``) keeps the
+    loopback address. It is switched on only for this ``ray.init`` (a later ``--address`` in the same
+    process detects its node address as usual), and the node address Ray took is checked.
+
+    :raises ConfigError: Ray came up on another address (then it is shut down again).
+    """
+    import ray
+    from ray._private import ray_constants
+
+    cluster_mode = ray_constants.ENABLE_RAY_CLUSTER
+    ray_constants.ENABLE_RAY_CLUSTER = False
+    try:
+        context = ray.init(address="local", _node_ip_address="127.0.0.1", dashboard_host="127.0.0.1",
+                           **kwargs)
+    finally:
+        ray_constants.ENABLE_RAY_CLUSTER = cluster_mode
+    node_ip = context.address_info.get("node_ip_address")
+    if node_ip != "127.0.0.1":
+        ray.shutdown()
+        raise ConfigError("the local Ray came up on an address reachable from the network, not the "
+                          "loopback", key="node_ip_address", value=node_ip,
+                          expected="127.0.0.1; use --no-ray, or --address for a cluster you set up")
+
+
+def _start_reaper() -> Any:
+    """The watcher of :mod:`agents.ray_reaper` (Linux): it ends this driver's Ray processes should the
+    driver die without ``ray.shutdown()`` (SIGKILL). None elsewhere, or if it cannot be started."""
+    import subprocess
+
+    if not sys.platform.startswith("linux"):
+        return None
+    script = Path(__file__).with_name("ray_reaper.py")
+    try:
+        return subprocess.Popen([sys.executable, "-I", str(script), str(os.getpid())],
+                                start_new_session=True, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+    except OSError as err:
+        print(f"[sweep] warning: cannot start {script.name} ({err}): should this driver be killed, Ray's "
+              "processes may outlive it (`ray stop` ends them)", file=sys.stderr, flush=True)
+        return None
+
+
+def _stop_reaper(reaper: Any) -> None:
+    if reaper is not None and reaper.poll() is None:
+        reaper.kill()
+        reaper.wait()
 
 
 def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str, Any], str], sweep_dir: Path,
@@ -404,8 +460,19 @@ def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str,
     from ray import tune
 
     started_here = not ray.is_initialized()
+    reaper = None
     if started_here:
-        _ray_init(address)
+        if not address:
+            reaper = _start_reaper()  # before ray.init: Ray's processes are recorded from their start
+        try:
+            _ray_init(address)
+        except BaseException:
+            _stop_reaper(reaper)
+            raise
+    # ray.init replaces the SIGTERM handler by its own (a stack dump and abort, without ray.shutdown())
+    previous_term = None
+    if threading.current_thread() is threading.main_thread():
+        previous_term = signal.signal(signal.SIGTERM, _sigterm_as_sigint)
     try:
         cells = {c.cell_id: dataclasses.asdict(c) for c in todo}
         trainable = tune.with_parameters(_trainable, cells=cells, train_data=train[0], train_source=train[1],
@@ -442,6 +509,9 @@ def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str,
     finally:
         if started_here:
             ray.shutdown()
+        _stop_reaper(reaper)
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous_term if previous_term is not None else signal.SIG_DFL)
 
 
 def _error_text(error: BaseException) -> str:
@@ -668,7 +738,7 @@ def write_report(table: Any, cfg: SweepConfig, report_dir: Path, plots: bool = T
                                                              bootstrap=bool(episodes)))
     out = {"table": report_dir / "table.csv", "aggregate": report_dir / "aggregate.csv"}
     if plots and (agg["n_seeds"] > 0).any():
-        from agents.sweep_plots import plot_sweep
+        from .sweep_plots import plot_sweep
 
         interval = ("95 % bootstrap interval over seeds and episodes" if episodes
                     else "95 % t-interval over seeds")
@@ -757,7 +827,7 @@ def _freeze_env_config(data: dict[str, Any]) -> dict[str, Any]:
     """``data`` with its ``env_config`` replaced by the complete env config it resolves to now (the
     scenario files' values included), so that an edit of configs/env/*.yaml during the sweep does not
     reach the later cells either. Left as is when it does not resolve (the cells report why)."""
-    from agents.factory import env_config_of, resolve_train_config
+    from .factory import env_config_of, resolve_train_config
 
     try:
         full = config_to_dict(env_config_of(resolve_train_config(data)))
@@ -783,12 +853,15 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     :param verbose: Ray Tune verbosity (0 silent, 1 status table, 2 + trial results).
     :param run: False trains nothing: the report is rebuilt from the cells finished so far (the others
         are ``not run``); implies ``resume``.
-    :returns: ``{"sweep_dir", "table" (DataFrame), "aggregate" (DataFrame), "report" (paths), "counts"}``.
+    :returns: ``{"sweep_dir", "table" (DataFrame), "aggregate" (DataFrame), "report" (paths), "counts",
+        "interrupted"}`` (``interrupted``: Ray Tune was stopped by SIGINT / SIGTERM while cells ran).
     :raises ConfigError: for a bad train config reference, or an existing sweep folder without ``resume``.
     """
     train_path = _train_config_path(cfg, source)
     default_dir = ROOT / "runs" / "sweep" / (source.stem if source else "sweep")
-    sweep_dir = Path(out) if out is not None else default_dir
+    sweep_dir = check_writable_dir(Path(out) if out is not None else default_dir, flag="--out")
+    if report_dir is not None:
+        check_writable_dir(report_dir, flag="--report-dir")
     t_start = time.perf_counter()
     resume = resume or not run
     if (sweep_dir / "cells").exists() and any((sweep_dir / "cells").iterdir()) and not resume:
@@ -842,7 +915,20 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     print(f"\n[sweep] {counts} in {time.perf_counter() - t_start:.0f} s; table {report['table']}, aggregate "
           f"{report['aggregate']}" + (f", figures {report['aggregate'].parent / 'figures'}" if len(report) > 2
                                       else ""), flush=True)
-    return {"sweep_dir": sweep_dir, "table": table, "aggregate": agg, "report": report, "counts": counts}
+    interrupted = any(f.get("status") == "interrupted" for f in failed.values())
+    return {"sweep_dir": sweep_dir, "table": table, "aggregate": agg, "report": report, "counts": counts,
+            "interrupted": interrupted}
+
+
+def _sigterm_as_sigint(signum: int, frame: Any) -> None:
+    """SIGTERM handled as SIGINT: during ``tuner.fit`` Ray Tune's graceful stop (the trials are stopped,
+    a second signal stops at once), elsewhere ``KeyboardInterrupt``; either way the ``finally`` of
+    :func:`_run_with_ray` shuts Ray down, which the default action of SIGTERM would skip."""
+    handler = signal.getsignal(signal.SIGINT)
+    if callable(handler):
+        handler(signal.SIGINT, frame)
+    else:  # SIGINT ignored (a background job) or Ray's C handler: stop all the same
+        raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -855,7 +941,10 @@ def main(argv: list[str] | None = None) -> int:
         epilog="Outputs: <sweep dir>/cells/<cell>/ (train/ run dir, eval/, result.json, attempts.jsonl), "
                "<sweep dir>/report/ (table.csv/.parquet, aggregate.csv/.parquet, figures/*.png), "
                "<sweep dir>/ray/ (Ray Tune's experiment folders).\nExit status: 0 when every cell is ok, "
-               "1 when some are invalid/failed/not run, 2 on a configuration error.")
+               "1 when some are invalid/failed/not run, 2 on a configuration error or an unwritable "
+               "--out, 130 when interrupted (SIGINT/SIGTERM: Ray Tune stops the trials, Ray is shut "
+               "down; a local Ray listens on 127.0.0.1 only, and a watcher ends its processes should "
+               "the driver be killed).")
     parser.add_argument("--config", default=None,
                         help="sweep config: a YAML path or a name under configs/sweep/ (default: default)")
     parser.add_argument("--smoke", action="store_true",
@@ -878,19 +967,37 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--verbose", type=int, default=1, help="Ray Tune verbosity 0-2 (default 1)")
     args = parser.parse_args(argv)
+    previous_term = None
+    if threading.current_thread() is threading.main_thread():
+        previous_term = signal.signal(signal.SIGTERM, _sigterm_as_sigint)
     try:
         cfg, source = load_sweep_config("smoke" if args.smoke else (args.config or "default"), args.overrides)
         result = run_sweep(cfg, source=source, out=args.out, address=args.address, resume=args.resume,
                            use_ray=not args.no_ray, report_dir=args.report_dir, plots=not args.no_plots,
                            verbose=args.verbose, run=not args.report_only)
+    except OutputDirError as err:  # an unwritable --out or --report-dir, before anything runs
+        print(f"{parser.prog}: {err}", file=sys.stderr)
+        return 2
     except ConfigError as err:
         print(f"agents.sweep: configuration error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"{parser.prog}: interrupted; the cells finished so far are kept: --resume runs the others, "
+              "--report-only reports them", file=sys.stderr)
+        return 130
+    finally:
+        if previous_term is not None:
+            signal.signal(signal.SIGTERM, previous_term)
+    if result["interrupted"]:  # Ray Tune stopped gracefully on SIGINT / SIGTERM; the report is written
+        done = result["counts"].get("ok", 0)
+        print(f"{parser.prog}: interrupted with {done} of {sum(result['counts'].values())} cells done "
+              f"(Ray shut down); --resume --out {result['sweep_dir']} runs the others", file=sys.stderr)
+        return 130
     return 0 if set(result["counts"]) == {"ok"} else 1
 
 
 if __name__ == "__main__":
     # Run the imported module, not __main__: Ray pickles the trainable by reference to agents.sweep.
-    from agents.sweep import main as _main
+    from .sweep import main as _main
 
     sys.exit(_main())

@@ -1,4 +1,5 @@
-"""Training as a library function, :func:`train`, run by ``train.py``, the sweep and the learning benchmark.
+"""Training as a library function, :func:`train`, run by ``train.py``, the sweep and the learning benchmark;
+its command line, :func:`main`, is ``python train.py`` (in a checkout) and ``overtake-train``.
 
     from agents.training import train
     run_dir = train(read_layered("train", "ppo_rural")[0], source="configs/train/ppo_rural.yaml")
@@ -16,7 +17,10 @@ A run directory ``<out>/<name>/`` holds
   settings, from which ``--resume`` restores it (no pickle; SB3's ``vecnormalize.pkl`` is also
   written, loaded only with ``--trust-model``),
 - ``checkpoints/``: periodic checkpoints (resume from any with ``--resume``), each
-  ``<algo>_<N>_steps.zip`` with its ``<algo>_vecnormalize_<N>_steps.npz`` (and SB3's ``.pkl``),
+  ``<algo>_<N>_steps.zip`` with its ``<algo>_vecnormalize_<N>_steps.npz`` (and SB3's ``.pkl``); one
+  also at the end, and one when Ctrl-C (SIGINT) stops the training: it ends at the next env step,
+  saves that checkpoint and raises :class:`TrainingInterrupted` (the command line prints it in one
+  line, exit code 130); a second Ctrl-C quits at once without saving,
 - ``logs/``: SB3's ``progress.csv`` (one row per PPO update: losses, entropy, and the
   ``episodes/*`` diagnostics of :class:`EpisodeDiagnostics`) and TensorBoard events,
 - ``learning_curve.csv`` / ``learning_curve.png``: validation success, collisions and return against
@@ -31,17 +35,22 @@ import contextlib
 import json
 import math
 import os
+import signal
+import threading
 import time
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from agents.base import normalize
-from agents.factory import (
+from overtake_env.envs.reward import REWARD_TERMS, is_success
+from overtake_env.paths import check_writable_dir
+
+from .base import normalize
+from .factory import (
     ALGORITHMS,
     TrainConfig,
     find_run_config,
@@ -50,12 +59,12 @@ from agents.factory import (
     resolve_train_config,
     train_config_to_dict,
 )
-from agents.safe_load import UntrustedFileError, inspect_model_file, load_sb3_model
-from overtake_env.envs.reward import REWARD_TERMS, is_success
+from .safe_load import UntrustedFileError, inspect_model_file, load_sb3_model
 
-__all__ = ["Checkpoints", "EpisodeDiagnostics", "LiveStats", "Validation", "curriculum_callback",
-           "load_vecnormalize", "plot_diagnostics", "plot_learning_curve", "resume_vecnormalize_file",
-           "save_obs_normalization", "save_vecnormalize", "train"]
+__all__ = ["Checkpoints", "EpisodeDiagnostics", "LiveStats", "StopRequest", "TrainingInterrupted",
+           "Validation", "curriculum_callback", "interrupt_message", "load_vecnormalize", "main",
+           "plot_diagnostics", "plot_learning_curve", "resume_vecnormalize_file", "save_checkpoint",
+           "save_obs_normalization", "save_vecnormalize", "stop_on_sigint", "train"]
 
 #: How an episode ended, in the order of the diagnostics' ``episodes/end_*`` columns.
 END_KINDS = ("rear-end", "head-on", "side", "offroad", "lost_control", "timeout")
@@ -198,7 +207,7 @@ def validate_model(model: Any, cfg: TrainConfig, obs_norm: Mapping[str, Any] | N
                    ) -> dict[str, float]:
     """Success, collision and off-road rates, mean return, passes per km and speed of the deterministic
     ``model`` on the validation seeds ``eval_seed`` .. + ``eval_episodes`` of the full task (batched)."""
-    from agents.evaluate import rollout_batched
+    from .evaluate import rollout_batched
 
     records, _ = rollout_batched(lambda obs: model.predict(normalize(obs, obs_norm), deterministic=True)[0],
                                  cfg.env_id, dict(cfg.env_config),
@@ -431,6 +440,93 @@ def Checkpoints(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
                         save_vecnormalize=normalizer is not None)
 
 
+# ------------------------------------------------------------------------------------- interrupts
+class TrainingInterrupted(KeyboardInterrupt):
+    """SIGINT (Ctrl-C) stopped :func:`train` at an env step; the model and its VecNormalize state were
+    saved as the checkpoint ``checkpoint`` (``--resume`` continues from it).
+
+    :ivar steps: the env steps trained (``model.num_timesteps``).
+    :ivar checkpoint: ``<run_dir>/checkpoints/<algo>_<steps>_steps.zip``.
+    :ivar run_dir: the run directory.
+    """
+
+    def __init__(self, steps: int, checkpoint: Path, run_dir: Path) -> None:
+        super().__init__(f"interrupted at step {steps}: checkpoint saved to {checkpoint}")
+        self.steps = steps
+        self.checkpoint = checkpoint
+        self.run_dir = run_dir
+
+
+def StopRequest() -> Any:
+    """Callback: ends the training at the next env step once its ``requested`` is set (by the SIGINT
+    handler of :func:`stop_on_sigint`), so that the model is saved in a consistent state: never in the
+    middle of a gradient update, nor of an env step."""
+
+    class _StopRequest(_callback_base()):
+        def __init__(self) -> None:
+            super().__init__()
+            self.requested = False
+            self._told = False
+
+        def _on_step(self) -> bool:
+            if self.requested and not self._told:
+                self._told = True
+                print(f"[train] interrupt at step {self.num_timesteps}: saving a checkpoint (Ctrl-C again "
+                      "quits without saving)", flush=True)
+            return not self.requested
+
+    return _StopRequest()
+
+
+@contextlib.contextmanager
+def stop_on_sigint(stop: Any) -> Iterator[None]:
+    """While the block runs, the first SIGINT sets ``stop.requested`` (see :func:`StopRequest`) instead
+    of raising ``KeyboardInterrupt``; a second one raises it at once (the handler from before is put
+    back on the first). Does nothing off the main thread (e.g. in a Ray Tune trial, where signals are
+    not delivered to Python code) or where SIGINT is ignored (a background job)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGINT)
+    if previous in (signal.SIG_IGN, None):
+        yield
+        return
+
+    def request_stop(signum: int, frame: Any) -> None:
+        stop.requested = True  # no print here: the handler may run in the middle of another print
+        signal.signal(signal.SIGINT, previous)
+
+    signal.signal(signal.SIGINT, request_stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def interrupt_message(err: KeyboardInterrupt) -> str:
+    """The one line a command prints for a SIGINT during :func:`train`: the step and checkpoint of a
+    :class:`TrainingInterrupted`, else that nothing was saved by the interrupt."""
+    if isinstance(err, TrainingInterrupted):
+        return (f"[train] interrupted at step {err.steps}: checkpoint saved to {err.checkpoint}; "
+                f"continue with --resume {err.checkpoint}")
+    return ("[train] interrupted outside the RL training loop (setup, behaviour cloning or the final "
+            "validation): no checkpoint saved by the interrupt")
+
+
+def save_checkpoint(model: Any, normalizer: Any, run_dir: Path, algo: str) -> Path:
+    """``<run_dir>/checkpoints/<algo>_<N>_steps.zip`` (N: the model's env steps) and, with a
+    VecNormalize, its ``<algo>_vecnormalize_<N>_steps.npz`` (:func:`save_vecnormalize`), which
+    ``--resume`` reads (:func:`resume_vecnormalize_file`); returns the ``.zip``."""
+    folder = run_dir / "checkpoints"
+    folder.mkdir(exist_ok=True)
+    steps = int(model.num_timesteps)
+    path = folder / f"{algo}_{steps}_steps.zip"
+    model.save(path)
+    if normalizer is not None:
+        save_vecnormalize(normalizer, folder / f"{algo}_vecnormalize_{steps}_steps.npz")
+    return path
+
+
 # ---------------------------------------------------------------------------------------- outputs
 def write_rows(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     """A list of flat mappings as CSV (header from the first row)."""
@@ -584,18 +680,12 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         is built or written.
     """
     cfg = resolve_train_config(cfg_data, overrides, source=source)  # raises before anything is built
-
-    import torch
-    from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.logger import configure
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    torch.set_num_threads(1)
     vecnormalize_state = None
     if resume is not None:
         resume = Path(resume)
         run_cfg = find_run_config(resume)
         run_dir = run_cfg.parent if run_cfg else Path(out) / resume.stem
+        check_writable_dir(run_dir, flag="--resume (its run directory)" if run_cfg else "--out")
         if not trust_model:  # refuse an unsafe file before anything is built or written
             inspect_model_file(resume, ALGORITHMS[cfg.algo], run_config=cfg, source=source)
         if cfg.normalize_observation or cfg.normalize_reward:
@@ -603,6 +693,14 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     else:
         stem = Path(source.split(" ")[0]).stem if source != "<dict>" else "run"
         run_dir = Path(out) / (run_name or f"{stem}_{cfg.algo}_{time.strftime('%Y%m%d-%H%M%S')}")
+        check_writable_dir(out, flag="--out")  # before anything is built
+
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(1)
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(
         f"# resolved train config (source: {source}{' + ' + ' '.join(overrides) if overrides else ''})\n"
@@ -633,7 +731,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     callbacks: list[Any] = [live, EpisodeDiagnostics()]
     pretrained: dict[str, Any] | None = None
     if cfg.pretrain.demo_steps and resume is None:
-        from agents.pretrain import pretrain
+        from .pretrain import pretrain
 
         print(f"[train] behaviour cloning: {cfg.pretrain.demo_steps} steps of the rule-based baseline "
               f"(noise {cfg.pretrain.demo_noise}), {cfg.pretrain.epochs} epochs", flush=True)
@@ -645,11 +743,11 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
               f"{pretrained['clone_loss_last']:.4f}); validation: success {ev['success']:.0%}, collisions "
               f"{ev['collision']:.0%}", flush=True)
     if cfg.pretrain.demo_steps and cfg.pretrain.value_warmup > int(model.num_timesteps):
-        from agents.pretrain import ActorWarmup
+        from .pretrain import ActorWarmup
 
         callbacks.append(ActorWarmup(model, cfg.pretrain.value_warmup))
     if cfg.pretrain.demo_steps and cfg.pretrain.bc_weight > 0 and pretrained is not None:
-        from agents.pretrain import BCRegularizer
+        from .pretrain import BCRegularizer
 
         callbacks.append(BCRegularizer(model, pretrained["demos"], cfg.pretrain))
     if pretrained is not None:
@@ -669,26 +767,30 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         callbacks.append(validation)
     if cfg.checkpoint_freq:
         callbacks.append(Checkpoints(cfg, run_dir, normalizer))
+    stop = StopRequest()
+    callbacks.insert(0, stop)
     start_steps = int(model.num_timesteps)
     remaining = max(cfg.total_timesteps - start_steps, 0) if resume is not None else cfg.total_timesteps
-    print(f"[train] {cfg.algo.upper()} on {cfg.env_id}, {cfg.n_envs} env(s), {remaining} steps "
-          f"-> {run_dir}", flush=True)
     if adapter is not None:
         adapter.env_time, adapter.env_steps = 0.0, 0
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
-                reset_num_timesteps=resume is None, tb_log_name="tb", progress_bar=False)
+    with stop_on_sigint(stop):
+        print(f"[train] {cfg.algo.upper()} on {cfg.env_id}, {cfg.n_envs} env(s), {remaining} steps "
+              f"-> {run_dir}", flush=True)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
+                    reset_num_timesteps=resume is None, tb_log_name="tb", progress_bar=False)
+    if stop.requested:  # SIGINT: the training stopped at an env step; keep what it learnt
+        checkpoint = save_checkpoint(model, normalizer, run_dir, cfg.algo)
+        model.logger.close()
+        env.close()
+        raise TrainingInterrupted(int(model.num_timesteps), checkpoint, run_dir)
     wall = time.perf_counter() - t0 - (validation.seconds if validation is not None else 0.0)
     model.save(run_dir / "model.zip")
     if normalizer is not None:
         normalizer.save(str(run_dir / "vecnormalize.pkl"))
         save_vecnormalize(normalizer, run_dir / "vecnormalize.npz")
         save_obs_normalization(normalizer, run_dir / "obs_normalization.npz")
-    (run_dir / "checkpoints").mkdir(exist_ok=True)
-    model.save(run_dir / "checkpoints" / f"{cfg.algo}_{model.num_timesteps}_steps.zip")
-    if normalizer is not None:
-        steps = model.num_timesteps
-        save_vecnormalize(normalizer, run_dir / "checkpoints" / f"{cfg.algo}_vecnormalize_{steps}_steps.npz")
+    save_checkpoint(model, normalizer, run_dir, cfg.algo)
 
     final_eval = validation.evaluate() if validation is not None else None
     trained = int(model.num_timesteps) - (start_steps if resume is not None else 0)
@@ -719,3 +821,77 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
           f"steps/s); {shown}", flush=True)
     print(f"[train] run directory: {run_dir}", flush=True)
     return run_dir
+
+
+def _default_out() -> Path:
+    """``runs/`` of the source checkout (``pyproject.toml`` beside ``agents/``), else of the
+    current directory (an installed wheel)."""
+    checkout = Path(__file__).resolve().parents[1]
+    return checkout / "runs" if (checkout / "pyproject.toml").is_file() else Path("runs")
+
+
+def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
+    """The command line of ``overtake-train`` (``python train.py`` in a checkout): train from a
+    config file or resume from a checkpoint; returns the exit status (2: bad config, unsafe resume)."""
+    import argparse
+    import sys
+
+    from overtake_env.config import ConfigError, find_config, read_layered
+    from overtake_env.paths import OutputDirError
+
+    from .factory import fields_doc, load_train_config
+    from .safe_load import TRUST_HELP
+
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description="Train a Stable-Baselines3 agent on an overtaking environment from a config file."
+        "\n\nKeys of a train config (default, meaning):\n" + fields_doc(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="Examples:\n  %(prog)s --config ppo_rural\n"
+               "  %(prog)s --config my_config.yaml --set total_timesteps=10000 "
+               "--set env_config.reward.K_overtake=2\n"
+               "  %(prog)s --resume runs/<run>/checkpoints/ppo_25000_steps.zip "
+               "--set total_timesteps=100000")
+    parser.add_argument("--config", default=None,
+                        help="train config: a YAML path or a name under configs/train/ "
+                             "(default: ppo_rural_meta)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config key (dotted, e.g. env_config.reward.K_goback=2); repeatable")
+    parser.add_argument("--out", default=str(_default_out()), help="parent folder of run directories")
+    parser.add_argument("--name", default=None, help="run directory name (default: <config>_<algo>_<time>)")
+    parser.add_argument("--resume", default=None, metavar="ZIP",
+                        help="continue from a checkpoint; the run's config.yaml is used unless --config is "
+                             "given, and the step count carries on (total_timesteps is the overall budget)")
+    parser.add_argument("--trust-model", action="store_true",
+                        help="--resume: " + TRUST_HELP + " (default: the checkpoint is loaded without "
+                             "unpickling, its spaces, policy and schedules rebuilt from the config, its "
+                             "VecNormalize state from the .npz the training wrote)")
+    parser.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
+    args = parser.parse_args(argv)
+    try:
+        if args.resume is None:  # an unwritable --out fails first, before the config is even read
+            check_writable_dir(args.out, flag="--out")
+        if args.config is None and args.resume is not None:
+            run_cfg = find_run_config(args.resume)
+            if run_cfg is None:
+                raise ConfigError("no config.yaml beside the checkpoint; pass --config", source=args.resume)
+            source = str(run_cfg)
+        else:
+            source = str(find_config("train", args.config or "ppo_rural_meta"))
+        load_train_config(source, args.overrides)  # fail early, with the file named
+        data, _ = read_layered("train", source)
+        train({**data, "extends": None}, source=source, overrides=args.overrides, out=args.out,
+              run_name=args.name, resume=args.resume, verbose=args.verbose, trust_model=args.trust_model)
+    except UntrustedFileError as err:  # --resume of a file that cannot be loaded safely
+        print(f"{parser.prog}: cannot resume: {err}", file=sys.stderr)
+        return 2
+    except OutputDirError as err:  # an unwritable --out, before anything is built
+        print(f"{parser.prog}: {err}", file=sys.stderr)
+        return 2
+    except ConfigError as err:
+        print(f"{parser.prog}: configuration error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt as err:  # Ctrl-C: one line, the checkpoint to resume from
+        print(interrupt_message(err), file=sys.stderr)
+        return 130
+    return 0

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import json
 import math
 import os
 import re
@@ -37,6 +38,7 @@ __all__ = [
     "build",
     "config_to_dict",
     "find_config",
+    "keys_table",
     "load_yaml",
     "parse_overrides",
     "read_layered",
@@ -47,8 +49,23 @@ __all__ = [
 
 T = TypeVar("T")
 
+
+def _config_dir() -> Path:
+    """``OVERTAKE_ENV_CONFIGS`` if set; else ``configs/`` of the source checkout this package is
+    imported from (a checkout or an editable install: ``pyproject.toml`` beside the package); else
+    the copy packaged as ``overtake_env/configs`` (an installed wheel: the same files, mapped from
+    the repository's ``configs/`` at build time)."""
+    if os.environ.get("OVERTAKE_ENV_CONFIGS"):
+        return Path(os.environ["OVERTAKE_ENV_CONFIGS"])
+    package = Path(__file__).resolve().parent
+    checkout = package.parent / "configs"
+    if checkout.is_dir() and (package.parent / "pyproject.toml").is_file():
+        return checkout
+    return package / "configs"
+
+
 #: Root of the shipped configuration files (override with ``OVERTAKE_ENV_CONFIGS``).
-CONFIG_DIR = Path(os.environ.get("OVERTAKE_ENV_CONFIGS", Path(__file__).resolve().parents[1] / "configs"))
+CONFIG_DIR = _config_dir()
 
 
 class ConfigError(ValueError):
@@ -472,6 +489,32 @@ def apply_overrides(
 
 def _deep_copy(data: Mapping[str, Any]) -> dict[str, Any]:
     return {k: _deep_copy(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+
+
+def keys_table(cls: type, defaults: Mapping[str, Any], prefix: str = "") -> list[dict[str, str]]:
+    """One row per leaf key of the config dataclass ``cls`` (nested sections as ``section.key``):
+    ``key``, ``default`` (from the ``defaults`` mapping, e.g. a base YAML), ``unit``, ``range`` and
+    ``meaning`` (the field's doc); for the tables of every key in the docs."""
+    hints = typing.get_type_hints(cls)
+    rows = []
+    for f in dataclasses.fields(cls):
+        key = prefix + f.name
+        tp = hints.get(f.name, f.type)
+        value = defaults.get(f.name) if isinstance(defaults, Mapping) else None
+        if dataclasses.is_dataclass(tp):
+            rows += keys_table(tp, value if isinstance(value, Mapping) else {}, key + ".")
+            continue
+        meta = f.metadata
+        bounds = _range_text(meta).removeprefix("a value").strip().removeprefix("in ") if (
+            meta.get("lo") is not None or meta.get("hi") is not None) else ""
+        if meta.get("unit"):
+            bounds = bounds.removesuffix(meta["unit"]).strip()
+        choices = get_args(tp) if get_origin(tp) is Literal else ()
+        rows.append({"key": key, "default": "" if value is None and f.name not in defaults else
+                     json.dumps(value, ensure_ascii=False),
+                     "unit": meta.get("unit", ""), "range": bounds or " / ".join(map(str, choices)),
+                     "meaning": meta.get("doc", "")})
+    return rows
 
 
 def config_to_dict(obj: Any) -> Any:

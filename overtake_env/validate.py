@@ -27,6 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from overtake_env.config import ConfigError
+from overtake_env.paths import check_writable_dir
+
 __all__ = ["compare", "main", "run_validation"]
 
 #: Signals compared between the models: (key in the trajectory, label, unit).
@@ -334,13 +337,39 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="vehicle name under configs/vehicles/ or a YAML path (default: %(default)s)")
     parser.add_argument("--out", default="runs/validation",
                         help="output directory (default: %(default)s)")
-    parser.add_argument("--dpi", type=int, default=80, help="PNG resolution (default: %(default)s)")
+    parser.add_argument("--dpi", type=_positive_int, default=80, help="PNG resolution (default: %(default)s)")
     parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     args = parser.parse_args(argv)
-    summary = run_validation(args.vehicle, args.out, dpi=args.dpi, progress=not args.no_progress)
+    try:
+        from overtake_env.vehicle import load_vehicle
+
+        load_vehicle(args.vehicle)  # a bad --vehicle fails here, naming the known vehicles
+        check_writable_dir(args.out, flag="--out")  # before the manoeuvres run, not after
+        summary = run_validation(args.vehicle, args.out, dpi=args.dpi, progress=not args.no_progress)
+    except ConfigError as err:  # the message names the option or file, the value and what was expected
+        print(f"{parser.prog}: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # e.g. the disk filled up while writing
+        print(f"{parser.prog}: cannot write to {err.filename or args.out}: {err.strerror or err}",
+              file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{parser.prog}: interrupted; {args.out} may hold an incomplete report", file=sys.stderr)
+        return 130
     print(f"wrote {Path(args.out) / 'report.md'} ({len(summary['maneuvers'])} manoeuvres, "
           f"{summary['elapsed_s']:.0f} s)")
     return 0
+
+
+def _positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
 
 
 if __name__ == "__main__":

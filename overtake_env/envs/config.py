@@ -71,8 +71,8 @@ class ActionConfig:
     """How actions map to the vehicle controls (see :class:`~overtake_env.envs.OvertakeEnv`)."""
 
     type: Literal["continuous", "lateral", "discrete", "manoeuvre"] = spec(
-        doc="Box [steer, pedal], Box [lateral position target, pedal], 5 meta-actions, or 2 "
-            "manoeuvre-level decisions (FOLLOW, PASS)")
+        doc="Box [steer, pedal], Box [lane command, pedal], 5 meta-actions, or 2 manoeuvre-level "
+            "decisions (FOLLOW, PASS)")
     steer_scale: float = spec(lo=0.001, hi=1.2, unit="rad",
                               doc="road-wheel steering command at action[0] = ±1 (continuous)")
     target_speeds: tuple[float, ...] = spec(lo=0.0, hi=60.0, unit="m/s",
