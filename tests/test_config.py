@@ -227,3 +227,35 @@ def test_files_and_arguments_that_are_no_config_give_config_errors(tmp_path):
             gym.make("overtake/Rural-v0", config=config)
         with pytest.raises(ConfigError, match="expected a mapping of overrides"):
             gym.make_vec("overtake/Rural-v0", num_envs=2, config=config)
+
+
+def test_the_table_of_config_keys_is_up_to_date():
+    """docs/config_keys.md is generated from the config classes and YAML files (docs/config_keys.py)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    res = subprocess.run([sys.executable, str(root / "docs" / "config_keys.py"), "--check"],
+                         capture_output=True, text=True, cwd=root)
+    assert res.returncode == 0, res.stderr
+
+
+def test_the_readme_scenario_example_loads(tmp_path):
+    """The worked example of the README's "Add a scenario" loads from outside configs/ and changes what
+    it says."""
+    import re
+    from pathlib import Path
+
+    import gymnasium as gym
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Add a scenario", 1)[1]
+    text = re.search(r"```yaml\n(.*?)```", section, re.S).group(1)
+    (tmp_path / "wet_rural.yaml").write_text(text)
+    env = gym.make("overtake/Rural-v0", scenario=str(tmp_path / "wet_rural.yaml"))
+    cfg = env.unwrapped.config
+    assert cfg.scenario == "wet_rural" and cfg.road.speed_limit == 22.2
+    assert cfg.traffic.oncoming_density == 6.0
+    assert env.unwrapped.sim.params.road_friction == 0.6
+    env.reset(seed=0)
