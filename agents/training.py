@@ -268,13 +268,20 @@ def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
     return _Validation()
 
 
-def curriculum_callback(cfg: TrainConfig, venv: Any) -> Any:
+def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None,
+                        resume_steps: int | None = None) -> Any:
     """Callback of ``curriculum:``: the training envs start on ``levels[0]`` (env config overrides) and
     move to the next level at the end of a rollout once the success rate of the last ``window``
     training episodes on the level reaches ``advance_at``, after at least ``min_steps`` on it. The
     last level is the full task when it is ``{}``. Recorded as ``curriculum/level`` and
-    ``curriculum/success``; the levels reached are kept in ``history`` as (env steps, level)."""
+    ``curriculum/success``; the levels reached are kept in ``history`` as (env steps, level) and, with
+    ``run_dir``, in ``run_dir/curriculum.json`` at every change.
+
+    :param resume_steps: a resumed run continues on the level it was on at this step count (read from
+        ``curriculum.json``; level 0 if there is none).
+    """
     cur = cfg.curriculum
+    path = run_dir / "curriculum.json" if run_dir is not None else None
 
     class _Curriculum(_callback_base()):
         def __init__(self) -> None:
@@ -283,14 +290,27 @@ def curriculum_callback(cfg: TrainConfig, venv: Any) -> Any:
             self.level_start = 0
             self.history: list[tuple[int, int]] = [(0, 0)]
             self.success: deque[float] = deque(maxlen=cur.window)
+            if resume_steps is not None and path is not None and path.is_file():
+                saved = [(int(t), int(lv)) for t, lv in json.loads(path.read_text())["history"]]
+                self.history = [h for h in saved if h[0] <= resume_steps] or [(0, 0)]
+                self.level_start, self.level = self.history[-1]
+                self.level = min(self.level, len(cur.levels) - 1)
+
+        def _save(self) -> None:
+            if path is not None:
+                path.write_text(json.dumps({"history": self.history, "levels": list(cur.levels)}))
 
         def _set_level(self, level: int) -> None:
             venv.reconfigure(cur.levels[level])
             self.model._last_obs = self.training_env.reset()
             self.model._last_episode_starts = np.ones(self.training_env.num_envs, dtype=bool)
+            self._save()
 
         def _on_training_start(self) -> None:
-            self._set_level(0)
+            if self.level:
+                print(f"[train] curriculum: resumed on level {self.level} ({cur.levels[self.level]})",
+                      flush=True)
+            self._set_level(self.level)
 
         def _on_step(self) -> bool:
             for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
@@ -753,13 +773,14 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     if pretrained is not None:
         pretrained.pop("demos", None)
     curriculum = None
-    if cfg.curriculum.levels and resume is None:
+    if cfg.curriculum.levels:  # a resumed run continues on the level it was on
         if adapter is None:
             from overtake_env.config import ConfigError
 
             raise ConfigError("a curriculum needs the batched env", key="vec_env", value=cfg.vec_env,
                               expected="batched")
-        curriculum = curriculum_callback(cfg, adapter)
+        curriculum = curriculum_callback(cfg, adapter, run_dir,
+                                         int(model.num_timesteps) if resume is not None else None)
         callbacks.append(curriculum)
     validation = None
     if cfg.eval_freq:

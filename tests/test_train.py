@@ -188,3 +188,24 @@ def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):
     expected, _ = agent.model.predict(seen.astype(np.float32), deterministic=True)
     np.testing.assert_array_equal(agent.act(obs), expected)
     assert not np.array_equal(raw, expected)  # the statistics change what the policy sees
+
+
+def test_resume_continues_on_the_curriculum_level_it_was_on(tmp_path, capsys):
+    """A resumed run (e.g. after Ctrl-C) continues on its curriculum level, not on level 0 or on the full
+    task: the levels reached are kept in curriculum.json and read back at the checkpoint's step count."""
+    levels = [{"traffic.oncoming_density": 0.0}, {"traffic.oncoming_density": 1.0}, {}]
+    cfg = tiny_config("ppo", steps=512, n_envs=4, vec_env="batched", checkpoint_freq=256,
+                      env_config={**TINY_ENV, "episode": {"duration": 3.0}},
+                      curriculum={"levels": levels, "advance_at": 0.0, "window": 1, "min_steps": 0},
+                      algo_kwargs={**TINY_ALGO["ppo"], "n_steps": 32, "batch_size": 32})
+    run = train.train(cfg, source="<test>", out=tmp_path, run_name="c")
+    history = json.loads((run / "curriculum.json").read_text())["history"]
+    assert history[0] == [0, 0] and history[-1][1] == 2  # advanced to the last level
+    at_256 = [lv for t, lv in history if t <= 256][-1]
+    assert at_256 >= 1  # the checkpoint was taken on a level above 0
+    capsys.readouterr()
+    train.train({**cfg, "total_timesteps": 640}, source="<test>", out=tmp_path,
+                resume=run / "checkpoints" / "ppo_256_steps.zip")
+    resumed = json.loads((run / "curriculum.json").read_text())["history"]
+    assert resumed[: len([h for h in history if h[0] <= 256])] == [h for h in history if h[0] <= 256]
+    assert f"resumed on level {at_256}" in capsys.readouterr().out
