@@ -14,8 +14,8 @@ run: setup  ## the main job: train the default agent from the reward alone, eval
 	@echo "         runs/ppo_rural_meta_default/eval/ (comparison.md; <agent>/episodes.csv, summary.json, plots/*.png)"
 	@echo "Continuous steering: $(PY) train.py --config configs/train/ppo_rural.yaml (from scratch) or ppo_rural_bc.yaml (from a clone)"
 
-test: setup  ## the default test suite (slow tests excluded; `make test-slow` runs them)
-	$(PY) -m pytest -q -m "not slow"
+test: setup  ## the default test suite on both cores (pytest-xdist; slow tests excluded: `make test-slow` runs them)
+	$(PY) -m pytest -q -m "not slow" -n 2
 
 test-slow: setup
 	$(PY) -m pytest -q -m slow
