@@ -101,11 +101,17 @@ _LC_SOURCE = {LC.TAU_LAT: "action.lateral_time_constant", LC.MAX_LATERAL_SPEED: 
 
 
 @njit(cache=True, inline='always')
+def _lane_steer(e, x, fs, fd, fhe, d_target, seg, c):
+    """δ command [rad] of environment e toward ``d_target`` [m] (the :class:`LC` vector ``c``)."""
+    return lane_steering_scalar(fd[e], d_target, fhe[e], x[e, 3], curvature_at(fs[e], seg),
+                                c[LC.WHEELBASE], c[LC.UNDERSTEER], c[LC.MAX_STEER], c[LC.TAU_LAT],
+                                c[LC.MAX_LATERAL_SPEED], c[LC.TAU_PSI], c[LC.MAX_LATERAL_ACCEL])
+
+
+@njit(cache=True, inline='always')
 def _lane_command(e, x, fs, fd, fhe, d_target, v_target, seg, p, c, commands):
     """[δ command, pedal] of environment e toward ``d_target`` [m] at ``v_target`` [m/s]."""
-    commands[e, 0] = lane_steering_scalar(fd[e], d_target, fhe[e], x[e, 3], curvature_at(fs[e], seg),
-                                          c[LC.WHEELBASE], c[LC.UNDERSTEER], c[LC.MAX_STEER], c[LC.TAU_LAT],
-                                          c[LC.MAX_LATERAL_SPEED], c[LC.TAU_PSI], c[LC.MAX_LATERAL_ACCEL])
+    commands[e, 0] = _lane_steer(e, x, fs, fd, fhe, d_target, seg, c)
     commands[e, 1] = speed_pedal_scalar(x[e, 3], v_target, p, c[LC.SPEED_GAIN], c[LC.MAX_BRAKE_PEDAL])
 
 
@@ -134,9 +140,7 @@ def lateral_kernel(x, ef, seg, c, commands):
     agent's own."""
     fs, fd, fhe, target = ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR], ef[EF.LATERAL_TARGET]
     for e in range(x.shape[0]):
-        commands[e, 0] = lane_steering_scalar(
-            fd[e], target[e], fhe[e], x[e, 3], curvature_at(fs[e], seg), c[LC.WHEELBASE], c[LC.UNDERSTEER],
-            c[LC.MAX_STEER], c[LC.TAU_LAT], c[LC.MAX_LATERAL_SPEED], c[LC.TAU_PSI], c[LC.MAX_LATERAL_ACCEL])
+        commands[e, 0] = _lane_steer(e, x, fs, fd, fhe, target[e], seg, c)
 
 
 class M(enum.IntEnum):

@@ -131,7 +131,7 @@ class OvertakeSim:
         #: integer actions: the 5 meta-actions (``discrete``) or the manoeuvre decisions (``manoeuvre``)
         self.discrete = config.action.type in ("discrete", "manoeuvre")
         self.manoeuvre = config.action.type == "manoeuvre"
-        #: ``lateral``: [lateral position target, pedal], the lane controller steers
+        #: ``lateral``: [lane command, pedal], the lane controller steers
         self.lateral = config.action.type == "lateral"
         #: the controllers turn targets into commands every traffic interval
         self.controlled = self.discrete or self.lateral
