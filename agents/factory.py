@@ -475,6 +475,27 @@ def policy_kwargs_of(cfg: TrainConfig) -> dict[str, Any]:
     return out
 
 
+def algo_kwargs_of(cfg: TrainConfig, action_space: Any) -> dict[str, Any]:
+    """The keyword arguments of the SB3 constructor for ``cfg`` beyond the policy: ``algo_kwargs``
+    (lists as tuples), ``learning_rate`` as a :class:`LinearSchedule` with ``lr_schedule: linear``, and
+    Gaussian ``action_noise`` on ``action_space`` (:func:`make_model`; the safe loader rebuilds a saved
+    model's schedules with it)."""
+    import numpy as np
+
+    algo_cls = ALGORITHMS[cfg.algo]
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.algo_kwargs.items()}
+    if cfg.lr_schedule == "linear":  # SB3 calls it with the progress remaining, 1 -> 0
+        lr0 = float(kwargs.get("learning_rate", inspect.signature(algo_cls.__init__).parameters[
+            "learning_rate"].default))
+        kwargs["learning_rate"] = LinearSchedule(lr0)
+    if cfg.action_noise is not None:
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        dim = action_space.shape[0]
+        kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), cfg.action_noise * np.ones(dim))
+    return kwargs
+
+
 def policy_class_of(cfg: TrainConfig) -> type:
     """The policy class of ``cfg``: SB3's alias ``cfg.policy`` of the algorithm, or
     :class:`~agents.policies.BoundedMeanPolicy` with ``policy_kwargs.bounded_mean``."""
@@ -490,22 +511,12 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
 
     :raises ConfigError: when SB3 rejects a value of ``algo_kwargs`` (named in the message).
     """
-    import numpy as np
     import torch
 
     algo_cls = ALGORITHMS[cfg.algo]
     pk = cfg.policy_kwargs
     policy_kwargs = policy_kwargs_of(cfg)
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.algo_kwargs.items()}
-    if cfg.lr_schedule == "linear":  # SB3 calls it with the progress remaining, 1 -> 0
-        lr0 = float(kwargs.get("learning_rate", inspect.signature(algo_cls.__init__).parameters[
-            "learning_rate"].default))
-        kwargs["learning_rate"] = LinearSchedule(lr0)
-    if cfg.action_noise is not None:
-        from stable_baselines3.common.noise import NormalActionNoise
-
-        dim = env.action_space.shape[0]
-        kwargs["action_noise"] = NormalActionNoise(np.zeros(dim), cfg.action_noise * np.ones(dim))
+    kwargs = algo_kwargs_of(cfg, env.action_space)
     policy = policy_class_of(cfg)
     try:
         model = algo_cls(policy, env, policy_kwargs=policy_kwargs, seed=cfg.seed, device=cfg.device,

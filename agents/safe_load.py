@@ -201,26 +201,20 @@ def _default(algo_cls: type, name: str) -> Any:
 
 def _schedules(data: Mapping[str, Any], algo_cls: type, cfg: Any, action_space: Any) -> dict[str, Any]:
     """The schedule-like entries: from the run config as ``make_model`` builds them, else constants."""
-    import numpy as np
     from stable_baselines3.common.utils import FloatSchedule
 
     from .factory import LinearSchedule
 
     out: dict[str, Any] = {}
     if cfg is not None:
-        kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.algo_kwargs.items()}
-        lr: Any = float(kwargs.get("learning_rate", _default(algo_cls, "learning_rate")))
-        if cfg.lr_schedule == "linear":
-            lr = LinearSchedule(lr)
+        from .factory import algo_kwargs_of
+
+        kwargs = algo_kwargs_of(cfg, action_space)
+        lr: Any = kwargs.get("learning_rate", float(_default(algo_cls, "learning_rate")))
         out["clip_range"] = kwargs.get("clip_range", _default(algo_cls, "clip_range"))
         out["clip_range_vf"] = kwargs.get("clip_range_vf", _default(algo_cls, "clip_range_vf"))
         out["train_freq"] = kwargs.get("train_freq", _default(algo_cls, "train_freq"))
-        out["action_noise"] = None
-        if cfg.action_noise is not None:
-            from stable_baselines3.common.noise import NormalActionNoise
-
-            dim = action_space.shape[0]
-            out["action_noise"] = NormalActionNoise(np.zeros(dim), cfg.action_noise * np.ones(dim))
+        out["action_noise"] = kwargs.get("action_noise")
     else:
         stored = data.get("learning_rate")
         readable = _readable(stored)
