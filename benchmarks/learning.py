@@ -10,13 +10,14 @@ each model is evaluated deterministically on the same ``--episodes`` held-out ep
 2 000 000.. and the demonstrations 500 000..). The rule-based baseline (on each action interface the
 configs use) and the random agent are evaluated on the same episodes.
 
-Both the final ``model.zip`` and the ``best_model.zip`` of each run (best on its validation seeds
-1 000 000.., never on the held-out ones) are evaluated. Printed and written to
-``benchmarks/results/learning.json``: per config and model the mean and the spread (min, max,
-standard deviation) over the training seeds of success, collision (head-on), off-road, go-back
-rate, passes per km, speed and return, the pooled rate over all its episodes with a Wilson 95 %
-interval, the budget (env steps, demonstrations included) and the training throughput (env steps/s
-and the share of it spent in the env). ``docs/learning_curves.png`` shows the validation success and
+Both the final ``model.zip`` and the ``best_model.zip`` of each run (best on its validation seeds 1 000
+000.., never on the held-out ones) are evaluated, and for configs with a cloning stage the
+``cloned_model.zip`` each run started RL from, so that RL is compared with its own clone seed by seed.
+Printed and written to ``benchmarks/results/learning.json``: per config and model the mean and the
+spread (min, max, standard deviation) over the training seeds of success, collision (head-on), off-road,
+go-back rate, passes per km, speed and return, the pooled rate over all its episodes with a Wilson 95 %
+interval, the budget (env steps, demonstrations included) and the training throughput (env steps/s and
+the share of it spent in the env). ``docs/learning_curves.png`` shows the validation success and
 collision rates of every run against env steps (mean over seeds, band min-max).
 """
 
@@ -82,6 +83,31 @@ def pooled_rate(records: list[dict[str, Any]], metric: str) -> dict[str, Any]:
     values = [r[metric] for r in records if math.isfinite(r[metric])]
     k, n = sum(values), len(values)
     return {"rate": k / n if n else math.nan, "ci95": list(wilson(k, n)), "n": n}
+
+
+#: The model a run with a cloning stage saved before RL (``cloned_model.zip``).
+CLONE = "clone before RL"
+
+
+def model_kinds(runs: list[dict[str, Any]]) -> list[tuple[str, str]]:
+    """Which models of a config's runs are evaluated: final, best on validation, and the clone before
+    RL when every run has one."""
+    kinds = [("final", "model.zip"), ("best on validation", "best_model.zip")]
+    if runs and all((Path(r["run"]) / "cloned_model.zip").exists() for r in runs):
+        kinds.append((CLONE, "cloned_model.zip"))
+    return kinds
+
+
+def paired_vs_clone(after: list[dict[str, Any]], clone: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per training seed, the change of success and collision rate from the seed's own clone to the model
+    after RL (both on the same held-out episodes), and how many seeds end ≥ / ≤ their clone."""
+    out: dict[str, Any] = {}
+    for metric, better in (("success", 1.0), ("collision", -1.0)):
+        diffs = [a["summary"][metric]["mean"] - c["summary"][metric]["mean"]
+                 for a, c in zip(after, clone, strict=True)]
+        out[metric] = {"diff_per_seed": diffs, "mean_diff": float(sum(diffs) / len(diffs)),
+                       "seeds_not_worse": int(sum(better * d >= 0 for d in diffs)), "seeds": len(diffs)}
+    return out
 
 
 def aggregate(evals: list[dict[str, Any]]) -> dict[str, Any]:
@@ -197,9 +223,9 @@ def main(argv: list[str] | None = None) -> int:
                       f"validation success {m['final_eval']['success']:.0%}", flush=True)
         # every final model and every model best on the validation seeds, and the reference agents, on
         # the same held-out episodes
+        kinds = {c: model_kinds(trained[c]) for c in args.configs}
         models = [(c, which, str(Path(r["run"]) / name)) for c in args.configs
-                  for which, name in (("final", "model.zip"), ("best on validation", "best_model.zip"))
-                  for r in trained[c]]
+                  for which, name in kinds[c] for r in trained[c]]
         refs, seen = [], set()
         for c in args.configs:  # the baseline on each config's own env (action interface, decision rate)
             env_cfg = {k: v for k, v in cfgs[c].env_config.items() if k != "reward"}
@@ -221,14 +247,19 @@ def main(argv: list[str] | None = None) -> int:
                  for r in trained[c]]
         speed = [r["metrics"]["steps_per_s"] for r in trained[c]]
         share = [r["metrics"]["env_share"] for r in trained[c] if r["metrics"].get("env_share") is not None]
-        for which in ("final", "best on validation"):
+        per_kind = {}
+        for which, _ in kinds[c]:
             results = evals[k:k + len(trained[c])]
             k += len(trained[c])
+            per_kind[which] = results
             agg = aggregate(results)
             agg.update({"model": which, "budget_env_steps": max(steps), "steps_per_s": speed,
                         "env_share": share, "runs": [r["run"] for r in trained[c]]})
             by_config[f"{c} ({which})"] = agg
             rows.append(_row(f"{c} ({which})", agg, max(steps)))
+        if CLONE in per_kind:  # RL against its own starting point, seed by seed
+            for which in ("final", "best on validation"):
+                by_config[f"{c} ({which})"]["vs_clone"] = paired_vs_clone(per_kind[which], per_kind[CLONE])
     references = {}
     for (label, _, _), res in zip(refs, evals[k:], strict=True):
         agg = aggregate([res])
@@ -240,6 +271,14 @@ def main(argv: list[str] | None = None) -> int:
     print(f"\n{args.episodes} held-out episodes per agent (seeds {EVAL_SEED}..); learnt agents: mean over "
           f"their training seeds [min, max] ({', '.join(f'{c}: {n}' for c, n in n_seeds.items())})\n")
     print(table(rows, columns))
+    for key, agg in by_config.items():
+        if "vs_clone" in agg:
+            vs = agg["vs_clone"]
+            print(f"{key} against its own clone, per seed: success "
+                  f"{', '.join(f'{d:+.1%}' for d in vs['success']['diff_per_seed'])} "
+                  f"({vs['success']['seeds_not_worse']}/{vs['success']['seeds']} not worse); collisions "
+                  f"{', '.join(f'{d:+.1%}' for d in vs['collision']['diff_per_seed'])} "
+                  f"({vs['collision']['seeds_not_worse']}/{vs['collision']['seeds']} not worse)")
     for c in args.configs:
         sp = by_config[f"{c} (final)"]["steps_per_s"]
         print(f"{c}: {min(sp):.0f}-{max(sp):.0f} env steps/s per run, "
