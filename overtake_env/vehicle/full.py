@@ -14,8 +14,8 @@ State vector (one row per vehicle, index :class:`S`):
  6       φ            rad      roll angle about +x (positive lowers the right side)
  7       φ̇            rad/s    roll rate
  8–11    ω_w          rad/s    wheel spin, order FL, FR, RL, RR
- 12–15   F_x,w        N        lagged longitudinal tyre force (wheel frame), FL..RR
- 16–19   F_y,w        N        lagged lateral tyre force (wheel frame), FL..RR
+ 12–15   κ'_w         –        transient longitudinal slip (tread deflection / L_rel,L), FL..RR
+ 16–19   tan α'_w     –        transient slip angle (lateral deflection / L_rel,T), FL..RR
  20      δ            rad      road-wheel steering angle of the front wheels (actuator state)
 =======  ===========  =======  ==========================================================
 
@@ -29,27 +29,41 @@ Equations, per wheel w at (x_w, y_w) = FL (a, T_f/2), FR (a, −T_f/2), RL (−b
   V_x,w > V_g (``slip_guard_speed``) and goes to 0 at standstill instead of to −δ_w.
 * Slip (2.2): σ = (R_e ω − V_x,w) / max(|R_e ω|, |V_x,w|, V_g), clipped to [−1, 1]: for
   R_e ω ≥ V_x,w > 0 this is 1 − V_x,w / (R_e ω) (traction), for R_e ω < V_x,w it is
-  R_e ω / V_x,w − 1 (braking); the guard makes σ = 0 at standstill and σ → +1 for a wheel spinning
-  on a car that stands still. R_e = R_0 − F_z / k_z (kept ≥ R_0 / 2).
-* Pure-slip forces F_x0(σ, F_z), F_y0(α, F_z): Pacejka '89 of :mod:`overtake_env.vehicle.tyres`
-  (2.3). Combined slip (2.4), rule: when (F_x0/D_x)² + (F_y0/D_y)² > 1 both are scaled by the same
-  factor onto the ellipse (direction kept); a wheel without grip (D = 0) gets exactly 0.
-* Relaxation (2.5): Ḟ_x,w = (F_x,Pac − F_x,w) V_cr,w / L_rel,L, Ḟ_y,w = (F_y,Pac − F_y,w) V_cr,w / L_rel,T,
-  V_cr,w = max(sqrt(u_w² + v_w²), |R_e ω|, ``relaxation_min_speed``). The tread speed |R_e ω| is
-  an addition to the doc (equal to the wheel-centre speed for a rolling wheel, so it changes only
-  spinning wheels): the relaxation length is a distance travelled by the tread through the contact
-  patch, and without it a wheel launched at full pedal from standstill spins up for
-  L_rel,L / V_min = 0.2 s before its force builds, runs past the slip peak and keeps spinning
-  (0–100 km/h 10 % slower than with it, σ = 1 at launch). With different relaxation lengths the
-  lagged pair may leave the ellipse (e.g. a jump from pure cornering to pure braking: F_x follows
-  2.5 times faster than F_y decays), and it also may when F_z falls faster than the force relaxes.
-  The force **transmitted** to the wheel and the body is therefore the lagged pair projected onto the
-  ellipse of the current load (the same rule as above): it never exceeds the ellipse and a lifted
-  wheel transmits nothing at once, while the lag state keeps its memory.
-* Vertical loads (2.6): F_z,w = F_z,st + ΔF_z,acc + ΔF_z,aero + ΔF_z,lat, clamped at 0. The seed
-  takes a_x from the previous step to break an algebraic loop; here the loop does not arise: the
-  lagged forces are states, so a_x = (Σ F_x,b − F_aero) / m and the axle lateral forces of ΔF_z,lat
-  (body-frame F_y,b of the lagged forces, at the roll centres) are functions of the current state.
+  R_e ω / V_x,w − 1 (braking). σ and α_w are the *kinematic* slips, reported as signals; the forces
+  are those of the transient slips below. R_e = R_0 − F_z / k_z (kept ≥ R_0 / 2).
+* Transient slip (replaces the force lag of 2.5; Pacejka, *Tyre and Vehicle Dynamics*, 3rd ed.,
+  7.2, the contact-point model): each wheel carries a longitudinal and a lateral tread deflection,
+  kept as the dimensionless κ' = u / L_rel,L and tan α' = v / L_rel,T, driven by the slip velocities
+  s_x = R_e ω − V_x,w and V_y,w:
+
+      L_eff κ̇' = s_x − V_ref κ',       V_ref = max(|V_x,w|, |R_e ω|, |s_x|)
+      L_rel,T (tan α')˙ = V_y,w − max(|V_x,w|, |V_y,w|) tan α'
+
+  At speed and for a rolling wheel the steady state is κ' = σ, tan α' = tan α_w and the dynamics are
+  the force lag of 2.5 with V_cr = V_x,w (the linear model is the same equation). At standstill they
+  differ where 2.5 is wrong: there is no leak (V_ref → 0), so a deflected tread is a spring held by
+  static friction, and a wheel that starts to turn deflects its tread (its force grows with the
+  distance turned) instead of being at σ = 1 whatever it turns. V_ref includes |R_e ω| and |s_x| so
+  that a spinning or locked wheel tends to σ ∈ [−1, 1] (the states stay in [−1, 1]).
+  L_eff = max(L_rel,L g, V_ref τ_min), g = (∂F_x0/∂κ')/C_κ ∈ [0.05, 1]: the relaxation length falls
+  with the local slope of the characteristic (Pacejka 7.2, the carcass stiffness C_κ / L_rel,L
+  stays), so past the peak, where the deflection is saturated and the tread slides, the slip memory
+  follows the slip within millimetres of travel; τ_min = 5 ms keeps it non-stiff for RK4 at speed.
+* Low-speed damping (Pacejka 8.7, MF-Tyre's k_Vlow): below V_low (``tyre_damping_speed``, 2 m/s) the
+  tread springs get viscous damping on the slip velocities, F_x += c_x s_x, F_y −= c_y V_y,w, with
+  c_x = 2 ζ_0 sqrt(C_κ I_w / L_rel,L) / R_e (ζ_0 of critical for the wheel-spin mode, which the
+  leak no longer damps at standstill) and c_y = 2 ζ_0 sqrt(C_α m_w / L_rel,T) (m_w the wheel's static
+  share of the mass), faded by ½ (1 + cos(π V / V_low)); ζ_0 = ``tyre_damping_ratio`` (0.7).
+* Pure-slip forces F_x0(κ', F_z), F_y0(α', F_z): Pacejka '89 of :mod:`overtake_env.vehicle.tyres`
+  (2.3), damped as above. Combined slip (2.4), rule: when (F_x0/D_x)² + (F_y0/D_y)² > 1 both are
+  scaled by the same factor onto the ellipse (direction kept); a wheel without grip (D = 0) gets
+  exactly 0. This is the force transmitted to the wheel and the body.
+* Vertical loads (2.6): F_z,w = F_z,st + ΔF_z,acc + ΔF_z,aero + ΔF_z,lat, clamped at 0. The loads
+  depend on the forces (a_x = (Σ F_x,b − F_aero) / m, the axle lateral forces at the roll centres)
+  and the forces on the loads: :data:`LOAD_PASSES` = 3 evaluations settle the loop (pass 1 without
+  the force-dependent transfer). Against 5 passes: stopping distance from 100 km/h on λ_μ = 1
+  −0.05 % (2 passes: +0.5 %), lateral path of a 0.08 rad sine steer at 25 m/s 3 mm (2 passes:
+  4 cm); the cost of a pass is within the noise of this machine.
 * Roll (2.7): (J_x + m h_φ²) φ̈ = m a_y h_φ cos φ + m g h_φ sin φ − (K_f + K_r) φ − (C_f + C_r) φ̇,
   h_φ = h_g − (b h_rc,f + a h_rc,r) / L, a_y = Σ F_y,b / m (transmitted forces).
 * Body (2.8): m (u̇ − r v) = Σ F_x,b − F_aero, m (v̇ + r u) = Σ F_y,b,
@@ -65,40 +79,39 @@ Equations, per wheel w at (x_w, y_w) = FL (a, T_f/2), FR (a, −T_f/2), RL (−b
 * Powertrain (3): front-wheel drive, open differential, ω_em = i_g (ω_FL + ω_FR) / 2,
   C_m = ½ η i_g T_em(pedal, ω_em) on each front wheel; brakes split by ``brake_balance_front``.
 
-Integrator (chosen by measurement). The stiffest modes are the wheel-spin / longitudinal-force
-pairs: I_w ω̇ = −R_e F_x with the force lag gives s² + (V / L_rel,L) s + C_σ R_e² / (I_w L_rel,L) = 0,
-ω_n ≈ 235 rad/s at any speed (slip stiffness C_σ ≈ 1.15e5 N per unit slip), up to ≈ 740 rad/s at
-standstill where the slip guard V_g raises the slip gain; the relaxation lags alone have
-1/τ = V / L_rel ≤ 300 1/s. Measured (scratch study, this shared 2-core machine) against a reference
-with h = 0.1 ms, maximum error over (1) an 80 km/h sine lane change (δ̂ = 0.03 rad, 3 s),
+Integrator (chosen by measurement). The stiffest modes are the wheel-spin / tread pairs: I_w ω̇ =
+−R_e F_x with the transient slip gives s² + (V / L_rel,L) s + C_κ R_e² / (I_w L_rel,L) = 0, ω_n ≈
+235 rad/s at any speed (C_κ ≈ 1.15e5 N per unit slip; the slope-dependent L_eff leaves the product
+C_κ,local / L_eff unchanged), damped at standstill by the low-speed damping (c_x R_e² / I_w ≈ 450 1/s);
+the transient slips alone have 1/τ = V_ref / L_eff ≤ 1 / τ_min = 200 1/s. Measured against a
+reference with h = 0.1 ms, maximum error over (1) an 80 km/h sine lane change (δ̂ = 0.03 rad, 3 s),
 (2) a full stop from 100 km/h on λ_μ = 0.3 with locked wheels and standstill after it, (3) a launch
-from standstill with full pedal and full steer; cost of one car stepped at 100 Hz:
+from standstill with full pedal and 0.5 rad of steer (transient-slip tyre, 2026-12-17; the force-lag
+model of before in brackets):
 
-=======  ========================  ===========  ============  ===========  ==================
- h [ms]   scheme                    (1) |ΔY| m   (2) |Δu| m/s  (3) |ΔX| m   cost [ms per sim s]
-=======  ========================  ===========  ============  ===========  ==================
- 0.5      RK4                       3e-12        1e-06         —            4.3
- 1.0      RK4                       3e-11        2e-05         —            2.2
- 2.0      RK4                       2e-10        2e-04         3e-03        1.3 – 1.5
- 2.5      RK4                       1e-09        1e-03         4e-03        1.0
- 5.0      RK4                       5e-08        5e-03         1e-02        0.55
- 2.0      linearly implicit Euler   1e-02        3e-02         —            1.2
- 5.0      linearly implicit Euler   3e-02        5e-02         —            0.45
-=======  ========================  ===========  ============  ===========  ==================
+=======  ==============  ===============  ===============
+ h [ms]   (1) |ΔY| m      (2) |Δu| m/s     (3) |ΔX| m
+=======  ==============  ===============  ===============
+ 0.5      9e-14 (3e-12)   2e-04 (1e-06)    1e-07
+ 1.0      1e-12 (3e-11)   4e-04 (2e-05)    2e-06
+ 2.0      2e-11 (2e-10)   4e-03 (2e-04)    4e-06 (3e-03)
+ 2.5      5e-11 (1e-09)   1e-02 (1e-03)    7e-06 (4e-03)
+ 5.0      9e-10 (5e-08)   6e-02 (5e-03)    8e-05 (1e-02)
+=======  ==============  ===============  ===============
 
-("—": not run). The linearly implicit (Rosenbrock–Euler) scheme treats each wheel's (ω, F_x) pair
-with a 2×2 implicit solve and F_y with its exact decay, the body explicitly; it is first order, so
-at equal cost it is 10⁷ times less accurate than RK4 on the lane change: the stiff modes (λ h ≤ 1.5
-at h = 2 ms, inside RK4's stability region of 2.8 on the imaginary axis) are not stiff enough to
-pay for implicitness. The errors at standstill (2, 3) are first order whatever the scheme: the slip
-guard and the brake stick condition are not smooth. Chosen: **RK4, h = 2 ms** (5 substeps per
-10 ms control interval), about 700 times faster than real time for one car; 5 ms still runs but
-is 25 times less accurate when braking.
+A linearly implicit (Rosenbrock–Euler) scheme was measured on the force-lag model: first order, 10⁷
+times less accurate than RK4 at equal cost on the lane change; the stiff modes (λ h ≤ 1 at h = 2 ms,
+inside RK4's stability region of 2.8) are not stiff enough to pay for implicitness. The errors when
+braking to a stop (2) are first order whatever the scheme: the locking wheels' switch to the sliding
+branch and the brake stick condition are not smooth. Chosen: **RK4, h = 2 ms** (5 substeps per 10 ms
+control interval); 5 ms still runs but is 15 times less accurate when braking.
 
-Known limitation of the force-lag relaxation at standstill: when a car with locked wheels stops, the
-lagged braking force decays over L_rel,L / V_min = 0.2 s instead of vanishing, so the car rocks back
-by ≈ 7 cm (peak −0.47 m/s on λ_μ = 1) and settles within ≈ 2 s; a larger ``relaxation_min_speed``
-shortens this.
+Low speed (measured, ``tests/test_full_low_speed.py``; compact_ev): braked from 10 m/s to a stop with
+the brake held, the car springs back by the carcass deflection it stopped with (≈ 1.4 cm, peak
+−0.36 m/s for ≈ 0.1 s) and then stands, wheels locked; with the force lag of 2.5 it rolled back
+9.4 cm at up to 0.47 m/s. A full-pedal launch keeps the front slip ratio at 0.04 at 0.5 s (force lag:
+0.87, above 0.2 for 2.1 s); 0–100 km/h 7.47 s against the DSTP's 7.25 s (force lag 7.79 s), the
+remaining 3 % being the wheels' rotational inertia (4 I_w / R_0² = 42 kg of 1 500 kg).
 """
 
 from __future__ import annotations
@@ -112,7 +125,11 @@ from numba import njit
 from overtake_env.vehicle.base import VehicleModel, body_signals
 from overtake_env.vehicle.params import GRAVITY, P, VehicleParams
 from overtake_env.vehicle.powertrain import brake_torque_total, motor_torque, steer_rate
-from overtake_env.vehicle.tyres import pacejka89_lateral, pacejka89_longitudinal
+from overtake_env.vehicle.tyres import (
+    pacejka89_lateral,
+    pacejka89_longitudinal,
+    pacejka89_longitudinal_slope,
+)
 
 __all__ = [
     "MAX_STEP",
@@ -133,7 +150,7 @@ WHEELS = ("FL", "FR", "RL", "RR")
 
 
 class S(enum.IntEnum):
-    """Index of each full-model state (wheel blocks start at OMEGA_FL, FX_FL, FY_FL)."""
+    """Index of each full-model state (wheel blocks start at OMEGA_FL, KAPPA_FL, ALPHA_FL)."""
 
     X = 0
     Y = 1
@@ -147,36 +164,52 @@ class S(enum.IntEnum):
     OMEGA_FR = 9
     OMEGA_RL = 10
     OMEGA_RR = 11
-    FX_FL = 12
-    FX_FR = 13
-    FX_RL = 14
-    FX_RR = 15
-    FY_FL = 16
-    FY_FR = 17
-    FY_RL = 18
-    FY_RR = 19
+    KAPPA_FL = 12
+    KAPPA_FR = 13
+    KAPPA_RL = 14
+    KAPPA_RR = 15
+    ALPHA_FL = 16
+    ALPHA_FR = 17
+    ALPHA_RL = 18
+    ALPHA_RR = 19
     STEER = 20
 
 
 N_STATES = 21
 # Plain ints for the kernels (offsets of the per-wheel blocks).
 _OMEGA = 8
-_FX = 12
-_FY = 16
+_KAPPA = 12
+_ALPHA = 16
+#: Evaluations of the tyre forces per derivative: the vertical loads depend on the forces (load
+#: transfer), the forces on the loads; pass 1 takes the loads without the force-dependent transfer,
+#: pass 2 the loads of pass 1's forces (measured in the module docstring).
+LOAD_PASSES = 3
 
 # Rows of the per-wheel scratch array filled by _tyres (shape (N_WQ, 4)).
 WQ_FZ = 0  # F_z,w [N]
 WQ_RE = 1  # R_e [m]
 WQ_SIGMA = 2  # σ [-]
 WQ_ALPHA = 3  # α_w [rad]
-WQ_FX = 4  # transmitted F_x,w [N] (lagged, projected on the ellipse)
+WQ_FX = 4  # transmitted F_x,w [N] (of the transient slips, damped, on the ellipse)
 WQ_FY = 5  # transmitted F_y,w [N]
-WQ_FX_PAC = 6  # F_x,Pac [N], combined-slip target of the lag
+WQ_FX_PAC = 6  # F_x,Pac [N]: steady-state combined-slip force at the kinematic slips σ, α (signals)
 WQ_FY_PAC = 7  # F_y,Pac [N]
 WQ_DX = 8  # D_x, ellipse semi-axis [N]
 WQ_DY = 9  # D_y [N]
-WQ_VCR = 10  # relaxation speed max(V_cr,w, |R_e ω|, V_min) [m/s]
-N_WQ = 11
+WQ_SX = 10  # longitudinal slip velocity s_x = R_e ω − V_x,w [m/s]
+WQ_VY = 11  # lateral slip velocity V_y,w [m/s]
+WQ_VREF = 12  # V_ref,x = max(|V_x,w|, |R_e ω|, |s_x|) [m/s]
+WQ_VREFY = 13  # V_ref,y = max(|V_x,w|, |V_y,w|) [m/s]
+WQ_LEFF = 14  # effective longitudinal relaxation length L_rel,L g(κ') [m]
+WQ_SLOPE = 15  # g = (∂F_x0/∂κ') / C_κ at κ', the normalised local slip stiffness (< 0 past the peak)
+N_WQ = 16
+
+#: Floor of g(κ') = (∂F_x/∂κ') / C_κ in the effective relaxation length (past the peak the slope is
+#: negative: the deflection is saturated and the slip memory follows the slip quickly).
+RELAXATION_SLOPE_MIN = 0.05
+#: Shortest longitudinal relaxation time L_eff / V_ref [s]: keeps the transient slip non-stiff for the
+#: RK4 step (V_ref h / L_eff ≤ 0.4 at h = 2 ms).
+RELAXATION_TIME_MIN = 0.005
 
 
 @njit(cache=True)
@@ -193,103 +226,164 @@ def _ellipse_scale(Fx, Fy, Dx, Dy):
 
 
 @njit(cache=True)
-def _tyres(x, p, wq):
-    """Loads, slips and tyre forces of the four wheels of state ``x`` into ``wq`` (N_WQ, 4).
-
-    :return: F_aero = ½ ρ C_x A_f u |u| [N].
-    """
+def _loads(x, p, F_aero, sum_fxb, fyb_front, fyb_rear, wq):
+    """Vertical loads F_z,w (2.6) into ``wq[WQ_FZ]``, from the roll state, the drag ``F_aero`` [N] and the
+    body-frame tyre forces: their sum along x (``sum_fxb``, through a_x) and the axle lateral forces
+    (``fyb_front``, ``fyb_rear``, at the roll centres) [N]."""
     m = p[P.MASS]
     a = p[P.CG_TO_FRONT]
     b = p[P.CG_TO_REAR]
     L = a + b
     hg = p[P.CG_HEIGHT]
-    Tf = p[P.TRACK_FRONT]
-    Tr = p[P.TRACK_REAR]
-    R0 = p[P.WHEEL_RADIUS]
-    kz = p[P.TYRE_RADIAL_STIFFNESS]
-    lam = p[P.ROAD_FRICTION]
-    Vg = p[P.SLIP_GUARD_SPEED]
-    Vmin = p[P.RELAXATION_MIN_SPEED]
-    coef_a = p[P.PACEJKA_A:P.PACEJKA_A + 14]
-    coef_b = p[P.PACEJKA_B:P.PACEJKA_B + 11]
-
-    u = x[3]
-    v = x[4]
-    r = x[5]
     phi = x[6]
     phid = x[7]
-    delta = x[20]
-    cos_d = math.cos(delta)
-    sin_d = math.sin(delta)
-    F_aero = 0.5 * p[P.AIR_DENSITY] * p[P.DRAG_AREA] * u * abs(u)
-
-    # Load transfer from the lagged forces (states): a_x and the axle lateral forces (body frame).
-    sum_fxb = 0.0
-    fyb_front = 0.0
-    fyb_rear = 0.0
-    for w in range(4):
-        Fx = x[_FX + w]
-        Fy = x[_FY + w]
-        if w < 2:
-            sum_fxb += Fx * cos_d - Fy * sin_d
-            fyb_front += Fx * sin_d + Fy * cos_d
-        else:
-            sum_fxb += Fx
-            fyb_rear += Fy
     a_x = (sum_fxb - F_aero) / m
     Fz_st_f = m * GRAVITY * b / (2.0 * L)
     Fz_st_r = m * GRAVITY * a / (2.0 * L)
     d_acc = m * a_x * hg / (2.0 * L)
     d_aero = F_aero * p[P.AERO_CENTRE_HEIGHT] / (2.0 * L)
     d_lat_f = (p[P.ROLL_STIFFNESS_FRONT] * phi + p[P.ROLL_DAMPING_FRONT] * phid
-               + fyb_front * p[P.ROLL_CENTRE_FRONT]) / Tf
+               + fyb_front * p[P.ROLL_CENTRE_FRONT]) / p[P.TRACK_FRONT]
     d_lat_r = (p[P.ROLL_STIFFNESS_REAR] * phi + p[P.ROLL_DAMPING_REAR] * phid
-               + fyb_rear * p[P.ROLL_CENTRE_REAR]) / Tr
+               + fyb_rear * p[P.ROLL_CENTRE_REAR]) / p[P.TRACK_REAR]
     wq[WQ_FZ, 0] = max(Fz_st_f - d_acc - d_aero - d_lat_f, 0.0)
     wq[WQ_FZ, 1] = max(Fz_st_f - d_acc - d_aero + d_lat_f, 0.0)
     wq[WQ_FZ, 2] = max(Fz_st_r + d_acc + d_aero - d_lat_r, 0.0)
     wq[WQ_FZ, 3] = max(Fz_st_r + d_acc + d_aero + d_lat_r, 0.0)
 
+
+@njit(cache=True)
+def _wheel_forces(x, p, wq, steady):
+    """Slips and transmitted forces of the four wheels at the loads in ``wq[WQ_FZ]`` (rows of ``wq``).
+
+    :param steady: also fill ``WQ_FX_PAC``/``WQ_FY_PAC`` with the steady-state forces at the kinematic
+        slips (for the signals; the derivative does not need them).
+    :return: ``(Σ F_x,b, F_y,b front axle, F_y,b rear axle)`` [N], body frame.
+    """
+    m = p[P.MASS]
+    a = p[P.CG_TO_FRONT]
+    b = p[P.CG_TO_REAR]
+    L = a + b
+    R0 = p[P.WHEEL_RADIUS]
+    kz = p[P.TYRE_RADIAL_STIFFNESS]
+    lam = p[P.ROAD_FRICTION]
+    Vg = p[P.SLIP_GUARD_SPEED]
+    Iw = p[P.WHEEL_INERTIA]
+    zeta = p[P.TYRE_DAMPING_RATIO]
+    V_low = p[P.TYRE_DAMPING_SPEED]
+    LL = p[P.RELAXATION_LONG]
+    LT = p[P.RELAXATION_LAT]
+    coef_a = p[P.PACEJKA_A:P.PACEJKA_A + 14]
+    coef_b = p[P.PACEJKA_B:P.PACEJKA_B + 11]
+    u = x[3]
+    v = x[4]
+    r = x[5]
+    delta = x[20]
+    cos_d = math.cos(delta)
+    sin_d = math.sin(delta)
+    sum_fxb = 0.0
+    fyb_front = 0.0
+    fyb_rear = 0.0
     for w in range(4):
         Fz = wq[WQ_FZ, w]
         Re = max(R0 - Fz / kz, 0.5 * R0)
         if w < 2:
             xw = a
-            yw = 0.5 * Tf if w == 0 else -0.5 * Tf
+            yw = 0.5 * p[P.TRACK_FRONT] if w == 0 else -0.5 * p[P.TRACK_FRONT]
             cw = cos_d
             sw = sin_d
+            m_w = 0.5 * m * b / L  # static share of the body mass [kg]
         else:
             xw = -b
-            yw = 0.5 * Tr if w == 2 else -0.5 * Tr
+            yw = 0.5 * p[P.TRACK_REAR] if w == 2 else -0.5 * p[P.TRACK_REAR]
             cw = 1.0
             sw = 0.0
+            m_w = 0.5 * m * a / L
         uw = u - r * yw
         vw = v + r * xw
         Vx = uw * cw + vw * sw  # wheel-centre velocity along the wheel plane
         Vy = -uw * sw + vw * cw  # and across it
-        alpha = math.atan(Vy / max(abs(Vx), Vg))  # = β_w − δ_w for V_x,w > V_g
         Rw = Re * x[_OMEGA + w]
-        den = max(abs(Rw), abs(Vx), Vg)
-        sigma = min(max((Rw - Vx) / den, -1.0), 1.0)
-        Fx0, Dx = pacejka89_longitudinal(sigma, Fz, coef_b, lam)
-        Fy0, Dy = pacejka89_lateral(alpha, Fz, coef_a, lam)
-        s_pac = _ellipse_scale(Fx0, Fy0, Dx, Dy)
-        Fx_lag = x[_FX + w]
-        Fy_lag = x[_FY + w]
-        s_lag = _ellipse_scale(Fx_lag, Fy_lag, Dx, Dy)
+        sx = Rw - Vx
+        # Transient slips (states, within [-1, 1]; clipped against round-off of the integrator).
+        kappa = min(max(x[_KAPPA + w], -1.0), 1.0)
+        tan_a = min(max(x[_ALPHA + w], -1.0), 1.0)
+        Fx0, Dx = pacejka89_longitudinal(kappa, Fz, coef_b, lam)
+        Fy0, Dy = pacejka89_lateral(math.atan(tan_a), Fz, coef_a, lam)
+        # Low-speed damping of the tread (Pacejka, Tyre and Vehicle Dynamics, 8.7): viscous forces on
+        # the slip velocities, ζ_0 of critical for the wheel-spin mode (longitudinal) and for the wheel's
+        # share of the body on its lateral tread spring, faded out by ½ (1 + cos(π V / V_low)).
+        Vw = math.sqrt(uw * uw + vw * vw)
+        if zeta > 0.0 and Vw < V_low and Fz > 0.0:
+            fade = 0.5 * (1.0 + math.cos(math.pi * Vw / V_low))
+            fz = Fz * 1e-3
+            C_k = 100.0 * (coef_b[3] * fz * fz + coef_b[4] * fz) * math.exp(-coef_b[5] * fz)  # [N]
+            C_a = coef_a[3] * math.sin(2.0 * math.atan(fz / coef_a[4])) * (180.0 / math.pi)  # [N/rad]
+            Fx0 += fade * 2.0 * zeta * math.sqrt(max(C_k, 0.0) * Iw / LL) / Re * sx
+            Fy0 -= fade * 2.0 * zeta * math.sqrt(max(C_a, 0.0) * m_w / LT) * Vy
+        sc = _ellipse_scale(Fx0, Fy0, Dx, Dy)
+        Fx = sc * Fx0
+        Fy = sc * Fy0
         wq[WQ_RE, w] = Re
-        wq[WQ_SIGMA, w] = sigma
-        wq[WQ_ALPHA, w] = alpha
-        wq[WQ_FX, w] = s_lag * Fx_lag
-        wq[WQ_FY, w] = s_lag * Fy_lag
-        wq[WQ_FX_PAC, w] = s_pac * Fx0
-        wq[WQ_FY_PAC, w] = s_pac * Fy0
+        wq[WQ_SIGMA, w] = min(max(sx / max(abs(Rw), abs(Vx), Vg), -1.0), 1.0)
+        wq[WQ_ALPHA, w] = math.atan(Vy / max(abs(Vx), Vg))  # = β_w − δ_w for V_x,w > V_g
+        wq[WQ_FX, w] = Fx
+        wq[WQ_FY, w] = Fy
         wq[WQ_DX, w] = Dx
         wq[WQ_DY, w] = Dy
-        # Relaxation speed: the wheel-centre speed V_cr,w, or the tread speed |R_e ω| of a spinning
-        # wheel if larger (see the module docstring), clamped below by V_min.
-        wq[WQ_VCR, w] = max(math.sqrt(uw * uw + vw * vw), abs(Rw), Vmin)
+        wq[WQ_SX, w] = sx
+        wq[WQ_VY, w] = Vy
+        wq[WQ_VREF, w] = max(abs(Vx), abs(Rw), abs(sx))
+        wq[WQ_VREFY, w] = max(abs(Vx), abs(Vy))
+        # Relaxation length proportional to the local slope of the characteristic (Pacejka, 7.2: the
+        # carcass stiffness C_κ / L_rel,L stays, the slip stiffness falls towards the peak).
+        slope, C_k0 = pacejka89_longitudinal_slope(kappa, Fz, coef_b, lam)
+        g = slope / C_k0 if C_k0 > 0.0 else 1.0
+        wq[WQ_SLOPE, w] = g
+        wq[WQ_LEFF, w] = max(LL * min(max(g, RELAXATION_SLOPE_MIN), 1.0),
+                             wq[WQ_VREF, w] * RELAXATION_TIME_MIN)
+        if steady:
+            Fxs, _ = pacejka89_longitudinal(wq[WQ_SIGMA, w], Fz, coef_b, lam)
+            Fys, _ = pacejka89_lateral(wq[WQ_ALPHA, w], Fz, coef_a, lam)
+            ss = _ellipse_scale(Fxs, Fys, Dx, Dy)
+            wq[WQ_FX_PAC, w] = ss * Fxs
+            wq[WQ_FY_PAC, w] = ss * Fys
+        if w < 2:
+            sum_fxb += Fx * cos_d - Fy * sin_d
+            fyb_front += Fx * sin_d + Fy * cos_d
+        else:
+            sum_fxb += Fx
+            fyb_rear += Fy
+    return sum_fxb, fyb_front, fyb_rear
+
+
+@njit(cache=True)
+def _tyres(x, p, wq, steady=False):
+    """Loads, slips and tyre forces of the four wheels of state ``x`` into ``wq`` (N_WQ, 4).
+
+    The loads and the forces depend on each other (load transfer); :data:`LOAD_PASSES` evaluations
+    of the forces settle the loop (pass 1 at the loads without the force-dependent transfer).
+
+    :return: F_aero = ½ ρ C_x A_f u |u| [N].
+    """
+    u = x[3]
+    F_aero = 0.5 * p[P.AIR_DENSITY] * p[P.DRAG_AREA] * u * abs(u)
+    sum_fxb = 0.0
+    fyb_front = 0.0
+    fyb_rear = 0.0
+    for k in range(LOAD_PASSES):
+        _loads(x, p, F_aero, sum_fxb, fyb_front, fyb_rear, wq)
+        sum_fxb, fyb_front, fyb_rear = _wheel_forces(x, p, wq, steady and k == LOAD_PASSES - 1)
     return F_aero
+
+
+@njit(cache=True, inline='always')
+def slip_control_factor(g, g_on):
+    """Torque factor of the idealised slip controls (traction control, ABS) from the tyre's normalised
+    local slip stiffness g = (∂F_x0/∂κ') / C_κ at its transient slip: 1 while g ≥ g* (``g_on``), falling
+    linearly to 0 at the force peak (g = 0). The wheel is held just below its peak whatever the load
+    and the road; a static limiter, without the pressure cycles of a real ABS."""
+    return min(max(g / g_on, 0.0), 1.0)
 
 
 @njit(cache=True)
@@ -318,9 +412,15 @@ def _rhs(x, rate, pedal, p, h, dx, wq):
     cos_d = math.cos(delta)
     sin_d = math.sin(delta)
 
-    # Powertrain and brakes (section 3).
+    # Powertrain and brakes (section 3), with the optional slip controls.
     omega_em = ig * 0.5 * (x[_OMEGA] + x[_OMEGA + 1])
     C_m = 0.5 * p[P.DRIVELINE_EFFICIENCY] * ig * motor_torque(pedal, omega_em, p)
+    if p[P.TRACTION_CONTROL] > 0.0 and C_m > 0.0:  # the driven (front) wheel nearer its peak
+        g_tc = 1.0
+        for w in range(2):
+            if x[_KAPPA + w] > 0.0:
+                g_tc = min(g_tc, wq[WQ_SLOPE, w])
+        C_m *= slip_control_factor(g_tc, p[P.SLIP_CONTROL_SLOPE])
     C_b_total = brake_torque_total(pedal, p)
     bal = p[P.BRAKE_BALANCE_FRONT]
     f0 = p[P.ROLLING_F0]
@@ -335,9 +435,9 @@ def _rhs(x, rate, pedal, p, h, dx, wq):
         Re = wq[WQ_RE, w]
         Fx = wq[WQ_FX, w]
         Fy = wq[WQ_FY, w]
-        Vcr = wq[WQ_VCR, w]
-        dx[_FX + w] = (wq[WQ_FX_PAC, w] - x[_FX + w]) * Vcr / p[P.RELAXATION_LONG]
-        dx[_FY + w] = (wq[WQ_FY_PAC, w] - x[_FY + w]) * Vcr / p[P.RELAXATION_LAT]
+        # Transient slip (Pacejka, 7.2): L_rel κ̇' = s_x − V_ref κ', the tread deflection u = L_rel κ'.
+        dx[_KAPPA + w] = (wq[WQ_SX, w] - wq[WQ_VREF, w] * x[_KAPPA + w]) / wq[WQ_LEFF, w]
+        dx[_ALPHA + w] = (wq[WQ_VY, w] - wq[WQ_VREFY, w] * x[_ALPHA + w]) / p[P.RELAXATION_LAT]
         if w < 2:
             xw = a
             yw = 0.5 * Tf if w == 0 else -0.5 * Tf
@@ -360,6 +460,8 @@ def _rhs(x, rate, pedal, p, h, dx, wq):
         Rw = Re * omega
         C_rr = Fz * Re * (f0 + f2 * Rw * Rw) * math.tanh(Rw / Vs)
         T_o = drive - C_rr - Fx * Re
+        if p[P.ABS] > 0.0 and C_b > 0.0 and x[_KAPPA + w] * u < 0.0:  # braking slip of a moving car
+            C_b *= slip_control_factor(wq[WQ_SLOPE, w], p[P.SLIP_CONTROL_SLOPE])
         C_b_eff = 0.0
         if C_b > 0.0:
             C_b_eff = min(max(T_o + Iw * omega / h, -C_b), C_b)
@@ -454,12 +556,12 @@ def wheel_quantities(states, p):
     :param p: parameter vector.
     :return: (M, N_WQ, 4): rows ``WQ_FZ`` (F_z,w N), ``WQ_RE`` (R_e m), ``WQ_SIGMA`` (σ),
         ``WQ_ALPHA`` (α_w rad), ``WQ_FX``/``WQ_FY`` (transmitted F_x,w, F_y,w N), ``WQ_FX_PAC``/
-        ``WQ_FY_PAC`` (combined-slip Pacejka targets N), ``WQ_DX``/``WQ_DY`` (ellipse semi-axes N),
-        ``WQ_VCR`` (clamped V_cr,w m/s).
+        ``WQ_FY_PAC`` (steady-state combined-slip forces at σ, α_w, N), ``WQ_DX``/``WQ_DY`` (ellipse
+        semi-axes N), ``WQ_SX``/``WQ_VY`` (slip velocities m/s), ``WQ_VREF``/``WQ_VREFY`` (m/s).
     """
     out = np.empty((states.shape[0], N_WQ, 4))
     for i in range(states.shape[0]):
-        _tyres(states[i], p, out[i])
+        _tyres(states[i], p, out[i], True)
     return out
 
 
@@ -482,8 +584,8 @@ def _slip_for_force(target, Fz, coef_b, lam):
 
 @njit(cache=True)
 def _initial_states(speed, yaw, p, out):
-    """Straight running at ``speed`` [m/s]: wheel spin and longitudinal forces at their quasi-steady
-    values (coasting, pedal 0), lateral forces, roll and steering zero."""
+    """Straight running at ``speed`` [m/s]: wheel spin and transient slips at their quasi-steady
+    values (coasting, pedal 0), lateral slips, roll and steering zero."""
     m = p[P.MASS]
     R0 = p[P.WHEEL_RADIUS]
     Iw = p[P.WHEEL_INERTIA]
@@ -504,7 +606,7 @@ def _initial_states(speed, yaw, p, out):
             F_aero = _tyres(x, p, wq)
             sum_fx = 0.0
             for w in range(4):
-                sum_fx += x[_FX + w]
+                sum_fx += wq[WQ_FX, w]
             a_x = (sum_fx - F_aero) / m
             for w in range(4):
                 Fz = wq[WQ_FZ, w]
@@ -519,13 +621,13 @@ def _initial_states(speed, yaw, p, out):
                     x[_OMEGA + w] = V * (1.0 + sigma) / Re
                 else:
                     x[_OMEGA + w] = V / ((1.0 - sigma) * Re)
-                x[_FX + w] = pacejka89_longitudinal(sigma, Fz, coef_b, lam)[0]
+                x[_KAPPA + w] = sigma  # the transient slip at its steady value
 
 
 def full_initial_state(params: VehicleParams, speed: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """(N, 21) states of straight running at ``speed`` [m/s] with heading ``yaw`` [rad].
 
-    Quasi-steady coasting: every wheel spins at the slip that makes its lagged force balance its
+    Quasi-steady coasting: every wheel spins at the slip that makes its transient-slip force balance its
     rolling resistance and its share of the deceleration, the loads include that deceleration and
     the aerodynamic drag, so a car started with pedal 0 just coasts (no start transient).
     """

@@ -264,8 +264,15 @@ def run_double_lane_change(params: VehicleParams, speed_kmh: float,
 
 # ------------------------------------------------------------------ straight line
 def run_acceleration(params: VehicleParams, models: Sequence[str] = MODELS_COMPARED,
-                     duration: float = 15.0, dt: float = 0.01) -> ManeuverResult:
-    """Full pedal from standstill, steer 0."""
+                     duration: float = 15.0, dt: float = 0.01, *, road_friction: float = 1.0,
+                     traction_control: bool | None = None) -> ManeuverResult:
+    """Full pedal from standstill, steer 0, on λ_μ = ``road_friction``.
+
+    :param traction_control: switch the full model's traction control on or off (``None``: as in
+        ``params``); the DSTP caps its drive force at the grip either way.
+    """
+    params = params.replace(road_friction=road_friction, **(
+        {} if traction_control is None else {"traction_control": traction_control}))
     n = round(duration / dt)
     u = np.column_stack([np.zeros(n), np.ones(n)])
     trajs = {m: simulate(m, params, u, dt=dt, initial_speed=0.0) for m in models}
@@ -277,17 +284,27 @@ def run_acceleration(params: VehicleParams, models: Sequence[str] = MODELS_COMPA
                       "max_a_x": float(np.max(tr.longitudinal_accel))}
         if "slip_ratio" in tr.signals:
             figures[m]["max_slip_ratio_front"] = float(np.max(tr.slip_ratio[:, :2]))
+    tc = params.traction_control
+    mu = "" if road_friction == 1.0 else f"_mu{road_friction:g}".replace(".", "")
     return ManeuverResult(
-        key="acceleration", title="Straight-line full-pedal acceleration from standstill",
-        description=f"Open loop, pedal +1, steer 0, from 0 m/s, {duration:g} s.",
+        key="acceleration" + mu + ("_tc" if tc else ""),
+        title=("Straight-line full-pedal acceleration from standstill"
+               + ("" if road_friction == 1.0 else f", λ_μ = {road_friction:g}")
+               + (", traction control" if tc else "")),
+        description=(f"Open loop, pedal +1, steer 0, from 0 m/s, {duration:g} s, road adherence λ_μ = "
+                     f"{road_friction:g}; traction control of the full model {'on' if tc else 'off'}."),
         trajectories=trajs, figures=figures)
 
 
 def run_braking(params: VehicleParams, road_friction: float = 1.0,
                 models: Sequence[str] = MODELS_COMPARED, speed_kmh: float = 100.0,
-                dt: float = 0.01) -> ManeuverResult:
-    """Full braking (pedal −1, no ABS) from ``speed_kmh`` on λ_μ = ``road_friction``."""
-    vp = params.replace(road_friction=road_friction)
+                dt: float = 0.01, *, anti_lock: bool | None = None) -> ManeuverResult:
+    """Full braking (pedal −1) from ``speed_kmh`` on λ_μ = ``road_friction``.
+
+    :param anti_lock: switch the full model's ABS (``abs``) on or off (``None``: as in ``params``, off
+        by default); the DSTP caps its brake force at the grip either way.
+    """
+    vp = params.replace(road_friction=road_friction, **({} if anti_lock is None else {"abs": anti_lock}))
     speed = speed_kmh * KMH
     duration = speed / (0.5 * 9.81 * road_friction) + 3.0
     n = round(duration / dt)
@@ -305,12 +322,14 @@ def run_braking(params: VehicleParams, road_friction: float = 1.0,
             mid = max(k // 2, 1)
             figures[m]["slip_ratio_mid_stop_front"] = float(np.mean(tr.slip_ratio[mid, :2]))
             figures[m]["slip_ratio_mid_stop_rear"] = float(np.mean(tr.slip_ratio[mid, 2:]))
-    tag = f"{road_friction:g}".replace(".", "")
+    tag = f"{road_friction:g}".replace(".", "") + ("_abs" if vp.abs else "")
     return ManeuverResult(
-        key=f"braking_mu{tag}", title=f"Full braking from {speed_kmh:.0f} km/h, λ_μ = {road_friction:g}",
+        key=f"braking_mu{tag}",
+        title=(f"Full braking from {speed_kmh:.0f} km/h, λ_μ = {road_friction:g}"
+               + (", ABS" if vp.abs else "")),
         description=(f"Open loop, pedal −1 (brake torque {params.brake_max_torque:g} N m, "
-                     f"{100 * params.brake_balance_front:.0f} % front), no ABS, steer 0, road "
-                     f"adherence λ_μ = {road_friction:g}."),
+                     f"{100 * params.brake_balance_front:.0f} % front), ABS of the full model "
+                     f"{'on' if vp.abs else 'off'}, steer 0, road adherence λ_μ = {road_friction:g}."),
         trajectories=trajs, figures=figures)
 
 

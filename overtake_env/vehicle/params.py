@@ -84,6 +84,13 @@ class VehicleParams:
     driveline_efficiency: float = spec(lo=0.0, lo_open=True, hi=1.0, doc="η")
     brake_max_torque: float = spec(lo=0.0, hi=2e5, unit="N m", doc="C_b,max, all four wheels")
     brake_balance_front: float = spec(lo=0.0, hi=1.0, doc="share of brake torque at the front")
+    traction_control: bool = spec(False, doc="full model: the drive torque is cut as the driven wheels "
+                                              "near their force peak (off by default)")
+    abs: bool = spec(False, doc="full model: anti-lock brakes, each wheel's brake torque is cut as it "
+                                "nears its force peak (off by default)")
+    slip_control_slope: float = spec(0.3, lo=0.05, hi=0.9,
+                                     doc="g*: the slip controls act once the tyre's local slip stiffness "
+                                         "falls below g* C_κ and cut the torque at the peak")
     max_steer: float = spec(lo=0.0, lo_open=True, hi=1.2, unit="rad", doc="δ_max, road wheel")
     max_steer_rate: float = spec(lo=0.01, hi=1000.0, unit="rad/s",
                                  doc="road-wheel rate limit (1000: an ideal actuator, for tests)")
@@ -104,8 +111,11 @@ class VehicleParams:
                                    doc="speed over which brake and rolling forces fade in (tanh)")
     slip_guard_speed: float = spec(0.1, lo=0.0, lo_open=True, hi=5.0, unit="m/s",
                                    doc="guard of the slip-ratio denominators (full model)")
-    relaxation_min_speed: float = spec(1.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s",
-                                       doc="lower clamp of V_cr in the relaxation time constants")
+    tyre_damping_ratio: float = spec(0.7, lo=0.0, hi=2.0,
+                                     doc="ζ_0, damping ratio of each wheel's tread mode at standstill "
+                                         "(full model, low-speed damping)")
+    tyre_damping_speed: float = spec(2.0, lo=0.0, lo_open=True, hi=10.0, unit="m/s",
+                                     doc="V_low: the low-speed tyre damping fades out between 0 and V_low")
     length: float = spec(lo=0.5, hi=30.0, unit="m", doc="body length (collisions, rendering)")
     width: float = spec(lo=0.5, hi=3.5, unit="m", doc="body width (collisions, rendering)")
 
@@ -276,10 +286,14 @@ class P(enum.IntEnum):
     LOW_SPEED_BLEND = 40
     STANDSTILL_SPEED = 41
     SLIP_GUARD_SPEED = 42
-    RELAXATION_MIN_SPEED = 43
-    PACEJKA_A = 44  # 14 values a0..a13
-    PACEJKA_B = 58  # 11 values b0..b10
-    N_PARAMS = 69
+    TYRE_DAMPING_RATIO = 43
+    TYRE_DAMPING_SPEED = 44
+    TRACTION_CONTROL = 45
+    ABS = 46
+    SLIP_CONTROL_SLOPE = 47
+    PACEJKA_A = 48  # 14 values a0..a13
+    PACEJKA_B = 62  # 11 values b0..b10
+    N_PARAMS = 73
 
 
 def derive_dstp_tyre(pacejka_a: tuple[float, ...], mass: float, cg_to_front: float,

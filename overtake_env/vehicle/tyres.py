@@ -19,6 +19,7 @@ __all__ = [
     "friction_ellipse_scale",
     "pacejka89_lateral",
     "pacejka89_longitudinal",
+    "pacejka89_longitudinal_slope",
     "simplified_pacejka",
 ]
 
@@ -98,6 +99,29 @@ def pacejka89_longitudinal(sigma, Fz, b, lam):
     x = 100.0 * sigma + Sh
     Bx = B * x
     return D * np.sin(C * np.arctan(Bx - E * (Bx - np.arctan(Bx)))), D
+
+
+@njit(cache=True)
+def pacejka89_longitudinal_slope(sigma, Fz, b, lam):
+    """Local slope ∂F_x0/∂σ of :func:`pacejka89_longitudinal` and its slope at σ = 0 (same units).
+
+    With ψ = B x − E (B x − atan(B x)): ∂F_x0/∂σ = 100 D C cos(C atan ψ) / (1 + ψ²)
+    · (B − E (B − B / (1 + (B x)²))); at x = 0 this is 100 BCD, the longitudinal slip stiffness C_κ.
+
+    :return: ``(∂F_x0/∂σ, C_κ)`` [N per unit slip]; the first is negative past the peak.
+    """
+    fz = np.maximum(Fz, 0.0) * 1e-3
+    C = b[0]
+    D = np.maximum(lam * (b[1] * fz + b[2]) * fz, 0.0)
+    BCD = (b[3] * fz * fz + b[4] * fz) * np.exp(-b[5] * fz)
+    B = BCD / (C * D + EPS_D)
+    E = np.minimum(b[6] * fz * fz + b[7] * fz + b[8], 1.0)
+    Sh = b[9] * fz + b[10]
+    x = 100.0 * sigma + Sh
+    Bx = B * x
+    psi = Bx - E * (Bx - np.arctan(Bx))
+    dpsi = B - E * (B - B / (1.0 + Bx * Bx))
+    return 100.0 * D * C * np.cos(C * np.arctan(psi)) / (1.0 + psi * psi) * dpsi, 100.0 * BCD
 
 
 @njit(cache=True)
