@@ -13,6 +13,12 @@ stderr) and writes into ``--out``:
 * one PNG per manoeuvre (trajectory or speed, yaw rate, lateral acceleration, sideslip, roll, wheel
   slip) and ``understeer.png`` (ISO 4138 δ vs a_y);
 * ``summary.json`` — the same numbers, machine-readable.
+
+The report ends with a section against an outside reference, CommonRoad's single-track model
+(``commonroad-vehicle-models``, the ``dev`` extra), on CommonRoad's vehicle 1
+(``commonroad_ford_escort``, whatever ``--vehicle`` is): steady yaw gain, yaw-rate response time and
+sine-steer differences at 10, 20, 30 m/s (:mod:`overtake_env.vehicle.commonroad`), with
+``commonroad_st.png``. Without the package the section says that it was skipped and why.
 """
 
 from __future__ import annotations
@@ -63,14 +69,21 @@ def _maneuver_list(params: object) -> list[tuple[str, Callable[[], object]]]:
         ("ISO 3888-1 DLC 60", lambda: mv.run_double_lane_change(params, 60.0)),
         ("ISO 3888-1 DLC 80", lambda: mv.run_double_lane_change(params, 80.0)),
         ("overtake", lambda: mv.run_overtake(params)),
-        ("acceleration", lambda: mv.run_acceleration(params)),
-        ("braking λ=1", lambda: mv.run_braking(params, 1.0)),
-        ("braking λ=0.3", lambda: mv.run_braking(params, 0.3)),
+        ("acceleration", lambda: mv.run_acceleration(params, traction_control=False)),
+        ("acceleration, TC", lambda: mv.run_acceleration(params, traction_control=True)),
+        ("acceleration λ=0.3", lambda: mv.run_acceleration(params, road_friction=0.3,
+                                                          traction_control=False)),
+        ("acceleration λ=0.3, TC", lambda: mv.run_acceleration(params, road_friction=0.3,
+                                                              traction_control=True)),
+        ("braking λ=1", lambda: mv.run_braking(params, 1.0, anti_lock=False)),
+        ("braking λ=1, ABS", lambda: mv.run_braking(params, 1.0, anti_lock=True)),
+        ("braking λ=0.3", lambda: mv.run_braking(params, 0.3, anti_lock=False)),
+        ("braking λ=0.3, ABS", lambda: mv.run_braking(params, 0.3, anti_lock=True)),
     ]
 
 
 # ------------------------------------------------------------------ plots
-_COLOURS = {"dstp": "tab:blue", "full": "tab:red"}
+_COLOURS = {"dstp": "tab:blue", "full": "tab:red", "commonroad_st": "tab:green"}
 
 
 def _plot_maneuver(result: object, path: Path, dpi: int) -> None:
@@ -156,6 +169,120 @@ def _plot_understeer(result: object, path: Path, dpi: int) -> None:
     plt.close(fig)
 
 
+def _plot_commonroad(res: object, path: Path, dpi: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    speeds = list(res.traces)
+    fig, axes = plt.subplots(3, len(speeds), figsize=(4 * len(speeds), 8.4), squeeze=False)
+    labels = {"dstp": "DSTP", "commonroad_st": "CommonRoad ST"}
+    for j, V in enumerate(speeds):
+        tr = res.traces[V]
+        row = res.rows[j]
+        for m, sig in tr["step"].items():
+            axes[0, j].plot(sig["t"], sig["yaw_rate"] / row["step_steer_rad"], color=_COLOURS[m],
+                            ls="-" if m == "dstp" else "--", label=labels[m])
+        axes[0, j].set(xlabel="t [s]", title=f"{V:g} m/s: step steer, r / δ [1/s]")
+        for m, sig in tr["sine"].items():
+            ls = "-" if m == "dstp" else "--"
+            axes[1, j].plot(sig["t"], sig["yaw_rate"], color=_COLOURS[m], ls=ls, label=labels[m])
+            axes[2, j].plot(sig["t"], sig["lateral_accel"], color=_COLOURS[m], ls=ls, label=labels[m])
+        axes[1, j].set(xlabel="t [s]", title=f"{V:g} m/s: sine steer, yaw rate [rad/s]")
+        axes[2, j].set(xlabel="t [s]", title=f"{V:g} m/s: sine steer, a_y [m/s²]")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"DSTP vs CommonRoad's single-track model, vehicle `{res.setup['vehicle']}`")
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
+def _commonroad_section(out: Path, dpi: int, progress: Callable[[str], None] | None = None
+                        ) -> tuple[list[str], dict]:
+    """The report's section against CommonRoad's single-track model, and its summary entry."""
+    from overtake_env.vehicle import commonroad as cr
+
+    lines = ["## DSTP vs CommonRoad's single-track model (outside reference)", ""]
+    ok, why = cr.available()
+    if not ok:
+        lines += [f"Skipped: {why}.", ""]
+        return lines, {"skipped": why}
+    res = cr.run_commonroad_comparison(cr.ESCORT, progress=progress)
+    _plot_commonroad(res, out / "commonroad_st.png", dpi)
+    su, c = res.setup, res.commonroad
+    lines += [
+        f"CommonRoad's vehicle models {su['commonroad_version']} (`vehicle_dynamics_st`, parameters "
+        f"`parameters_vehicle1`, the Ford Escort), integrated with classic RK4 at dt = {su['dt']:g} s, "
+        f"against the DSTP on `configs/vehicles/{cr.ESCORT}.yaml` (whatever `--vehicle` is: this file "
+        "is CommonRoad's vehicle 1 wherever the two share a parameter, see its header and "
+        "`scripts/fit_commonroad_escort.py`). Both get the same road-wheel angle: the DSTP's actuator "
+        f"(rate ≤ {su['max_steer_rate']:g} rad/s, |δ| ≤ {su['max_steer']:g} rad, CommonRoad's "
+        "`steering.v_max` and `steering.max`) sets the steering rate that is CommonRoad's input; "
+        "CommonRoad's acceleration input is 0 and the DSTP holds its speed with the cruise pedal. "
+        f"Step steer at t = {su['t_step']:g} s to δ = {su['step_accel']:g}·L/V² (a_y ≈ "
+        f"{su['step_accel']:g} m/s², the linear range), held to 6 s, steady values over the last second; "
+        "response time from 50 % of the steering step to 90 % of the steady yaw rate (ISO 7401). "
+        f"Sine steer: {su['sine_periods']:g} periods at {su['sine_freq']:g} Hz, amplitude "
+        f"δ = {su['sine_accel']:g}·L/V² (a_y peak ≈ {su['sine_accel']:g} m/s²); differences DSTP − "
+        "CommonRoad on the same time base, in brackets as a share of CommonRoad's RMS.",
+        "",
+        f"Linear tyres: CommonRoad's ST has μ = p_dy1 = {c['mu']:.4f} and C_Sf = C_Sr = −p_ky1/p_dy1 = "
+        f"{c['C_Sf']:.3f} /rad, i.e. axle cornering stiffnesses {c['axle_cornering_stiffness_front']:.0f} / "
+        f"{c['axle_cornering_stiffness_rear']:.0f} N/rad and understeer gradient "
+        f"{c['understeer_gradient']:.2g} s²/m² (neutral steer: yaw gain V/L); the DSTP, derived from the "
+        f"fitted Pacejka set, {su['dstp_cornering_stiffness'][0]:.0f} / "
+        f"{su['dstp_cornering_stiffness'][1]:.0f} N/rad, μ {su['dstp_mu'][0]:.4f} / {su['dstp_mu'][1]:.4f}, "
+        f"K = {su['dstp_understeer_gradient']:.2g} s²/m².",
+        "",
+        "| V [m/s] | yaw gain DSTP / CommonRoad [1/s] | difference | curvature gain DSTP / "
+        "CommonRoad [1/m] | response time DSTP / CommonRoad [s] | sine: yaw rate RMS / peak diff. "
+        "[rad/s] | sine: a_y RMS / peak diff. [m/s²] |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in res.rows:
+        share_r = 100 * r["sine_yaw_rate_rms_difference"] / r["sine_yaw_rate_rms_commonroad_st"]
+        share_a = 100 * r["sine_a_y_rms_difference"] / r["sine_a_y_rms_commonroad_st"]
+        lines.append(
+            f"| {r['speed']:g} | {r['yaw_gain_dstp']:.4f} / {r['yaw_gain_commonroad_st']:.4f} | "
+            f"{r['yaw_gain_difference_%']:+.3f} % | {r['curvature_gain_dstp']:.5f} / "
+            f"{r['curvature_gain_commonroad_st']:.5f} | {r['response_time_dstp']:.3f} / "
+            f"{r['response_time_commonroad_st']:.3f} | {r['sine_yaw_rate_rms_difference']:.2g} "
+            f"({share_r:.2f} %) / {r['sine_yaw_rate_peak_difference']:.2g} | "
+            f"{r['sine_a_y_rms_difference']:.2g} ({share_a:.2f} %) / {r['sine_a_y_peak_difference']:.2g} |")
+    lines += [
+        "",
+        "![DSTP vs CommonRoad ST](commonroad_st.png)",
+        "",
+        "Where the models differ by design:",
+        "",
+        "- Tyre saturation: CommonRoad's ST is linear in the slip angles (axle force μ C_S F_z α, no "
+        "peak, α without the atan, no cos δ); the DSTP's simplified Pacejka has CommonRoad's multi-body "
+        "tyre's shape (peak μ F_z, C = p_cy1, E = p_ey1), so the two agree in the linear range and "
+        "part towards the limit, where the DSTP's a_y saturates near μ g and the ST's keeps growing. "
+        "The small differences above (a_y ≤ 2 m/s²) are this curvature, the cos δ and the DSTP's "
+        "u, v states (CommonRoad: the speed V and β).",
+        "- Load transfer: CommonRoad's ST moves axle load with its acceleration input and the sprung "
+        f"mass' CG height h_s = {c['h_s']:.3f} m; the DSTP with the a_x of its powertrain and the total "
+        f"CG height h_g = {c['h_cg']:.3f} m, plus an aerodynamic share (zero on this file: the drag acts "
+        "at the ground, CommonRoad has no aerodynamics). At constant speed neither moves any.",
+        f"- Longitudinal: CommonRoad's input is the acceleration (limited to a_max = {c['a_max']:g} m/s² "
+        f"and, above v_switch = {c['v_switch']:g} m/s, a_max v_switch / v, a power limit); the DSTP has "
+        "a pedal, motor map, brakes capped at the grip, drag and rolling resistance, and no reverse "
+        f"(CommonRoad allows v from {c['v_min']:g} to {c['v_max']:g} m/s).",
+        "- Low speed: CommonRoad switches to its kinematic model below |V| = 0.1 m/s (a hard switch); "
+        "the DSTP blends into the kinematic bicycle below 2 m/s.",
+        "- Steering: CommonRoad's input is the steering rate, clipped at the limits; the DSTP's input "
+        "is an angle command through its rate-limited actuator. Here CommonRoad is fed the DSTP's "
+        "actuator rate, so the two see the same δ(t).",
+        "",
+    ]
+    summary = {"setup": su, "commonroad": c, "rows": res.rows}
+    return lines, summary
+
+
 # ------------------------------------------------------------------ report
 def _fmt(v: float) -> str:
     if isinstance(v, float) and not math.isfinite(v):
@@ -168,7 +295,7 @@ def _fmt(v: float) -> str:
 
 
 def _write_report(results: Sequence[object], diffs: dict[str, dict], vehicle: str, out: Path,
-                  elapsed: float) -> None:
+                  elapsed: float, sections: Sequence[str] = ()) -> None:
     lines = [
         f"# DSTP vs full 10-DOF model: validation report (vehicle `{vehicle}`)",
         "",
@@ -217,6 +344,7 @@ def _write_report(results: Sequence[object], diffs: dict[str, dict], vehicle: st
                                           for lv in r.levels.values()) + " | "
                              + " | ".join(f"{lv['a_y'][i]:.2f}" for lv in r.levels.values()) + " |")
             lines.append("")
+    lines += list(sections)
     (out / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
@@ -262,19 +390,36 @@ def _reading(results: Sequence[object], diffs: dict[str, dict]) -> list[str]:
     if "braking_mu1" in by and "braking_mu03" in by:
         f1 = by["braking_mu1"].figures
         f3 = by["braking_mu03"].figures
-        out.append(f"- Braking is where the models part most: the full model without ABS locks its wheels "
-                   f"(σ = −1) and slides on the Pacejka '89 sliding friction (≈ 0.6 of the peak), "
-                   f"stopping from 100 km/h in {f1['full']['stopping_distance_m']:.0f} m vs "
-                   f"{f1['dstp']['stopping_distance_m']:.0f} m on λ_μ = 1 and "
-                   f"{f3['full']['stopping_distance_m']:.0f} m vs {f3['dstp']['stopping_distance_m']:.0f} m "
-                   "on λ_μ = 0.3; the DSTP caps its brake force at the peak grip, i.e. it behaves "
-                   "like a car with an ideal ABS.")
+        line = (f"- Braking is where the models part most: the full model without ABS locks its rear "
+                f"wheels (σ = −1; on λ_μ = 0.3 all four) and slides on the Pacejka '89 sliding friction "
+                f"(≈ 0.6 of the peak), stopping from 100 km/h in "
+                f"{f1['full']['stopping_distance_m']:.0f} m vs "
+                f"{f1['dstp']['stopping_distance_m']:.0f} m on λ_μ = 1 and "
+                f"{f3['full']['stopping_distance_m']:.0f} m vs {f3['dstp']['stopping_distance_m']:.0f} m "
+                "on λ_μ = 0.3; the DSTP caps its brake force at the peak grip, i.e. it behaves "
+                "like a car with an ideal ABS.")
+        if "braking_mu1_abs" in by and "braking_mu03_abs" in by:
+            a1 = by["braking_mu1_abs"].figures["full"]
+            a3 = by["braking_mu03_abs"].figures["full"]
+            line += (f" With the full model's ABS: {a1['stopping_distance_m']:.0f} m and "
+                     f"{a3['stopping_distance_m']:.0f} m. What remains is by design: on λ_μ = 1 the full "
+                     "model is limited by its brake torque and fixed front share (the front wheels do not "
+                     "reach their peak under the load transfer), and the DSTP's cap uses the peak friction "
+                     "of the lateral tyre curve (its μ_i), above that of the longitudinal curve.")
+        out.append(line)
     if "acceleration" in by:
         f = by["acceleration"].figures
-        out.append(f"- Full-pedal launch: 0–100 km/h in {f['full']['t_0_100_s']:.2f} s (full) vs "
-                   f"{f['dstp']['t_0_100_s']:.2f} s (DSTP): the full model spins its front wheels at "
-                   "launch (the motor-torque step outruns the force lag and the slip passes the peak); "
-                   "the DSTP caps traction at the grip. Top speeds agree within 1 % (test suite).")
+        line = (f"- Full-pedal launch: 0–100 km/h in {f['full']['t_0_100_s']:.2f} s (full) vs "
+                f"{f['dstp']['t_0_100_s']:.2f} s (DSTP); the difference is the wheels' rotational inertia "
+                "(the transient-slip tyre keeps the front wheels below their peak slip at launch).")
+        if "acceleration_mu03" in by and "acceleration_mu03_tc" in by:
+            g = by["acceleration_mu03"].figures
+            h = by["acceleration_mu03_tc"].figures["full"]
+            line += (f" On λ_μ = 0.3 the drive force exceeds the grip: without traction control the full "
+                     f"model spins its front wheels (0–100 km/h {_fmt(g['full']['t_0_100_s'])} s, – = not "
+                     f"reached), with it {_fmt(h['t_0_100_s'])} s, against the DSTP's "
+                     f"{_fmt(g['dstp']['t_0_100_s'])} s.")
+        out.append(line + " Top speeds agree within 1 % (test suite).")
     out.append("")
     return out
 
@@ -317,9 +462,10 @@ def run_validation(vehicle: str = "compact_ev", out: str | Path = "runs/validati
             **({"levels": {m: {k: v.tolist() for k, v in lv.items()} for m, lv in r.levels.items()}}
                if r.levels else {}),
         }
+    cr_lines, summary["commonroad"] = _commonroad_section(out, dpi)
     elapsed = time.perf_counter() - t0
     summary["elapsed_s"] = elapsed
-    _write_report(results, diffs, params.name, out, elapsed)
+    _write_report(results, diffs, params.name, out, elapsed, cr_lines)
     (out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=True) + "\n",
                                       encoding="utf-8")
     return summary
@@ -332,7 +478,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         description=("Compare the DSTP (3 DOF) with the full 10-DOF vehicle model on ISO 7401 step "
                      "steer, ISO 4138 steady-state circular, ISO 3888-1 double lane change (60 and "
                      "80 km/h), full-pedal acceleration, full braking on λ_μ = 1 and 0.3, and an "
-                     "overtaking lane change; write report.md, PNG plots and summary.json."))
+                     "overtaking lane change, and the DSTP on CommonRoad's vehicle 1 with CommonRoad's "
+                     "single-track model (if commonroad-vehicle-models is installed); write report.md, "
+                     "PNG plots and summary.json."))
     parser.add_argument("--vehicle", default="compact_ev",
                         help="vehicle name under configs/vehicles/ or a YAML path (default: %(default)s)")
     parser.add_argument("--out", default="runs/validation",
