@@ -247,16 +247,18 @@ def main(argv: list[str] | None = None) -> int:
                  for r in trained[c]]
         speed = [r["metrics"]["steps_per_s"] for r in trained[c]]
         share = [r["metrics"]["env_share"] for r in trained[c] if r["metrics"].get("env_share") is not None]
+        demos = [r["metrics"].get("pretrain", {}).get("demo_steps", 0) for r in trained[c]]
         per_kind = {}
         for which, _ in kinds[c]:
             results = evals[k:k + len(trained[c])]
             k += len(trained[c])
             per_kind[which] = results
+            budget = max(demos) if which == CLONE else max(steps)  # the clone saw the demonstrations only
             agg = aggregate(results)
-            agg.update({"model": which, "budget_env_steps": max(steps), "steps_per_s": speed,
+            agg.update({"model": which, "budget_env_steps": budget, "steps_per_s": speed,
                         "env_share": share, "runs": [r["run"] for r in trained[c]]})
             by_config[f"{c} ({which})"] = agg
-            rows.append(_row(f"{c} ({which})", agg, max(steps)))
+            rows.append(_row(f"{c} ({which})", agg, budget))
         if CLONE in per_kind:  # RL against its own starting point, seed by seed
             for which in ("final", "best on validation"):
                 by_config[f"{c} ({which})"]["vs_clone"] = paired_vs_clone(per_kind[which], per_kind[CLONE])

@@ -1,9 +1,9 @@
 # PPO on the rural road with continuous [steer, pedal], started from a clone of the rule-based baseline
 # (pretrain:, agents/pretrain.py) and trained on the env's reward with a behaviour-cloning term kept
 # during RL (pretrain.bc_weight, DAPG-style). 10^6 env steps in all: 2e5 of demonstrations + 8e5 of RL.
-# RL after cloning ended less safe than the clone in every setting tried (docs/learning.md: 1 % -> 2-4.5 %
-# collisions on 200 held-out episodes), so best_model.zip, selected on 200 validation episodes with the
-# clone itself among the candidates, is this config's result. The default, ppo_rural_meta.yaml, learns
+# On 5 seeds RL ends as safe as each run's own clone on the mean (clones 94.5 % success / 3.1 % collisions,
+# final 94.7 % / 2.7 %, best_model.zip 95.7 % / 2.0 %; 200 held-out episodes, docs/learning.md), not on
+# every seed; best_model.zip is selected on 200 validation episodes with the clone among the candidates. The default, ppo_rural_meta.yaml, learns
 # from the reward alone. Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
