@@ -74,6 +74,19 @@ def pacejka89_lateral(alpha, Fz, a, lam):
     return -(D * np.sin(C * np.arctan(Bx - E * (Bx - np.arctan(Bx)))) + Sv), D
 
 
+@njit(cache=True, inline='always')
+def _longitudinal_factors(Fz, b, lam):
+    """C, D [N], BCD [N per %], B, E, S_h [%] of the Pacejka '89 longitudinal set at load F_z [N]."""
+    fz = np.maximum(Fz, 0.0) * 1e-3
+    C = b[0]
+    D = np.maximum(lam * (b[1] * fz + b[2]) * fz, 0.0)
+    BCD = (b[3] * fz * fz + b[4] * fz) * np.exp(-b[5] * fz)
+    B = BCD / (C * D + EPS_D)
+    E = np.minimum(b[6] * fz * fz + b[7] * fz + b[8], 1.0)
+    Sh = b[9] * fz + b[10]
+    return C, D, BCD, B, E, Sh
+
+
 @njit(cache=True)
 def pacejka89_longitudinal(sigma, Fz, b, lam):
     """Pure-slip longitudinal force of one wheel, Pacejka '89 (section 2.3).
@@ -89,13 +102,7 @@ def pacejka89_longitudinal(sigma, Fz, b, lam):
     :param lam: road adherence λ_μ [-].
     :return: ``(F_x0, D_x)``: force [N] and its peak D_x [N].
     """
-    fz = np.maximum(Fz, 0.0) * 1e-3
-    C = b[0]
-    D = np.maximum(lam * (b[1] * fz + b[2]) * fz, 0.0)
-    BCD = (b[3] * fz * fz + b[4] * fz) * np.exp(-b[5] * fz)
-    B = BCD / (C * D + EPS_D)
-    E = np.minimum(b[6] * fz * fz + b[7] * fz + b[8], 1.0)
-    Sh = b[9] * fz + b[10]
+    C, D, _BCD, B, E, Sh = _longitudinal_factors(Fz, b, lam)
     x = 100.0 * sigma + Sh
     Bx = B * x
     return D * np.sin(C * np.arctan(Bx - E * (Bx - np.arctan(Bx)))), D
@@ -110,13 +117,7 @@ def pacejka89_longitudinal_slope(sigma, Fz, b, lam):
 
     :return: ``(∂F_x0/∂σ, C_κ)`` [N per unit slip]; the first is negative past the peak.
     """
-    fz = np.maximum(Fz, 0.0) * 1e-3
-    C = b[0]
-    D = np.maximum(lam * (b[1] * fz + b[2]) * fz, 0.0)
-    BCD = (b[3] * fz * fz + b[4] * fz) * np.exp(-b[5] * fz)
-    B = BCD / (C * D + EPS_D)
-    E = np.minimum(b[6] * fz * fz + b[7] * fz + b[8], 1.0)
-    Sh = b[9] * fz + b[10]
+    C, D, BCD, B, E, Sh = _longitudinal_factors(Fz, b, lam)
     x = 100.0 * sigma + Sh
     Bx = B * x
     psi = Bx - E * (Bx - np.arctan(Bx))
