@@ -26,7 +26,7 @@ from overtake_env.traffic.collision import ego_hit
 from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.geometry import frenet_point, lane_of
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
-from overtake_env.vehicle.base import lateral_accel, sideslip
+from overtake_env.vehicle.base import lateral_accel_scalar, sideslip_scalar
 
 __all__ = ["evaluate_kernel", "interval_kernel", "project_kernel"]
 
@@ -108,8 +108,8 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
         u = x[e, 3]
         v = x[e, 4]
         r = x[e, 5]
-        beta = sideslip(u, v)
-        ay = lateral_accel(deriv[e, 4], r, u)
+        beta = sideslip_scalar(u, v)
+        ay = lateral_accel_scalar(deriv[e, 4], r, u)
         s_e = fs[e]
         d_e = fd[e]
         psi_body = fhe[e]

@@ -28,7 +28,7 @@ from overtake_env.envs.state import EF, EI, G
 from overtake_env.tables import pack
 from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.kernels import insertion_sort
-from overtake_env.vehicle.base import sideslip
+from overtake_env.vehicle.base import sideslip_scalar
 
 __all__ = ["EGO_FEATURES", "HEADING_SCALE", "LANE_FEATURES", "LANE_SLOTS", "LENGTH_SCALE", "OB",
            "VEHICLE_FEATURES", "YAW_RATE_SCALE", "decode", "lane_features_kernel", "observation_dim",
@@ -140,7 +140,7 @@ def observe_kernel(x, steer_index, ef, ei, eg, tf, ti, tb, oc, geo, lane_centers
             out[e, i] = 0.0
         out[e, 0] = u / speed_scale
         out[e, 1] = x[e, 5] / YAW_RATE_SCALE
-        out[e, 2] = sideslip(u, v) / max_beta
+        out[e, 2] = sideslip_scalar(u, v) / max_beta
         out[e, 3] = (fd[e] - lane_centers[lane[e]]) / (0.5 * lane_width)
         out[e, 4] = fhe[e] / HEADING_SCALE
         out[e, 5] = x[e, steer_index] / max_steer

@@ -9,13 +9,14 @@ r(a) = L/2 |cos(ψ − α)| + W/2 |sin(ψ − α)|.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
 
+from overtake_env.arrays import broadcast_call
 from overtake_env.traffic.columns import TB, TF, TI
-from overtake_env.traffic.geometry import _wrap, traffic_heading
+from overtake_env.traffic.geometry import _wrap, traffic_heading_scalar
 
 if TYPE_CHECKING:
     from overtake_env.traffic.simulation import EgoState, TrafficState
@@ -55,11 +56,16 @@ def overlap_scalar(s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2):
     return True
 
 
-@vectorize(["boolean(float64, float64, float64, float64, float64, float64, float64, float64, float64, "
-            "float64)"], cache=True)
-def rectangles_overlap(s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2):
-    """:func:`overlap_scalar` as a ufunc (arrays broadcast together): True where they overlap."""
-    return overlap_scalar(s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2)
+@njit(cache=True)
+def _overlap_loop(s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2, out):
+    for i in range(out.size):
+        out[i] = overlap_scalar(s1[i], d1[i], psi1[i], L1[i], W1[i], s2[i], d2[i], psi2[i], L2[i], W2[i])
+
+
+def rectangles_overlap(s1: Any, d1: Any, psi1: Any, L1: Any, W1: Any, s2: Any, d2: Any, psi2: Any,
+                       L2: Any, W2: Any) -> Any:
+    """:func:`overlap_scalar` over arrays broadcast together: True where they overlap."""
+    return broadcast_call(_overlap_loop, np.bool_, s1, d1, psi1, L1, W1, s2, d2, psi2, L2, W2)
 
 
 @njit(cache=True, inline='always')
@@ -85,7 +91,7 @@ def ego_hit(e, s_e, d_e, psi_e, L_e, W_e, tf, ti, tb):
         reach = reach_e + 0.5 * (tr_len[e, j] + tr_wid[e, j])
         if abs(tr_s[e, j] - s_e) > reach or abs(tr_d[e, j] - d_e) > reach:
             continue
-        psi_j = traffic_heading(tr_ddot[e, j], tr_dir[e, j], tr_speed[e, j])
+        psi_j = traffic_heading_scalar(tr_ddot[e, j], tr_dir[e, j], tr_speed[e, j])
         if overlap_scalar(s_e, d_e, psi_e, L_e, W_e, tr_s[e, j], tr_d[e, j], psi_j, tr_len[e, j],
                           tr_wid[e, j]):
             dist = math.hypot(tr_s[e, j] - s_e, tr_d[e, j] - d_e)
@@ -94,7 +100,7 @@ def ego_hit(e, s_e, d_e, psi_e, L_e, W_e, tf, ti, tb):
                 hit = j
     if hit < 0:
         return -1, NO_COLLISION
-    psi_j = traffic_heading(tr_ddot[e, hit], tr_dir[e, hit], tr_speed[e, hit])
+    psi_j = traffic_heading_scalar(tr_ddot[e, hit], tr_dir[e, hit], tr_speed[e, hit])
     rel = _wrap(psi_e - psi_j)
     pen_long = 0.5 * (L_e + tr_len[e, hit]) - abs(tr_s[e, hit] - s_e)
     pen_lat = 0.5 * (W_e + tr_wid[e, hit]) - abs(tr_d[e, hit] - d_e)

@@ -11,12 +11,15 @@ call; the Road's numpy methods are these kernels over arrays (:func:`to_global_m
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
-from numba import njit, vectorize
+from numba import njit
+
+from overtake_env.arrays import broadcast_call
 
 __all__ = ["curvature_at", "frenet_point", "lane_of", "to_frenet_many", "to_global_many", "to_global_point",
-           "traffic_heading"]
+           "traffic_heading", "traffic_heading_scalar"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -146,8 +149,19 @@ def curvature_many(s, seg, out):
         out[i] = curvature_at(s[i], seg)
 
 
-@vectorize(["float64(float64, int64, float64)", "float64(float64, float64, float64)"], cache=True)
-def traffic_heading(d_dot, direction, speed):
+@njit(cache=True, inline='always')
+def traffic_heading_scalar(d_dot, direction, speed):
     """Heading of a traffic vehicle relative to the road, ψ = atan2(ḋ, direction · max(v, 0.1 m/s))
     [rad] (≈ π when oncoming) from its lateral speed ḋ [m/s], direction (±1) and speed v [m/s]."""
     return math.atan2(d_dot, direction * max(speed, 0.1))
+
+
+@njit(cache=True)
+def _traffic_heading_loop(d_dot, direction, speed, out):
+    for i in range(out.size):
+        out[i] = traffic_heading_scalar(d_dot[i], direction[i], speed[i])
+
+
+def traffic_heading(d_dot: Any, direction: Any, speed: Any) -> Any:
+    """:func:`traffic_heading_scalar` over arrays broadcast together (scalars give a scalar) [rad]."""
+    return broadcast_call(_traffic_heading_loop, np.float64, d_dot, direction, speed)

@@ -10,35 +10,59 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from numba import vectorize
+from numba import njit
 
+from overtake_env.arrays import broadcast_call
 from overtake_env.vehicle.params import VehicleParams
 
 __all__ = ["PARALLEL_MIN_BATCH", "SIDESLIP_MIN_SPEED", "VehicleModel", "body_signals", "lateral_accel",
-           "sideslip"]
+           "lateral_accel_scalar", "sideslip", "sideslip_scalar"]
 
 #: [m/s] below it the body sideslip is taken over this speed: a car at standstill has no sideslip
 #: (atan2 of two vanishing velocities is any angle, and a stopped car would "lose control").
 SIDESLIP_MIN_SPEED = 1.0
 
 
-@vectorize(["float64(float64, float64, float64)"], cache=True)
-def lateral_accel(v_dot, r, u):
+@njit(cache=True, inline='always')
+def lateral_accel_scalar(v_dot, r, u):
     """Lateral acceleration of the body a_y = v̇ + r u [m/s²] from the lateral velocity's derivative
-    v̇ [m/s²], the yaw rate r [rad/s] and the longitudinal velocity u [m/s] (a ufunc: scalars in
-    the compiled kernels, arrays elsewhere)."""
+    v̇ [m/s²], the yaw rate r [rad/s] and the longitudinal velocity u [m/s] (the compiled kernels'
+    form; :func:`lateral_accel` takes arrays)."""
     return v_dot + r * u
 
 
-@vectorize(["float64(float64, float64)"], cache=True)
-def sideslip(u, v):
+@njit(cache=True)
+def _lateral_accel_loop(v_dot, r, u, out):
+    for i in range(out.size):
+        out[i] = lateral_accel_scalar(v_dot[i], r[i], u[i])
+
+
+def lateral_accel(v_dot: Any, r: Any, u: Any) -> Any:
+    """:func:`lateral_accel_scalar` over arrays broadcast together (scalars give a scalar) [m/s²]."""
+    return broadcast_call(_lateral_accel_loop, np.float64, v_dot, r, u)
+
+
+@njit(cache=True, inline='always')
+def sideslip_scalar(u, v):
     """Body sideslip as the env reads it, β = atan2(v, max(u, ``SIDESLIP_MIN_SPEED``)) [rad], from the
-    longitudinal and lateral velocities u, v [m/s] of the body frame (a ufunc, as :func:`lateral_accel`):
-    the observation and the loss-of-control test (|β| > ``max_sideslip``). Faded below 1 m/s, where a
-    stopped car's β is noise; :func:`body_signals` reports the exact atan2(v, u) for analysis."""
+    longitudinal and lateral velocities u, v [m/s] of the body frame (the kernels' form; :func:`sideslip`
+    takes arrays): the observation and the loss-of-control test (|β| > ``max_sideslip``). Faded below
+    1 m/s, where a stopped car's β is noise; :func:`body_signals` reports the exact atan2(v, u)."""
     return math.atan2(v, max(u, SIDESLIP_MIN_SPEED))
+
+
+@njit(cache=True)
+def _sideslip_loop(u, v, out):
+    for i in range(out.size):
+        out[i] = sideslip_scalar(u[i], v[i])
+
+
+def sideslip(u: Any, v: Any) -> Any:
+    """:func:`sideslip_scalar` over arrays broadcast together (scalars give a scalar) [rad]."""
+    return broadcast_call(_sideslip_loop, np.float64, u, v)
 
 
 #: Batches at least this large are stepped by the threaded kernel when the model has one. Off by

@@ -1,0 +1,33 @@
+"""Array forms of the compiled scalar formulas, without numba's ``@vectorize``.
+
+``@vectorize(signatures, cache=True)`` caches the compiled kernel but builds its ufunc wrapper with LLVM
+at every import: about 0.4 s per signature on this machine, and five of them made ``gym.make`` take
+4 s (measured 2026-12-17, ``benchmarks/env.py`` "start-up"). Each formula now has one home, a scalar
+``@njit(inline='always')`` function that the kernels call, and an array form: a cached compiled loop
+over the broadcast, flattened inputs, called through :func:`broadcast_call`. Scalars in, a scalar out;
+arrays in, an array of the broadcast shape out, as a ufunc would give.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+__all__ = ["broadcast_call"]
+
+
+def broadcast_call(loop: Callable[..., None], dtype: type, *args: Any) -> Any:
+    """``loop(*flat_inputs, out)`` over the inputs broadcast together (as float64).
+
+    :param loop: a compiled loop filling ``out[i]`` from element ``i`` of each flat input.
+    :param dtype: the output dtype (``np.float64`` or ``np.bool_``).
+    :return: an array of the broadcast shape, or a numpy scalar when every input is a scalar.
+    """
+    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in args))
+    shape = arrays[0].shape
+    flat = [np.ascontiguousarray(a).reshape(-1) for a in arrays]
+    out = np.empty(flat[0].size, dtype=dtype)
+    loop(*flat, out)
+    return out.reshape(shape) if shape else out[0]
