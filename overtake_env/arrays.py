@@ -25,6 +25,12 @@ def broadcast_call(loop: Callable[..., None], dtype: type, *args: Any) -> Any:
     :param dtype: the output dtype (``np.float64`` or ``np.bool_``).
     :return: an array of the broadcast shape, or a numpy scalar when every input is a scalar.
     """
+    n = args[0].shape[0] if type(args[0]) is np.ndarray and args[0].ndim == 1 else -1
+    if n >= 0 and all(type(a) is np.ndarray and a.ndim == 1 and a.shape[0] == n and a.dtype == np.float64
+                      for a in args):  # the env's per-step case: columns of its state, no copies
+        out = np.empty(n, dtype=dtype)
+        loop(*args, out)
+        return out
     arrays = np.broadcast_arrays(*(np.asarray(a, dtype=np.float64) for a in args))
     shape = arrays[0].shape
     flat = [np.ascontiguousarray(a).reshape(-1) for a in arrays]
