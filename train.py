@@ -18,9 +18,22 @@ to <zip>; continue with --resume <zip>`` (exit code 130). Errors are one line an
 
 from __future__ import annotations
 
+import signal
 import sys
 
-from agents.training import main, train
+
+def _interrupted(signum: int, frame: object) -> None:
+    print("[train] interrupted while starting", file=sys.stderr, flush=True)
+    raise SystemExit(130)
+
+
+if __name__ == "__main__":  # Ctrl-C while the imports below load (seconds): one line, exit code 130
+    signal.signal(signal.SIGINT, _interrupted)
+    from overtake_env.cli import exit_on_startup_interrupt
+
+    exit_on_startup_interrupt("train")  # the shared handler, which agents.training.main takes down
+
+from agents.training import main, train  # noqa: E402
 
 __all__ = ["main", "train"]
 

@@ -11,6 +11,13 @@ Importing :mod:`agents` loads neither torch nor matplotlib; the submodules that 
 them when used.
 """
 
+import sys
+
+if sys.argv[:1] == ["-m"]:  # `python -m agents.<module>`: Ctrl-C while importing gives one line
+    from overtake_env.cli import exit_on_startup_interrupt
+
+    exit_on_startup_interrupt()
+
 from .base import Agent, RandomAgent
 from .learned import SB3Agent
 

@@ -53,11 +53,17 @@ class RandomAgent(Agent):
 
 
 def normalization_file(model_path: str | os.PathLike[str]) -> Path | None:
-    """The observation statistics saved with a model by ``normalize_observation``, if any:
-    ``obs_normalization.npz`` beside ``model.zip`` (and any other ``<name>.zip`` but
-    ``best_model.zip``, whose are ``best_obs_normalization.npz``); beside a checkpoint
-    ``<prefix>_<N>_steps.zip`` the ``<prefix>_vecnormalize_<N>_steps.npz`` the training writes, else
-    SB3's ``<prefix>_vecnormalize_<N>_steps.pkl`` (a pickle: loaded only when trusted)."""
+    """The observation statistics saved with a model, if any:
+
+    - beside ``model.zip`` (and any other ``<name>.zip`` but the two below): ``obs_normalization.npz``
+      (written with ``normalize_observation``), else the run's whole VecNormalize state,
+      ``vecnormalize.npz`` (no pickle), else SB3's ``vecnormalize.pkl`` (a pickle: loaded only when
+      trusted), as a plain SB3 run saves it;
+    - beside ``best_model.zip``: ``best_obs_normalization.npz`` (the statistics of the moment it was
+      saved; the run's final ones would not be its);
+    - beside a checkpoint ``<prefix>_<N>_steps.zip``: the ``<prefix>_vecnormalize_<N>_steps.npz`` the
+      training writes, else SB3's ``<prefix>_vecnormalize_<N>_steps.pkl``;
+    - ``cloned_model.zip``: none (cloned before any statistics were gathered)."""
     path = Path(model_path)
     if path.parent.name == "checkpoints":
         stem = path.stem
@@ -68,11 +74,11 @@ def normalization_file(model_path: str | os.PathLike[str]) -> Path | None:
                 if candidate.is_file():
                     return candidate
         return None
-    name = "best_obs_normalization.npz" if path.name == "best_model.zip" else "obs_normalization.npz"
     if path.name == "cloned_model.zip":
-        return None  # cloned before any statistics were gathered
-    candidate = path.parent / name
-    return candidate if candidate.is_file() else None
+        return None
+    names = (("best_obs_normalization.npz",) if path.name == "best_model.zip" else
+             ("obs_normalization.npz", "vecnormalize.npz", "vecnormalize.pkl"))
+    return next((path.parent / name for name in names if (path.parent / name).is_file()), None)
 
 
 def load_normalization(path: str | os.PathLike[str], trust: bool = False) -> dict[str, Any] | None:

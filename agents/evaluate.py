@@ -32,11 +32,14 @@ return                 sum of rewards; ``reward_<term>``: the sum of each term o
 
 Rollouts are batched (:func:`rollout_batched`: ``--batch`` episodes side by side in one simulation,
 episode ``i`` on slot ``i mod batch``), which is bit-for-bit the single env per episode; a model's
-observation statistics (``obs_normalization.npz`` beside ``model.zip``, from ``normalize_observation``)
-are applied to what it sees. A model is loaded without running code stored in its zip
-(:mod:`agents.safe_load`: what SB3 would unpickle is rebuilt from the run's ``config.yaml``, or from
-the evaluation env without one; anything else is refused, exit 2); ``--trust-model`` loads it with
-SB3's unpickling, which runs code stored in the file: only for files you made.
+observation statistics (beside ``model.zip``: ``obs_normalization.npz``, else the run's VecNormalize
+state ``vecnormalize.npz``, else SB3's ``vecnormalize.pkl`` with ``--trust-model``; see
+:func:`agents.base.normalization_file`) are applied to what it sees, and a run that normalised its
+observations without statistics beside the model is refused (exit 2). A model is loaded without
+running code stored in its zip (:mod:`agents.safe_load`: what SB3 would unpickle is rebuilt from the
+run's ``config.yaml``, or from the evaluation env without one; anything else is refused, exit 2);
+``--trust-model`` loads it with SB3's unpickling, which runs code stored in the file: only for files
+you made.
 
 ``summary.json`` holds, for every metric, the mean over the episodes where it is defined, with a
 95 % interval: the Wilson score interval for the 0/1 metrics (rates) and a percentile bootstrap
@@ -64,6 +67,7 @@ import gymnasium as gym
 import numpy as np
 
 import overtake_env
+from overtake_env.cli import startup_done
 from overtake_env.config import ConfigError, apply_overrides, parse_overrides
 from overtake_env.envs.reward import REWARD_TERMS, is_success
 from overtake_env.paths import check_writable_dir
@@ -646,6 +650,7 @@ def _count(low: int) -> Any:
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    startup_done()
     parser = argparse.ArgumentParser(
         prog=prog or f"python -m {__package__}.evaluate", description=__doc__.split("\n\n")[0],
         epilog=__doc__.split("\n\n", 2)[2], formatter_class=argparse.RawDescriptionHelpFormatter)

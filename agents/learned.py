@@ -73,9 +73,27 @@ class SB3Agent(Agent):
             else:
                 raise ValueError(f"cannot load {path} with any of {list(ALGORITHMS)}: " + "; ".join(errors))
         stats = normalization_file(path)
+        if stats is None and run_cfg is not None and run_cfg.normalize_observation \
+                and path.name != "cloned_model.zip":
+            from overtake_env.config import ConfigError
+
+            raise ConfigError("the run normalised its observations (normalize_observation: true), but "
+                              "no statistics are beside the model", source=str(run_cfg_path),
+                              key="normalize_observation", value=True,
+                              expected=f"{_stats_names(path)} in {path.parent} (a policy that sees raw "
+                                       "observations acts on nonsense)")
         return cls(model, name=type(model).__name__.lower(),
                    normalization=load_normalization(stats, trust=trust) if stats is not None else None)
 
     def act(self, obs: np.ndarray) -> Any:
         action, _ = self.model.predict(normalize(obs, self.normalization), deterministic=True)
         return action
+
+
+def _stats_names(path: Path) -> str:
+    """The statistics files :func:`~agents.base.normalization_file` looks for beside ``path``."""
+    if path.parent.name == "checkpoints":
+        return f"{path.stem.removesuffix('_steps').rpartition('_')[0]}_vecnormalize_<N>_steps.npz"
+    if path.name == "best_model.zip":
+        return "best_obs_normalization.npz"
+    return "obs_normalization.npz, vecnormalize.npz or (trusted) vecnormalize.pkl"

@@ -28,7 +28,10 @@ Order of work (the driver):
    and, should the trial run on a node without the shared folder, again by the driver from the
    reported row). ``--resume`` skips the cells whose result has ``status = ok`` and re-runs the others
    (interrupted, failed), so an interrupted sweep completes every cell exactly once. Each training
-   attempt is logged in ``cells/<cell id>/attempts.jsonl`` (``start`` / ``done`` / ``error``);
+   attempt is logged in ``cells/<cell id>/attempts.jsonl`` (``start`` / ``done`` / ``error``), and on
+   Ray what the cell prints in ``cells/<cell id>/train.log``: the driver's log has one line per cell
+   when it starts, fails or ends and one per running cell every ``--progress-interval`` seconds
+   (its steps and training statistics, from that log), not the trials' output;
 4. a cell that still fails after its retries gets ``status = error`` with the exception's message;
    it does not stop the other cells;
 5. the report (``<sweep dir>/report/`` or ``--report-dir``): ``table.csv`` / ``table.parquet``
@@ -45,6 +48,7 @@ part-way covers the whole grid; ``--report-only`` rebuilds the report from the f
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import itertools
 import json
@@ -64,6 +68,7 @@ from typing import Any, Literal
 import numpy as np
 import yaml
 
+from overtake_env.cli import startup_done
 from overtake_env.config import (
     ConfigError,
     build,
@@ -95,6 +100,10 @@ RATE_COLUMNS = ("success", "collision", "collision_rear_end", "collision_head_on
                 "offroad", "lost_control", "went_back", "train_success", "train_collision")
 #: Test hook: cells whose id contains one of these comma-separated strings raise in their trial.
 FAIL_ENV = "OVERTAKE_SWEEP_FAIL_CELLS"
+#: What a cell's training and evaluation print on Ray, in ``cells/<cell id>/`` (not sent to the driver).
+CELL_LOG = "train.log"
+#: Seconds between two progress lines of a running cell (``--progress-interval``).
+PROGRESS_INTERVAL = 60.0
 DEFAULT_METRICS = ("success", "went_back", "collision", "time_in_oncoming", "offroad", "passes_per_km",
                    "mean_speed", "return")
 
@@ -376,7 +385,18 @@ def _trainable(config: dict[str, Any], *, cells: dict[str, dict[str, Any]], trai
     torch.set_num_threads(1)
     cfg = resolve_sweep_config(sweep_cfg)
     cell = Cell(**cells[config["cell"]])
-    row = run_cell(cell, train_data=train_data, train_source=train_source, sweep_dir=Path(sweep_dir), cfg=cfg)
+    # What the training prints (a progress line every 5 %, ...) goes to the cell's log, not through Ray
+    # to the driver, which prints one line per cell per interval from it (_progress_callback).
+    log_path = Path(sweep_dir) / "cells" / cell.cell_id / CELL_LOG
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    with open(log_path, "a", buffering=1) as log, contextlib.redirect_stdout(log), \
+            contextlib.redirect_stderr(log):
+        try:
+            row = run_cell(cell, train_data=train_data, train_source=train_source, sweep_dir=Path(sweep_dir),
+                           cfg=cfg)
+        except BaseException:
+            traceback.print_exc(file=log)
+            raise
     numbers = {k: v for k, v in row.items() if isinstance(v, int | float) and not isinstance(v, bool)}
     tune.report({**numbers, "row_json": json.dumps(row, default=str)})
 
@@ -453,9 +473,12 @@ def _stop_reaper(reaper: Any) -> None:
 
 
 def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str, Any], str], sweep_dir: Path,
-                  address: str | None, verbose: int) -> dict[str, dict[str, Any]]:
+                  address: str | None, verbose: int, progress_interval: float = PROGRESS_INTERVAL
+                  ) -> dict[str, dict[str, Any]]:
     """Run ``todo`` as one Tune experiment; returns cell id -> error/interrupted rows for cells that did
-    not finish (finished cells have their result.json)."""
+    not finish (finished cells have their result.json). The driver prints one line per cell when it
+    starts, fails or ends and one per running cell every ``progress_interval`` s
+    (:func:`_progress_callback`); what the cells print goes to their ``train.log``."""
     import ray
     from ray import tune
 
@@ -486,7 +509,7 @@ def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str,
                 name=f"tune_{time.strftime('%Y%m%d-%H%M%S')}",
                 storage_path=str((sweep_dir / "ray").resolve()),
                 failure_config=tune.FailureConfig(max_failures=cfg.max_failures), verbose=verbose,
-                log_to_file=True),
+                callbacks=[_progress_callback(sweep_dir, len(todo), cfg.max_failures, progress_interval)]),
         )
         results = tuner.fit()
         failed: dict[str, dict[str, Any]] = {}
@@ -512,6 +535,104 @@ def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str,
         _stop_reaper(reaper)
         if threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGTERM, previous_term if previous_term is not None else signal.SIG_DFL)
+
+
+def _last_line(path: Path, prefix: str) -> str | None:
+    """The last line of the text file ``path`` that starts with ``prefix`` (None: none, or no file)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(max(0, f.seek(0, os.SEEK_END) - 8192))
+            lines = f.read().decode("utf-8", "replace").splitlines()
+    except OSError:
+        return None
+    return next((ln for ln in reversed(lines) if ln.startswith(prefix)), None)
+
+
+def cell_progress(cell_dir: Path) -> str:
+    """Where a running cell is, from the last ``[train]`` line of its ``train.log``: e.g. ``1020/2048
+    steps, ep 14, return -129.57, success 0%, collision 43%``; ``trained, evaluating`` once the training
+    is done; ``starting`` before its first line."""
+    if not (cell_dir / CELL_LOG).is_file():  # not yet, or on a cluster node without this folder
+        return "running (no log on this machine yet)"
+    line = _last_line(cell_dir / CELL_LOG, "[train] ")
+    if line is None:
+        return "starting"
+    text = line.removeprefix("[train] ")
+    if text.startswith(("done:", "run directory:")):
+        return "trained, evaluating"
+    match = re.fullmatch(r"(\d+/\d+ steps) \{(.*)\}", text)
+    if match:  # LiveStats' progress line: "N/T steps {'ep': '14', 'return': '-1.2', ...}"
+        pairs = re.findall(r"'([^']*)': '([^']*)'", match.group(2))
+        return ", ".join([match.group(1), *(f"{k} {v}" for k, v in pairs)])
+    return text
+
+
+def _progress_callback(sweep_dir: Path, total: int, max_failures: int, interval: float) -> Any:
+    """A Ray Tune callback on the driver: one line per cell when it starts, fails (and is retried) or
+    ends, and every ``interval`` seconds a count of the cells and one line per running cell
+    (:func:`cell_progress`, read from its log; on a cluster node without this folder: its run time)."""
+    from ray import tune
+
+    def cell_of(trial: Any) -> str:
+        return str((trial.config or {}).get("cell", trial))
+
+    class CellProgress(tune.Callback):
+        def __init__(self) -> None:
+            self.t0 = time.monotonic()
+            self.last = self.t0
+            self.started: dict[str, float] = {}
+            self.done = 0
+
+        def _say(self, text: str) -> None:
+            print(f"[sweep] {text}", flush=True)
+
+        def on_trial_start(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+            cell = cell_of(trial)
+            self.started[cell] = time.monotonic()
+            attempt = trial.num_failures + 1
+            self._say(f"{cell}: started" + (f" (attempt {attempt} of {max_failures + 1})" if attempt > 1
+                                            else ""))
+
+        def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+            cell = cell_of(trial)
+            self.done += 1
+            r = trial.last_result or {}
+            rates = ", ".join(f"{k} {r[k]:.0%}" for k in ("success", "collision")
+                              if isinstance(r.get(k), int | float) and math.isfinite(r[k]))
+            took = time.monotonic() - self.started.get(cell, self.t0)
+            self._say(f"{cell}: done in {took:.0f} s" + (f": {rates}" if rates else "")
+                      + f" ({self.done}/{total})")
+
+        def _failed(self, trial: Any, what: str) -> None:
+            cell = cell_of(trial)
+            message = ""
+            with contextlib.suppress(OSError, ValueError):
+                events = (sweep_dir / "cells" / cell / "attempts.jsonl").read_text().splitlines()
+                message = json.loads(events[-1]).get("message", "") if events else ""
+            self._say(f"{cell}: {what}" + (f": {message}" if message else "")
+                      + f" (log: {sweep_dir / 'cells' / cell / CELL_LOG})")
+
+        def on_trial_recover(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+            self._failed(trial, f"failed, retried (attempt {trial.num_failures} of {max_failures + 1})")
+
+        def on_trial_error(self, iteration: int, trials: list, trial: Any, **info: Any) -> None:
+            self._failed(trial, f"failed after {trial.num_failures} attempt(s)")
+
+        def on_step_end(self, iteration: int, trials: list, **info: Any) -> None:
+            now = time.monotonic()
+            if now - self.last < interval:
+                return
+            self.last = now
+            running = [t for t in trials if t.status == "RUNNING"]
+            pending = sum(t.status == "PENDING" for t in trials)
+            self._say(f"{self.done}/{total} cells done, {len(running)} running, {pending} pending "
+                      f"({now - self.t0:.0f} s)")
+            for trial in running:
+                cell = cell_of(trial)
+                took = now - self.started.get(cell, now)
+                self._say(f"{cell}: {cell_progress(sweep_dir / 'cells' / cell)} ({took:.0f} s)")
+
+    return CellProgress()
 
 
 def _error_text(error: BaseException) -> str:
@@ -838,8 +959,8 @@ def _freeze_env_config(data: dict[str, Any]) -> dict[str, Any]:
 
 def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path | None = None,
               address: str | None = None, resume: bool = False, use_ray: bool = True,
-              report_dir: str | Path | None = None, plots: bool = True, verbose: int = 1,
-              run: bool = True) -> dict[str, Any]:
+              report_dir: str | Path | None = None, plots: bool = True, verbose: int = 0,
+              run: bool = True, progress_interval: float = PROGRESS_INTERVAL) -> dict[str, Any]:
     """Run (or resume) a sweep; see the module docstring.
 
     :param cfg: the validated sweep config.
@@ -850,7 +971,9 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     :param use_ray: False runs the cells one after the other in this process (no Ray).
     :param report_dir: where the table, aggregate and figures go (default ``<sweep dir>/report``).
     :param plots: draw the figures.
-    :param verbose: Ray Tune verbosity (0 silent, 1 status table, 2 + trial results).
+    :param verbose: Ray Tune's own output (0: none, the driver's lines of :func:`_progress_callback`
+        only; 1: its status table and each trial's result; 2: every reported result).
+    :param progress_interval: seconds between two progress lines of a running cell (on Ray).
     :param run: False trains nothing: the report is rebuilt from the cells finished so far (the others
         are ``not run``); implies ``resume``.
     :returns: ``{"sweep_dir", "table" (DataFrame), "aggregate" (DataFrame), "report" (paths), "counts",
@@ -896,7 +1019,8 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     failed: dict[str, dict[str, Any]] = {}
     if todo:
         if use_ray:
-            failed = _run_with_ray(todo, cfg, (train_data, train_source), sweep_dir, address, verbose)
+            failed = _run_with_ray(todo, cfg, (train_data, train_source), sweep_dir, address, verbose,
+                                   progress_interval)
         else:
             failed = _run_in_process(todo, cfg, (train_data, train_source), sweep_dir)
     table = build_table(cells, cfg, sweep_dir, failed)
@@ -931,14 +1055,27 @@ def _sigterm_as_sigint(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
 
+def _seconds(text: str) -> float:
+    """argparse type: a number of seconds > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not value > 0 or not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0, got {text}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
+    startup_done()
     doc_keys = "\n".join(f"  {f.name:<16} {f.metadata.get('doc', '')}"
                          for f in dataclasses.fields(SweepConfig))
     parser = argparse.ArgumentParser(
         prog="python -m agents.sweep", formatter_class=argparse.RawDescriptionHelpFormatter,
         description=__doc__.split("\n\n")[0] + "\n\n" + __doc__.split("\n\n")[1]
         + "\n\nKeys of a sweep config:\n" + doc_keys,
-        epilog="Outputs: <sweep dir>/cells/<cell>/ (train/ run dir, eval/, result.json, attempts.jsonl), "
+        epilog="Outputs: <sweep dir>/cells/<cell>/ (train/ run dir, eval/, result.json, attempts.jsonl, "
+               f"{CELL_LOG}: what the cell printed, on Ray), "
                "<sweep dir>/report/ (table.csv/.parquet, aggregate.csv/.parquet, figures/*.png), "
                "<sweep dir>/ray/ (Ray Tune's experiment folders).\nExit status: 0 when every cell is ok, "
                "1 when some are invalid/failed/not run, 2 on a configuration error or an unwritable "
@@ -965,7 +1102,13 @@ def main(argv: list[str] | None = None) -> int:
                              "grid.env_config.reward.K_goback=[0,2], train_overrides.total_timesteps=100000")
     parser.add_argument("--no-ray", action="store_true", help="run the cells one by one in this process")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
-    parser.add_argument("--verbose", type=int, default=1, help="Ray Tune verbosity 0-2 (default 1)")
+    parser.add_argument("--verbose", type=int, default=0,
+                        help="Ray Tune's own output 0-2 (default 0: only the sweep's lines, one per cell "
+                             "when it starts or ends and one per running cell every --progress-interval; "
+                             "1: also Tune's status tables and trial results)")
+    parser.add_argument("--progress-interval", type=_seconds, default=PROGRESS_INTERVAL, metavar="SECONDS",
+                        help=f"seconds between two progress lines of a running cell (default "
+                             f"{PROGRESS_INTERVAL:.0f}); each cell's own log is cells/<cell>/{CELL_LOG}")
     args = parser.parse_args(argv)
     previous_term = None
     if threading.current_thread() is threading.main_thread():
@@ -974,7 +1117,8 @@ def main(argv: list[str] | None = None) -> int:
         cfg, source = load_sweep_config("smoke" if args.smoke else (args.config or "default"), args.overrides)
         result = run_sweep(cfg, source=source, out=args.out, address=args.address, resume=args.resume,
                            use_ray=not args.no_ray, report_dir=args.report_dir, plots=not args.no_plots,
-                           verbose=args.verbose, run=not args.report_only)
+                           verbose=args.verbose, run=not args.report_only,
+                           progress_interval=args.progress_interval)
     except OutputDirError as err:  # an unwritable --out or --report-dir, before anything runs
         print(f"{parser.prog}: {err}", file=sys.stderr)
         return 2

@@ -857,7 +857,10 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     import argparse
     import sys
 
+    from overtake_env.cli import startup_done
     from overtake_env.config import ConfigError, find_config, read_layered
+
+    startup_done()
     from overtake_env.paths import OutputDirError
 
     from .factory import fields_doc, load_train_config

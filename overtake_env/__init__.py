@@ -4,6 +4,13 @@ Importing the package registers ``overtake/Rural-v0`` and ``overtake/Highway-v0`
 it loads neither torch, pygame nor matplotlib.
 """
 
+import sys
+
+if sys.argv[:1] == ["-m"]:  # `python -m` is importing its packages: Ctrl-C gives one line, not a traceback
+    from overtake_env.cli import exit_on_startup_interrupt
+
+    exit_on_startup_interrupt()
+
 from gymnasium.envs.registration import register, registry
 
 from overtake_env.config import ConfigError

@@ -11,11 +11,45 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import signal
 import sys
+import threading
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["agents_module", "evaluate", "sweep", "train"]
+__all__ = ["agents_module", "evaluate", "exit_on_startup_interrupt", "startup_done", "sweep", "train"]
+
+
+_PROG = ["overtake_env"]
+
+
+def _startup_interrupt(signum: int, frame: object) -> None:
+    print(f"[{_PROG[0]}] interrupted while starting", file=sys.stderr, flush=True)
+    raise SystemExit(130)
+
+
+def exit_on_startup_interrupt(prog: str | None = None) -> None:
+    """Make Ctrl-C end a starting command with one line and exit code 130 instead of a traceback.
+
+    A command's imports take seconds (torch, Stable-Baselines3); a ``KeyboardInterrupt`` raised inside
+    them prints a traceback of the import machinery. Called by the console scripts, by ``train.py`` and,
+    when Python runs a module with ``-m`` (``sys.argv[0] == "-m"`` while ``runpy`` imports its
+    packages), by the ``__init__`` of ``overtake_env`` and ``agents``. The commands' ``main`` put
+    Python's own handler back (:func:`startup_done`) before any work that must end cleanly.
+
+    :param prog: the name in the message (default ``overtake_env``).
+    """
+    if prog:
+        _PROG[0] = prog
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _startup_interrupt)
+
+
+def startup_done() -> None:
+    """Put Python's ``KeyboardInterrupt`` handler back if :func:`exit_on_startup_interrupt` set its own."""
+    if threading.current_thread() is threading.main_thread() and \
+            signal.getsignal(signal.SIGINT) is _startup_interrupt:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def agents_module(name: str) -> ModuleType:
@@ -39,14 +73,17 @@ def agents_module(name: str) -> ModuleType:
 
 def train() -> int:
     """``overtake-train``: :func:`agents.training.main`."""
+    exit_on_startup_interrupt("overtake-train")
     return agents_module("training").main()
 
 
 def evaluate() -> int:
     """``overtake-evaluate``: :func:`agents.evaluate.main`."""
+    exit_on_startup_interrupt("overtake-evaluate")
     return agents_module("evaluate").main(prog="overtake-evaluate")
 
 
 def sweep() -> int:
     """``overtake-sweep``: :func:`agents.sweep.main`."""
+    exit_on_startup_interrupt("overtake-sweep")
     return agents_module("sweep").main()

@@ -33,6 +33,7 @@ import yaml
 __all__ = [
     "CONFIG_DIR",
     "ConfigError",
+    "ConfigMapping",
     "SafeLoader",
     "apply_overrides",
     "build",
@@ -105,6 +106,47 @@ class ConfigError(ValueError):
         if expected:
             parts.append(f"(expected {expected})")
         super().__init__(" ".join(parts))
+
+
+class ConfigMapping(Mapping[str, Any]):
+    """Read access to a config dataclass as a mapping of its fields, for code written against dict
+    configs (highway-env's ``env.unwrapped.config["duration"]``): ``cfg["episode"]["duration"]`` is
+    ``cfg.episode.duration``; ``keys()``, ``items()``, ``in``, ``get`` and ``dict(cfg)`` work on the
+    fields (one level: a section is itself a ``ConfigMapping``). Read-only, as the dataclass is frozen;
+    :meth:`to_dict` is a plain nested copy. Dotted keys (``cfg["episode.duration"]``) are not keys.
+    """
+
+    __slots__ = ()
+
+    def __getitem__(self, key: str) -> Any:
+        names = _field_names(type(self))
+        if key not in names:
+            raise KeyError(self._missing_key(key, names))
+        return getattr(self, key)
+
+    def __iter__(self) -> typing.Iterator[str]:
+        return iter(_field_names(type(self)))
+
+    def __len__(self) -> int:
+        return len(_field_names(type(self)))
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain nested dict of every value (lists for tuples), as :func:`config_to_dict`."""
+        return config_to_dict(self)
+
+    def _missing_key(self, key: Any, names: tuple[str, ...]) -> str:
+        """The message of the ``KeyError`` of an unknown key."""
+        head, _, rest = str(key).partition(".")
+        if rest and head in names:
+            return (f"{key!r}: dotted keys are for overrides; read config[{head!r}][{rest.split('.')[0]!r}]"
+                    + "".join(f"[{part!r}]" for part in rest.split(".")[1:]))
+        close = difflib.get_close_matches(str(key), list(names), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        return f"{key!r} is not a key of {type(self).__name__}{hint} (keys: {', '.join(names)})"
+
+
+def _field_names(cls: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(cls))
 
 
 def spec(
@@ -458,7 +500,7 @@ def _set_dotted(target: dict[str, Any], parts: list[str], value: Any) -> None:
 
 
 def apply_overrides(
-    data: Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None
+    data: Mapping[str, Any], overrides: Mapping[str, Any] | Sequence[str] | None, _prefix: str = ""
 ) -> dict[str, Any]:
     """Return ``data`` deep-merged with ``overrides``.
 
@@ -475,13 +517,16 @@ def apply_overrides(
         overrides = parse_overrides(list(overrides))
     for key, value in overrides.items():
         parts = str(key).split(".")
+        if not all(parts):
+            raise ConfigError(f"key {_prefix + str(key)!r} has an empty part", source="overrides",
+                              key=_prefix + str(key), value=value, expected="keys like 'reward.K_goback'")
         if isinstance(value, Mapping):
             node = merged
             for part in parts:
                 if not isinstance(node.get(part), dict):
                     node[part] = {}
                 node = node[part]
-            node.update(apply_overrides(node, value))
+            node.update(apply_overrides(node, value, _prefix=f"{_prefix}{key}."))
         else:
             _set_dotted(merged, parts, value)
     return merged

@@ -473,6 +473,9 @@ def run_validation(vehicle: str = "compact_ev", out: str | Path = "runs/validati
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command-line entry point."""
+    from overtake_env.cli import startup_done
+
+    startup_done()
     parser = argparse.ArgumentParser(
         prog="python -m overtake_env.validate",
         description=("Compare the DSTP (3 DOF) with the full 10-DOF vehicle model on ISO 7401 step "

@@ -271,6 +271,31 @@ def test_sigint_during_evaluation_is_one_line_and_exit_130(tmp_path: Path) -> No
     assert (tmp_path / "baseline" / "summary.json").is_file()
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize(("command", "prefixes"), [
+    (["train.py", *QUICK_TRAIN], ("[train] interrupted",)),
+    (["-m", "agents.evaluate", "--agent", "baseline", "--episodes", "2", "--plots", "0"],
+     ("[overtake_env] interrupted while starting", "python -m agents.evaluate: interrupted")),
+])
+def test_sigint_while_importing_is_one_line_and_exit_130(command: list[str], prefixes: tuple[str, ...],
+                                                         tmp_path: Path) -> None:
+    """Ctrl-C while the command's imports load (seconds: torch, SB3), found with ``-X importtime``
+    (stderr names each module as its import ends): one line, exit 130, no traceback. Before, the
+    first ~3 s gave an 18-83-line traceback of the import machinery."""
+    proc = subprocess.Popen([sys.executable, "-X", "importtime", *command, "--out", str(tmp_path / "out")],
+                            cwd=ROOT, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stderr is not None
+    for line in proc.stderr:
+        if line.split("|")[-1].strip() in ("gymnasium", "numba"):  # imported; the rest is still loading
+            proc.send_signal(signal.SIGINT)
+            break
+    rest = proc.stderr.read()
+    proc.wait(timeout=TIMEOUT)
+    stderr = "\n".join(ln for ln in rest.splitlines() if not ln.startswith("import time:"))
+    assert proc.returncode == 130, stderr
+    assert one_line(stderr).startswith(prefixes)
+
+
 # --------------------------------------------------------------------------------------------- Ray
 def _wait_gone(pids: dict[int, int], seconds: float) -> list[int]:
     """The pids of ``pids`` (pid -> start time) still alive after up to ``seconds``."""

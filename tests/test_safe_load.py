@@ -276,3 +276,34 @@ def test_sb3_reads_the_weights_without_unpickling_code():
 
     source = inspect.getsource(save_util.load_from_zip_file)
     assert source.count("th.load(") == 1 and "weights_only=True" in source
+
+
+def test_evaluation_reads_the_runs_vecnormalize_statistics_and_refuses_a_run_without_any(
+        run, run_copy, tmp_path, capsys):
+    """Issue 14, item 7: without obs_normalization.npz the run's VecNormalize state is used
+    (vecnormalize.npz, else SB3's vecnormalize.pkl when trusted); a run that normalised its
+    observations and has no statistics at all is refused, not evaluated on raw observations."""
+    from agents.evaluate import main
+    from overtake_env.config import ConfigError
+
+    original = SB3Agent.load(run / "model.zip")
+    model = run_copy / "model.zip"
+    (run_copy / "obs_normalization.npz").unlink()
+    assert normalization_file(model) == run_copy / "vecnormalize.npz"
+    from_npz = SB3Agent.load(model)
+    obs = observations(seed=2)
+    for key in ("mean", "var", "clip", "epsilon"):
+        np.testing.assert_array_equal(from_npz.normalization[key], original.normalization[key])
+    np.testing.assert_array_equal(from_npz.act(obs), original.act(obs))
+    (run_copy / "vecnormalize.npz").unlink()
+    assert normalization_file(model) == run_copy / "vecnormalize.pkl"
+    with pytest.raises(UntrustedFileError, match="--trust-model"):
+        SB3Agent.load(model)
+    np.testing.assert_array_equal(SB3Agent.load(model, trust=True).normalization["mean"],
+                                  original.normalization["mean"])
+    (run_copy / "vecnormalize.pkl").unlink()
+    with pytest.raises(ConfigError, match=r"normalize_observation = True.*no statistics") as err:
+        SB3Agent.load(model)
+    assert "obs_normalization.npz" in str(err.value)
+    assert main(["--agent", str(model), "--episodes", "1", "--out", str(tmp_path / "eval")]) == 2
+    assert "no statistics" in capsys.readouterr().err

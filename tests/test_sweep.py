@@ -66,8 +66,9 @@ def kill_session(sid: int) -> None:
 def smoke_sweep(tmp_path_factory) -> Path:
     """The smoke grid (2 x 2 x 1), run once on a local Ray for the tests below."""
     out = tmp_path_factory.mktemp("sweep") / "smoke"
-    proc = run_cli("--smoke", "--out", str(out), *TINY[:-1])  # with the figures
+    proc = run_cli("--smoke", "--out", str(out), "--progress-interval", "4", *TINY[:-1])  # with the figures
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    (out.parent / "driver.log").write_text(proc.stdout + proc.stderr)  # for the test of the log
     return out
 
 
@@ -97,6 +98,52 @@ def test_smoke_grid_writes_table_aggregate_and_figures(smoke_sweep):
     for cell in (smoke_sweep / "cells").iterdir():
         assert attempts(cell) == ["start", "done"]
         assert (cell / "train" / "model.zip").is_file() and (cell / "eval" / "episodes.csv").is_file()
+
+
+def test_the_driver_log_has_one_line_per_cell_per_interval_and_the_cells_keep_their_own(smoke_sweep):
+    """Issue 14, item 8: nothing the trials print comes through Ray (before: the training's progress
+    line 20 times per cell, Ray's "[repeated Nx across cluster]", Tune's flush warnings and tables,
+    355 lines for the smoke sweep); the driver prints a cell's start and end and, every interval, one
+    line per running cell; each cell's training log is in its folder."""
+    log = (smoke_sweep.parent / "driver.log").read_text().splitlines()
+    cells = sorted(p.name for p in (smoke_sweep / "cells").iterdir())
+    assert not [ln for ln in log if "_trainable pid=" in ln or "repeated" in ln or "'flush'" in ln
+                or "steps {" in ln]
+    for cell in cells:
+        mine = [ln for ln in log if ln.startswith(f"[sweep] {cell}: ")]
+        assert sum(ln.endswith(": started") for ln in mine) == 1
+        assert sum(": done in " in ln for ln in mine) == 1
+        # between two interval headers ("k/4 cells done, ..."), a cell has at most one line
+        block: list[str] = []
+        for ln in log:
+            if " cells done, " in ln:
+                assert sum(f"[sweep] {cell}: " in b and "started" not in b and "done in" not in b
+                           for b in block) <= 1, block
+                block = []
+            else:
+                block.append(ln)
+        own = (smoke_sweep / "cells" / cell / sweep.CELL_LOG).read_text()
+        assert own.count("/512 steps {") >= 10 and "[train] run directory:" in own
+    progress = [ln for ln in log if " steps, ep " in ln]
+    assert progress, log  # 4 s intervals: some cell was caught training
+    intervals = sum(" cells done, " in ln for ln in log)
+    for cell in cells:  # started, done, and at most one line per interval
+        assert sum(ln.startswith(f"[sweep] {cell}: ") for ln in log) <= 2 + intervals
+
+
+def test_cell_progress_reads_the_last_training_line(tmp_path):
+    assert sweep.cell_progress(tmp_path) == "running (no log on this machine yet)"
+    (tmp_path / sweep.CELL_LOG).write_text("")
+    assert sweep.cell_progress(tmp_path) == "starting"
+    (tmp_path / sweep.CELL_LOG).write_text(
+        "[train] PPO on overtake/Rural-v0, 1 env(s), 2048 steps -> x\n"
+        "[train] 1020/2048 steps {'ep': '14', 'return': '-129.57', 'success': '0%', 'collision': '43%'}\n"
+        "some warning\n")
+    assert sweep.cell_progress(tmp_path) == ("1020/2048 steps, ep 14, return -129.57, success 0%, "
+                                             "collision 43%")
+    with open(tmp_path / sweep.CELL_LOG, "a") as f:
+        f.write("[train] done: 2048 steps in 8 s\n")
+    assert sweep.cell_progress(tmp_path) == "trained, evaluating"
 
 
 def test_existing_sweep_folder_without_resume_is_refused(smoke_sweep):

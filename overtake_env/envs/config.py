@@ -17,11 +17,14 @@ from typing import Any, Literal
 
 from overtake_env.config import (
     ConfigError,
+    ConfigMapping,
     apply_overrides,
     build,
+    parse_overrides,
     read_layered,
     spec,
 )
+from overtake_env.envs.highway_compat import from_highway_env, highway_key_hint
 from overtake_env.traffic import RoadConfig, TrafficConfig
 
 __all__ = ["ActionConfig", "EnvConfig", "EpisodeConfig", "ObservationConfig", "RewardConfig",
@@ -29,7 +32,7 @@ __all__ = ["ActionConfig", "EnvConfig", "EpisodeConfig", "ObservationConfig", "R
 
 
 @dataclass(frozen=True, kw_only=True)
-class SimulationConfig:
+class SimulationConfig(ConfigMapping):
     """Step frequencies; each must divide the physics frequency."""
 
     physics_frequency: int = spec(lo=10, hi=2000, unit="Hz", doc="vehicle-model control rate")
@@ -45,7 +48,7 @@ class SimulationConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
-class EpisodeConfig:
+class EpisodeConfig(ConfigMapping):
     """Start and end of an episode."""
 
     duration: float = spec(lo=1.0, hi=3600.0, unit="s", doc="truncation time")
@@ -67,7 +70,7 @@ class EpisodeConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
-class ActionConfig:
+class ActionConfig(ConfigMapping):
     """How actions map to the vehicle controls (see :class:`~overtake_env.envs.OvertakeEnv`)."""
 
     type: Literal["continuous", "lateral", "discrete", "manoeuvre"] = spec(
@@ -116,7 +119,7 @@ class ActionConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
-class ObservationConfig:
+class ObservationConfig(ConfigMapping):
     """Kinematic observation of the ego and its K nearest vehicles."""
 
     vehicles_count: int = spec(lo=1, hi=32, doc="K, vehicles observed (nearest first)")
@@ -131,7 +134,7 @@ class ObservationConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
-class RewardConfig:
+class RewardConfig(ConfigMapping):
     """Weights of the reward terms (``overtaking-task.md``, Reward) and their thresholds."""
 
     K_overtake: float = spec(lo=-1e6, hi=1e6, doc="+ per vehicle passed")
@@ -162,9 +165,12 @@ class RewardConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
-class EnvConfig:
+class EnvConfig(ConfigMapping):
     """Everything the environment reads. Sections: ``simulation``, ``episode``, ``action``,
-    ``observation``, ``reward``, ``road``, ``traffic``."""
+    ``observation``, ``reward``, ``road``, ``traffic``.
+
+    Read as attributes (``cfg.episode.duration``) or as a nested mapping (``cfg["episode"]["duration"]``,
+    :class:`~overtake_env.config.ConfigMapping`); ``cfg.to_dict()`` is a plain nested dict."""
 
     scenario: str = spec(doc="scenario name (informative)")
     vehicle: str = spec(doc="ego vehicle: a name under configs/vehicles/ or a YAML path")
@@ -198,22 +204,29 @@ class EnvConfig:
     def physics_per_traffic(self) -> int:
         return self.simulation.physics_frequency // self.simulation.traffic_frequency
 
+    def _missing_key(self, key: Any, names: tuple[str, ...]) -> str:
+        hint = highway_key_hint(str(key))
+        return super()._missing_key(key, names) if hint is None else f"{key!r}: {hint}"
+
 
 def read_scenario(name: str | os.PathLike[str]) -> tuple[dict[str, Any], str]:
     """The raw mapping of a scenario file with its ``extends:`` chain merged; returns (data, source)."""
     return read_layered("env", name)
 
 
-def as_overrides(config: Any) -> dict[str, Any]:
-    """The ``config=`` argument of an env as a dict of overrides (None: none).
+def as_overrides(config: Any, source: str = "config") -> dict[str, Any]:
+    """The ``config=`` argument of an env as a nested dict of overrides (None: none), highway-env's
+    keys read as ours (:func:`~overtake_env.envs.highway_compat.from_highway_env`).
 
-    :raises ConfigError: when it is not a mapping (a string, a number, a list of pairs, ...)."""
+    :param source: what the mapping is called in errors (``config``, ``options['config']``, ...).
+    :raises ConfigError: when it is not a mapping (a string, a number, a list of pairs, ...), or holds a
+        highway-env key without an equivalent."""
     if config is None:
         return {}
     if not isinstance(config, Mapping):
-        raise ConfigError("wrong type", source="config", key="config", value=config,
+        raise ConfigError("wrong type", source=source, key=source, value=config,
                           expected='a mapping of overrides, e.g. {"reward.K_overtake": 2.0}, or None')
-    return dict(config)
+    return apply_overrides({}, from_highway_env(config, source))
 
 
 def load_env_config(scenario: str | os.PathLike[str] = "rural",
@@ -221,7 +234,8 @@ def load_env_config(scenario: str | os.PathLike[str] = "rural",
     """Load, merge and validate a scenario.
 
     :param scenario: ``"rural"``, ``"highway"`` or a path to a YAML file.
-    :param overrides: nested or dotted mapping, or ``["reward.K_overtake=2"]`` strings.
+    :param overrides: nested or dotted mapping, or ``["reward.K_overtake=2"]`` strings; highway-env's
+        top-level keys are read as ours (:mod:`overtake_env.envs.highway_compat`).
     :raises ConfigError: naming the file (``+ overrides`` when they were given), the key, the value.
     """
     if not isinstance(overrides, (Mapping, list, tuple, type(None))):
@@ -231,6 +245,8 @@ def load_env_config(scenario: str | os.PathLike[str] = "rural",
     if data.get("scenario") == "base" and Path(source).stem != "base":
         data["scenario"] = Path(source).stem
     if overrides:
-        data = apply_overrides(data, overrides)
+        if not isinstance(overrides, Mapping):
+            overrides = parse_overrides(list(overrides))
+        data = apply_overrides(data, from_highway_env(overrides, f"{source} + overrides"))
         source = f"{source} + overrides"
     return build(EnvConfig, data, source=source)

@@ -56,8 +56,8 @@ from overtake_env.traffic.simulation import _cfg_array, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
 from overtake_env.vehicle.base import lateral_accel
 
-__all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES", "OvertakeSim",
-           "StepResult", "observation_dim"]
+__all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES",
+           "NonFiniteStepError", "OvertakeSim", "StepResult", "observation_dim"]
 
 # Discrete meta-actions (highway-env's order).
 LANE_LEFT, IDLE, LANE_RIGHT, FASTER, SLOWER = range(5)
@@ -96,6 +96,11 @@ class StepResult:
     truncated: np.ndarray
     #: (E, 9) reward terms of the step, columns in the order of ``REWARD_TERMS`` (a view: copy to keep)
     terms: np.ndarray
+
+
+class NonFiniteStepError(FloatingPointError):
+    """A step produced a NaN or inf (vehicle state, observation or reward): the message names the
+    environment, the time and the vehicle parameter set. Never returned as a reward."""
 
 
 @with_columns(ef=EF, ei=EI, eb=EB, vf=VF, vi=VI, vb=VB)
@@ -450,7 +455,23 @@ class OvertakeSim:
             self._progress_term(alive, terminated, skip)
         reward = self.terms.sum(axis=1)
         self.episode_terms += self.terms
-        return StepResult(self.observe(), reward, terminated, truncated, self.terms)
+        obs = self.observe()
+        if not (np.isfinite(reward).all() and np.isfinite(obs).all() and np.isfinite(self.x).all()):
+            raise NonFiniteStepError(self._non_finite_message(obs, reward))
+        return StepResult(obs, reward, terminated, truncated, self.terms)
+
+    def _non_finite_message(self, obs: np.ndarray, reward: np.ndarray) -> str:
+        """Which environment went non-finite where, and with which vehicle parameters."""
+        bad_x = ~np.isfinite(self.x).all(axis=1)
+        bad = bad_x | ~np.isfinite(obs).all(axis=1) | ~np.isfinite(reward)
+        e = int(np.flatnonzero(bad)[0])
+        names = np.asarray(self.model.state_names)[~np.isfinite(self.x[e])]
+        where = (f"the vehicle state ({', '.join(names)})" if bad_x[e]
+                 else "the reward" if not np.isfinite(reward[e]) else "the observation")
+        cfg = self.cfg
+        return (f"non-finite {where} in environment {e} at t = {self.t[e]:.2f} s: vehicle {cfg.vehicle!r} "
+                f"with vehicle_overrides {dict(cfg.vehicle_overrides or {})} on the {cfg.vehicle_model} "
+                "model (a parameter set outside what the model integrates; see VehicleParams' ranges)")
 
     # ------------------------------------------------------------------ progress shaping
     def _potential(self, rows: np.ndarray | None = None) -> np.ndarray:

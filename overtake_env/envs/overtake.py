@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from overtake_env.config import apply_overrides, config_to_dict
 from overtake_env.envs.config import EnvConfig, as_overrides, load_env_config
 from overtake_env.envs.controllers import MANOEUVRES
 from overtake_env.envs.core import META_ACTIONS, OvertakeSim, observation_dim
@@ -172,9 +173,14 @@ class OvertakeEnv(gym.Env):
 
     ``gymnasium.make("overtake/Rural-v0", config={...}, render_mode=None | "rgb_array" | "human")``.
     ``config`` is merged over ``configs/env/<scenario>.yaml`` (dotted keys allowed:
-    ``{"reward.K_overtake": 2.0}``) and validated: a bad value raises ``ConfigError``.
-    ``reset(options={"config": {...}})`` re-applies overrides for the next episodes (they may not
-    change the spaces).
+    ``{"reward.K_overtake": 2.0}``) and validated: a bad value raises ``ConfigError``; highway-env's
+    keys (``duration``, ``policy_frequency``, ...) are read as ours where they mean the same, with a
+    notice, and refused naming our nearest key otherwise (:mod:`overtake_env.envs.highway_compat`).
+    ``reset(options={"config": {...}})`` merges more overrides over those for this and the next
+    episodes (they may not change the spaces); ``configure({...})`` does the same at the next reset.
+    ``env.unwrapped.config`` is the validated :class:`~overtake_env.envs.EnvConfig`, readable as
+    attributes or as a nested mapping (``config["episode"]["duration"]``); ``config_dict()`` is a plain
+    nested dict of it.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -184,6 +190,8 @@ class OvertakeEnv(gym.Env):
         self.scenario = scenario
         self._overrides: dict[str, Any] = as_overrides(config)
         self.config = load_env_config(scenario, self._overrides)
+        #: from configure(): (its overrides, and what _prepare made of them), taken over by reset()
+        self._pending: tuple[dict[str, Any], dict[str, Any], EnvConfig, OvertakeSim] | None = None
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, "
                              f"got {render_mode!r}")
@@ -201,13 +209,21 @@ class OvertakeEnv(gym.Env):
 
         :param seed: the episode's seed (the same seed gives the same episode, bit for bit); None
             draws one from the env's generator.
-        :param options: ``{"config": {...}}`` overrides for this and the next episodes (they may not
-            change the spaces; a rejected one changes nothing).
+        :param options: ``{"config": {...}}`` overrides for this and the next episodes, merged over the
+            ones given so far (``config=`` of ``gymnasium.make``, earlier resets and :meth:`configure`);
+            they may not change the spaces, and a rejected one changes nothing.
         :return: (observation, info) as in the class docstring.
         """
         super().reset(seed=seed)
+        prepared = self._pending[1:] if self._pending else None
         if options and "config" in options:
-            self._reconfigure(options["config"])
+            extra = apply_overrides(self._pending[0] if self._pending else {},
+                                    as_overrides(options["config"], "options['config']"))
+            prepared = self._prepare(extra)
+        if prepared is not None:
+            self._overrides, self.config, self.sim = prepared
+            self.metadata = {**self.metadata, "render_fps": self.config.simulation.policy_frequency}
+            self._pending = None
         # The episode's generator: from the seed when given, else drawn from the env's np_random.
         ep_seed = seed if seed is not None else int(self.np_random.integers(2**63 - 1))
         obs = self.sim.reset(seeds=[ep_seed])
@@ -289,14 +305,32 @@ class OvertakeEnv(gym.Env):
             raise ValueError(f"action must be finite, got {action!r}")
         return steer, pedal
 
-    def _reconfigure(self, overrides: Mapping[str, Any]) -> None:
-        merged = {**self._overrides, **dict(overrides)}
+    def configure(self, config: Mapping[str, Any]) -> None:
+        """highway-env's ``configure()``: overrides applied by the next :meth:`reset`, exactly as
+        ``reset(options={"config": config})`` would apply them (merged over the ones given so far;
+        several calls before a reset accumulate, and ``reset(options=...)`` merges over them). Checked
+        now: a rejected one raises here and changes nothing. Unlike highway-env's, it may not change
+        the spaces (``action.type``, ``observation.vehicles_count``: make a new env for that).
+
+        :raises ConfigError: a bad key or value; ValueError: a change of the spaces.
+        """
+        extra = apply_overrides(self._pending[0] if self._pending else {},
+                                as_overrides(config, "configure()"))
+        self._pending = (extra, *self._prepare(extra))
+
+    def config_dict(self) -> dict[str, Any]:
+        """The env's configuration as a plain nested dict (every key, defaults included; lists for
+        tuples), e.g. to save with a run or to compare two envs."""
+        return config_to_dict(self.config)
+
+    def _prepare(self, extra: Mapping[str, Any]) -> tuple[dict[str, Any], EnvConfig, OvertakeSim]:
+        """Validate the overrides ``extra`` merged over the current ones and build their simulation,
+        changing nothing; returns (all overrides, config, sim) for :meth:`reset` to take over."""
+        merged = apply_overrides(self._overrides, extra)
         config = load_env_config(self.scenario, merged)
         action_space, observation_space = make_spaces(config)
         if action_space != self.action_space or observation_space != self.observation_space:
-            raise ValueError("options['config'] may not change the action or observation space "
-                             "(action.type, observation.vehicles_count); make a new env instead")
+            raise ValueError("options['config'] and configure() may not change the action or observation "
+                             "space (action.type, observation.vehicles_count); make a new env instead")
         sim = OvertakeSim(config, n_envs=1)  # may still refuse (e.g. an unknown vehicle): nothing changed
-        self._overrides = merged
-        self.config = config
-        self.sim = sim
+        return merged, config, sim

@@ -26,6 +26,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from overtake_env.config import config_to_dict
 from overtake_env.envs.config import as_overrides, load_env_config
 from overtake_env.envs.core import OvertakeSim
 from overtake_env.envs.overtake import make_spaces
@@ -75,7 +76,9 @@ class OvertakeVectorEnv(VectorEnv):
 
     :param num_envs: N.
     :param scenario: ``"rural"`` or ``"highway"`` (set by the registered id).
-    :param config: overrides, as for :class:`~overtake_env.envs.OvertakeEnv`.
+    :param config: overrides, as for :class:`~overtake_env.envs.OvertakeEnv` (highway-env's keys
+        included); ``self.config`` is the validated config of every sub-environment, readable as a nested
+        mapping, and :meth:`config_dict` a plain dict of it.
     :param render_mode: None, or ``"rgb_array"``: :meth:`render` returns one (H, W, 3) frame per
         sub-environment (gymnasium's vector convention: vector ``RecordVideo`` and ``HumanRendering``
         work on it), or of the sub-environments ``render_envs`` only.
@@ -185,6 +188,10 @@ class OvertakeVectorEnv(VectorEnv):
 
         return render_frames(self.sim, self._last_terms, self._renderers, self.render_envs,
                              self.metadata["render_fps"])
+
+    def config_dict(self) -> dict[str, Any]:
+        """The configuration of every sub-environment as a plain nested dict (every key)."""
+        return config_to_dict(self.config)
 
     def _check_actions(self, actions: Any) -> np.ndarray:
         a = np.asarray(actions)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from overtake_env.config import ConfigError, build, find_config, load_yaml, spec
+from overtake_env.config import ConfigError, ConfigMapping, build, find_config, load_yaml, spec
 from overtake_env.tables import pack
 from overtake_env.traffic.road import RoadConfig, load_road_config
 
@@ -105,7 +105,7 @@ _TK_SOURCE: dict[TK, str] = {
 
 
 @dataclass(frozen=True, kw_only=True)
-class TrafficConfig:
+class TrafficConfig(ConfigMapping):
     """Traffic of one scenario (SI units); IDM and MOBIL symbols of ``overtaking-task.md``."""
 
     # --- IDM, a = a_max [1 − (v / v0)^δ − (s* / s)²], s* = s0 + max(0, v T + v Δv / (2 sqrt(a_max b)))

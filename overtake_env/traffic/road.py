@@ -24,14 +24,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-from overtake_env.config import ConfigError, build, spec
+from overtake_env.config import ConfigError, ConfigMapping, build, spec
 from overtake_env.traffic import geometry
 
 __all__ = ["Road", "RoadConfig", "load_road_config"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class RoadConfig:
+class RoadConfig(ConfigMapping):
     """Geometry of one road (the ``road:`` section of ``configs/env/<scenario>.yaml``)."""
 
     kind: Literal["rural", "highway"] = spec(doc="scenario family (informative)")
