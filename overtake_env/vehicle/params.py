@@ -33,6 +33,10 @@ from overtake_env.config import (
 __all__ = ["P", "VehicleParams", "derive_dstp_tyre",
            "load_vehicle"]
 
+#: Least share of the wheelbase from the CG to either axle (each axle carries at least this share of
+#: the weight: road vehicles carry 35-70 % on the front axle).
+MIN_AXLE_SHARE = 0.1
+
 GRAVITY = 9.81  # g [m/s²]
 #: Plausibility limits of :meth:`VehicleParams._check`: roll natural frequency [Hz], roll damping
 #: ratio, and peak drive force over the weight (no road vehicle is near them; beyond them the full
@@ -141,8 +145,12 @@ class VehicleParams:
         """(C_f, C_r) of the DSTP axles at the static loads and λ_μ [N/rad]: C_i = p1_i p2 p3_i."""
         Fzf, Fzr = self.static_axle_loads
         lam = self.road_friction
-        return (lam * self.dstp_mu_front * Fzf * self.dstp_p2 * self.dstp_p3_front,
-                lam * self.dstp_mu_rear * Fzr * self.dstp_p2 * self.dstp_p3_rear)
+        mu_f, mu_r, p2 = self.dstp_mu_front, self.dstp_mu_rear, self.dstp_p2
+        p3_f, p3_r = self.dstp_p3_front, self.dstp_p3_rear
+        if mu_f is None or mu_r is None or p2 is None or p3_f is None or p3_r is None:
+            raise ValueError(f"vehicle {self.name!r}: the DSTP tyre keys are not filled in "
+                             "(load_vehicle derives them from pacejka_a)")
+        return (lam * mu_f * Fzf * p2 * p3_f, lam * mu_r * Fzr * p2 * p3_r)
 
     @property
     def understeer_gradient(self) -> float:
@@ -180,6 +188,12 @@ class VehicleParams:
         if not self.wheelbase > 0:
             raise ConfigError("cg_to_front + cg_to_rear must be positive", key="cg_to_front",
                               value=self.cg_to_front, expected=f"a + b > 0 (cg_to_rear = {self.cg_to_rear})")
+        for key, length in (("cg_to_front", self.cg_to_front), ("cg_to_rear", self.cg_to_rear)):
+            if length < MIN_AXLE_SHARE * self.wheelbase:  # an axle without load has no grip
+                raise ConfigError("the CG must lie between the axles, each carrying at least "
+                                  f"{MIN_AXLE_SHARE:.0%} of the weight", key=key, value=length,
+                                  expected=f">= {MIN_AXLE_SHARE:g} L = "
+                                           f"{MIN_AXLE_SHARE * self.wheelbase:.3g} m")
         for side in ("front", "rear"):
             h_rc = getattr(self, f"roll_centre_{side}")
             if h_rc >= self.cg_height and self.cg_height > 0:
@@ -342,7 +356,8 @@ def _finish(params: VehicleParams, *, source: str) -> VehicleParams:
                               f"tyre coefficient {key}", source=source, key="pacejka_a",
                               value=list(params.pacejka_a[:5]),
                               expected=f"{key} in [{lo}, {hi}] (or give {key} itself)")
-    return dataclasses.replace(params, **{k: derived[k] for k in missing})
+    fill: dict[str, Any] = {k: derived[k] for k in missing}  # floats, for float | None fields
+    return dataclasses.replace(params, **fill)
 
 
 def load_vehicle(name: str | os.PathLike[str] = "compact_ev",
