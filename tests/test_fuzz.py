@@ -92,7 +92,10 @@ def _check_config(env_id: str, config: dict[str, Any], names: tuple[str, ...], s
         env.close()
 
 
-FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+#: The default run is the same examples every time (CI must not depend on the draw); the long run
+#: draws new ones.
+FAST = settings(max_examples=40, deadline=None, derandomize=True,
+                suppress_health_check=[HealthCheck.too_slow])
 LONG = settings(max_examples=1500, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 config_mutations = st.tuples(st.sampled_from(ENV_IDS), st.sampled_from(ENV_KEYS), BAD_VALUES,

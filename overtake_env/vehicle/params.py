@@ -184,6 +184,10 @@ class VehicleParams:
         return out
 
     # ------------------------------------------------------------------ validation
+    def _depends(self, *keys: str) -> str:
+        """The other keys a cross-check depends on, with their values (named in its error)."""
+        return "; it depends on " + ", ".join(f"{k} = {getattr(self, k):g}" for k in keys)
+
     def _check(self) -> None:
         if not self.wheelbase > 0:
             raise ConfigError("cg_to_front + cg_to_rear must be positive", key="cg_to_front",
@@ -201,7 +205,8 @@ class VehicleParams:
                                   value=h_rc, expected=f"< cg_height = {self.cg_height} m")
         Fz_max = max(self.static_axle_loads) / 2
         if self.wheel_radius - Fz_max / self.tyre_radial_stiffness <= 0.5 * self.wheel_radius:
-            raise ConfigError("the tyre is too soft: the static deflection exceeds half the radius",
+            raise ConfigError("the tyre is too soft: the static deflection exceeds half the radius"
+                              + self._depends("mass", "cg_to_front", "cg_to_rear", "wheel_radius"),
                               key="tyre_radial_stiffness", value=self.tyre_radial_stiffness,
                               expected=f"> {2 * Fz_max / self.wheel_radius:.0f} N/m")
         if self.pacejka_a[0] <= 0:
@@ -216,11 +221,13 @@ class VehicleParams:
             d_long = (self.pacejka_b[1] * load + self.pacejka_b[2]) * load
             if d_lat <= 0:
                 raise ConfigError(f"the tyre has no lateral grip at the static {where} wheel load "
-                                  f"({load:.2f} kN)", key="pacejka_a", value=list(self.pacejka_a[:3]),
+                                  f"({load:.2f} kN)" + self._depends("mass", "cg_to_front", "cg_to_rear"),
+                                  key="pacejka_a", value=list(self.pacejka_a[:3]),
                                   expected="(a1 F_z + a2) F_z > 0")
             if d_long <= 0:
                 raise ConfigError(f"the tyre has no longitudinal grip at the static {where} wheel "
-                                  f"load ({load:.2f} kN)", key="pacejka_b",
+                                  f"load ({load:.2f} kN)"
+                                  + self._depends("mass", "cg_to_front", "cg_to_rear"), key="pacejka_b",
                                   value=list(self.pacejka_b[:3]), expected="(b1 F_z + b2) F_z > 0")
         # Plausibility of the dynamic modes (no road vehicle is outside; the full model's 2 ms step is
         # stable well inside): the roll mode and the peak drive force.
@@ -230,23 +237,29 @@ class VehicleParams:
         J_roll = self.roll_inertia + self.mass * lever**2
         f_roll = math.sqrt(K_roll / J_roll) / (2 * math.pi)
         if f_roll > MAX_ROLL_FREQUENCY:
-            raise ConfigError(f"roll mode at {f_roll:.1f} Hz (cars: 1-3 Hz)", key="roll_inertia",
+            raise ConfigError(f"roll mode at {f_roll:.1f} Hz (cars: 1-3 Hz)" + self._depends(
+                "roll_stiffness_front", "roll_stiffness_rear", "mass", "cg_height", "roll_centre_front",
+                "roll_centre_rear"), key="roll_inertia",
                               value=self.roll_inertia,
                               expected=f"a roll frequency <= {MAX_ROLL_FREQUENCY} Hz")
         zeta = (self.roll_damping_front + self.roll_damping_rear) / (2 * math.sqrt(K_roll * J_roll))
         if zeta > MAX_ROLL_DAMPING_RATIO:
-            raise ConfigError(f"roll damping ratio {zeta:.1f} (cars: 0.2-1)", key="roll_damping_front",
+            raise ConfigError(f"roll damping ratio {zeta:.1f} (cars: 0.2-1)" + self._depends(
+                "roll_stiffness_front", "roll_stiffness_rear", "roll_inertia", "mass", "cg_height"),
+                key="roll_damping_front",
                               value=self.roll_damping_front,
                               expected=f"a damping ratio <= {MAX_ROLL_DAMPING_RATIO} with roll_damping_rear "
                                        f"= {self.roll_damping_rear}")
         drive = self.motor_max_torque * self.gear_ratio * self.driveline_efficiency / self.wheel_radius
         if drive > MAX_DRIVE_ACCEL * self.mass * GRAVITY:
-            raise ConfigError(f"peak drive force {drive:.0f} N is {drive / (self.mass * GRAVITY):.1f} m g",
+            raise ConfigError(f"peak drive force {drive:.0f} N is {drive / (self.mass * GRAVITY):.1f} m g"
+                              + self._depends("mass", "driveline_efficiency", "wheel_radius"),
                               key="motor_max_torque", value=self.motor_max_torque,
                               expected=f"T_max i_g η / R_0 <= {MAX_DRIVE_ACCEL:g} m g (gear_ratio = "
                                        f"{self.gear_ratio})")
         if self.motor_max_speed <= self.motor_base_speed * 0.5:
-            raise ConfigError("motor cut-off speed below half its base speed P_max / T_max",
+            raise ConfigError("motor cut-off speed below half its base speed P_max / T_max"
+                              + self._depends("motor_max_power", "motor_max_torque"),
                               key="motor_max_speed", value=self.motor_max_speed,
                               expected=f"> {0.5 * self.motor_base_speed:.0f} rad/s")
 
