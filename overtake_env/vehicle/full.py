@@ -63,7 +63,9 @@ Equations, per wheel w at (x_w, y_w) = FL (a, T_f/2), FR (a, −T_f/2), RL (−b
   and the forces on the loads: :data:`LOAD_PASSES` = 3 evaluations settle the loop (pass 1 without
   the force-dependent transfer). Against 5 passes: stopping distance from 100 km/h on λ_μ = 1
   −0.05 % (2 passes: +0.5 %), lateral path of a 0.08 rad sine steer at 25 m/s 3 mm (2 passes:
-  4 cm); the cost of a pass is within the noise of this machine.
+  4 cm). Cost: the inner passes compute the forces only; one car, 100 Hz control, RK4 at 2 ms,
+  alternating with the force-lag model of before (revision 100fc5f) on this shared machine:
+  11–14 ms against 4.2–4.7 ms of kernel time per simulated second (2.6–3.0×).
 * Roll (2.7): (J_x + m h_φ²) φ̈ = m a_y h_φ cos φ + m g h_φ sin φ − (K_f + K_r) φ − (C_f + C_r) φ̇,
   h_φ = h_g − (b h_rc,f + a h_rc,r) / L, a_y = Σ F_y,b / m (transmitted forces).
 * Body (2.8): m (u̇ − r v) = Σ F_x,b − F_aero, m (v̇ + r u) = Σ F_y,b,
@@ -253,9 +255,11 @@ def _loads(x, p, F_aero, sum_fxb, fyb_front, fyb_rear, wq):
 
 
 @njit(cache=True)
-def _wheel_forces(x, p, wq, steady):
+def _wheel_forces(x, p, wq, final, steady):
     """Slips and transmitted forces of the four wheels at the loads in ``wq[WQ_FZ]`` (rows of ``wq``).
 
+    :param final: the last pass of the load loop: also fill the slips, slip velocities, relaxation
+        lengths and slopes the derivative reads (the inner passes need the forces only).
     :param steady: also fill ``WQ_FX_PAC``/``WQ_FY_PAC`` with the steady-state forces at the kinematic
         slips (for the signals; the derivative does not need them).
     :return: ``(Σ F_x,b, F_y,b front axle, F_y,b rear axle)`` [N], body frame.
@@ -325,10 +329,18 @@ def _wheel_forces(x, p, wq, steady):
         Fx = sc * Fx0
         Fy = sc * Fy0
         wq[WQ_RE, w] = Re
-        wq[WQ_SIGMA, w] = min(max(sx / max(abs(Rw), abs(Vx), Vg), -1.0), 1.0)
-        wq[WQ_ALPHA, w] = math.atan(Vy / max(abs(Vx), Vg))  # = β_w − δ_w for V_x,w > V_g
         wq[WQ_FX, w] = Fx
         wq[WQ_FY, w] = Fy
+        if w < 2:
+            sum_fxb += Fx * cos_d - Fy * sin_d
+            fyb_front += Fx * sin_d + Fy * cos_d
+        else:
+            sum_fxb += Fx
+            fyb_rear += Fy
+        if not final:  # an inner pass of the load loop needs the forces only
+            continue
+        wq[WQ_SIGMA, w] = min(max(sx / max(abs(Rw), abs(Vx), Vg), -1.0), 1.0)
+        wq[WQ_ALPHA, w] = math.atan(Vy / max(abs(Vx), Vg))  # = β_w − δ_w for V_x,w > V_g
         wq[WQ_DX, w] = Dx
         wq[WQ_DY, w] = Dy
         wq[WQ_SX, w] = sx
@@ -348,12 +360,6 @@ def _wheel_forces(x, p, wq, steady):
             ss = _ellipse_scale(Fxs, Fys, Dx, Dy)
             wq[WQ_FX_PAC, w] = ss * Fxs
             wq[WQ_FY_PAC, w] = ss * Fys
-        if w < 2:
-            sum_fxb += Fx * cos_d - Fy * sin_d
-            fyb_front += Fx * sin_d + Fy * cos_d
-        else:
-            sum_fxb += Fx
-            fyb_rear += Fy
     return sum_fxb, fyb_front, fyb_rear
 
 
@@ -373,7 +379,8 @@ def _tyres(x, p, wq, steady=False):
     fyb_rear = 0.0
     for k in range(LOAD_PASSES):
         _loads(x, p, F_aero, sum_fxb, fyb_front, fyb_rear, wq)
-        sum_fxb, fyb_front, fyb_rear = _wheel_forces(x, p, wq, steady and k == LOAD_PASSES - 1)
+        last = k == LOAD_PASSES - 1
+        sum_fxb, fyb_front, fyb_rear = _wheel_forces(x, p, wq, last, steady and last)
     return F_aero
 
 
