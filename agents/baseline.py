@@ -50,6 +50,7 @@ import gymnasium as gym
 import numpy as np
 
 from overtake_env.config import ConfigError, build, find_config, load_yaml, spec
+from overtake_env.envs import EnvConfig
 from overtake_env.envs.controllers import lane_steering, speed_pedal
 from overtake_env.envs.observation import decode as decode_observation
 from overtake_env.traffic.geometry import lane_of
@@ -143,8 +144,9 @@ class RuleBasedAgent(Agent):
 
     def __init__(self, env: gym.Env, params: BaselineParams | None = None) -> None:
         super().__init__(env)
-        self.p = params or load_baseline_params(env.unwrapped.config.action)
-        self.cfg = env.unwrapped.config
+        inner: Any = env.unwrapped  # an OvertakeEnv, or evaluate's stub of one: read for its config
+        self.p = params or load_baseline_params(inner.config.action)
+        self.cfg: EnvConfig = inner.config
         road = self.cfg.road
         self.n_lanes = road.lanes_forward + road.lanes_oncoming
         self.lanes_forward = road.lanes_forward
@@ -360,12 +362,13 @@ class RuleBasedAgent(Agent):
         if self.passing_ds is None:
             return None
         self.passing_ds += (self.passing_v - V) * self.cfg.policy_dt  # where it should be now
+        passing_ds = self.passing_ds
         same = [v for v in vehicles if not v.oncoming and v.lane == self.home]
         if not same:
             return None
         # predicted position relative to the ego: follow by nearest match
-        best = min(same, key=lambda v: abs(v.ds - self.passing_ds) + 2.0 * abs(v.v - self.passing_v))
-        if abs(best.ds - self.passing_ds) > 15.0:
+        best = min(same, key=lambda v: abs(v.ds - passing_ds) + 2.0 * abs(v.v - self.passing_v))
+        if abs(best.ds - passing_ds) > 15.0:
             return None
         self.passing_ds, self.passing_v, self.passing_len = best.ds, best.v, best.length
         return best
@@ -373,7 +376,7 @@ class RuleBasedAgent(Agent):
     # ------------------------------------------------------------------ discrete actions
     def _meta_action(self, ego: dict[str, float], lane_target: int, speed_target: float) -> int:
         if self._belief is None:  # the env starts from the current lane and the nearest target speed
-            self._belief = (ego["lane"], int(np.argmin(np.abs(self.target_speeds - ego["V"]))))
+            self._belief = (int(ego["lane"]), int(np.argmin(np.abs(self.target_speeds - ego["V"]))))
         lane_b, speed_b = self._belief
         if lane_target > lane_b:
             self._belief = (lane_b + 1, speed_b)

@@ -225,7 +225,8 @@ class Trajectory:
 
     def add(self, env: gym.Env, info: Mapping[str, Any]) -> None:
         """Append the state of a single env (its last ``info``)."""
-        self.add_row(env.unwrapped.sim, 0)
+        inner: Any = env.unwrapped  # an OvertakeEnv
+        self.add_row(inner.sim, 0)
 
     def add_row(self, sim: Any, e: int) -> None:
         """Append the state of environment ``e`` of an :class:`~overtake_env.envs.core.OvertakeSim`."""
@@ -341,8 +342,8 @@ def rollout_batched(policy: BatchPolicy | Any, env_id: str, env_config: Mapping[
             trajectories[current[i]] = Trajectory()
             trajectories[current[i]].add_row(sim, i)
 
-    for i in range(n):
-        start_trajectory(i)
+    for slot in range(n):
+        start_trajectory(slot)
     records: list[dict[str, Any] | None] = [None] * len(seeds)
     while live.any():
         actions = np.asarray(policy.act(obs))
@@ -358,7 +359,7 @@ def rollout_batched(policy: BatchPolicy | Any, env_id: str, env_config: Mapping[
         steps[live] += 1
         for i in np.flatnonzero(live):
             if current[i] in trajectories:
-                trajectories[current[i]].add_row(sim, i)
+                trajectories[current[i]].add_row(sim, int(i))
         done = (res.terminated | res.truncated) & live
         if not done.any():
             continue
@@ -504,6 +505,7 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
     if verbose:
         print(f"[evaluate] {label}: {episodes} episodes in {time.perf_counter() - t0:.1f} s", flush=True)
     for k, traj in sorted(trajectories.items()):
+        assert out_dir is not None  # episodes are recorded only with an output folder
         plot_episode(traj, out_dir / "plots" / f"episode_{seeds[k]}.png",
                      title=f"{label}, {env_id}, seed {seeds[k]}: {outcome_text(records[k])}",
                      road=config.road)

@@ -327,7 +327,8 @@ class EpisodeSeeds(gym.Wrapper):
         self.first, self.stride, self.cycle = int(first), int(stride), cycle
         self.episode = 0
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[Any, dict[str, Any]]:
         if seed is not None:
             self.first, self.episode = int(seed), 0
         if self.cycle is not None and self.episode >= self.cycle:
@@ -406,7 +407,7 @@ def make_vec_env(cfg: TrainConfig, *, n_envs: int | None = None, first_seed: int
     :param timer: wrap each env in :class:`EnvStepTimer`.
     :param env_overrides: merged over ``cfg.env_config``.
     """
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
 
     n = cfg.n_envs if n_envs is None else n_envs
     first = cfg.seed if first_seed is None else first_seed
@@ -420,7 +421,7 @@ def make_vec_env(cfg: TrainConfig, *, n_envs: int | None = None, first_seed: int
         # its episodes are seeded by SB3's env.seed(seed) (model seed), not by EpisodeSeeds.
         from overtake_env.envs.sb3 import OvertakeSB3VecEnv
 
-        venv = OvertakeSB3VecEnv(cfg.env_id, n_envs=n, config=env_config)
+        venv: VecEnv = OvertakeSB3VecEnv(cfg.env_id, n_envs=n, config=env_config)
         venv.seed(first)
         return VecMonitor(venv, info_keywords=("overtakes", "collision", "returns_home"))
     thunks = [make_env(cfg.env_id, env_config, first + rank, n, cycle, timer=timer) for rank in range(n)]

@@ -89,7 +89,7 @@ def demo_key(env_id: str, env_config: dict[str, Any], steps: int, noise: float, 
 
 
 def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, noise: float, seed: int,
-                           progress: bool = True) -> dict[str, np.ndarray]:
+                           progress: bool = True) -> dict[str, Any]:
     """Drive the rule-based baseline for ``steps`` env steps with noisy execution (see the module doc).
 
     :return: ``obs`` (steps, obs_dim) float32, ``actions`` (steps, 2) float32 clean labels (continuous;
@@ -104,9 +104,13 @@ def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, 
 
     env = gym.make(env_id, config=env_config)
     agent = RuleBasedAgent(env)
-    discrete = isinstance(env.action_space, gym.spaces.Discrete)
+    action_space = env.action_space
+    n_actions = action_space.n if isinstance(action_space, gym.spaces.Discrete) else None
+    discrete = n_actions is not None
     rng = np.random.default_rng(seed)
-    obs_dim = env.observation_space.shape[0]
+    obs_shape = env.observation_space.shape
+    assert obs_shape is not None, "the env's observation space is a Box"
+    obs_dim = obs_shape[0]
     obs_buf = np.empty((steps, obs_dim), dtype=np.float32)
     act_buf = np.empty(steps, dtype=np.int64) if discrete else np.empty((steps, 2), dtype=np.float32)
     bar = tqdm(total=steps, desc="demonstrations", unit=" steps", leave=False, disable=not progress)
@@ -118,9 +122,9 @@ def collect_demonstrations(env_id: str, env_config: dict[str, Any], steps: int, 
     for i in range(steps):
         label = agent.act(obs)
         obs_buf[i] = obs
-        if discrete:
+        if n_actions is not None:
             act_buf[i] = int(label)
-            executed = int(label) if rng.random() >= noise else int(rng.integers(env.action_space.n))
+            executed = int(label) if rng.random() >= noise else int(rng.integers(n_actions))
         else:
             act_buf[i] = np.clip(label, -1.0, 1.0)
             executed = np.clip(act_buf[i] + rng.normal(0.0, noise, 2), -1.0, 1.0).astype(np.float32)
@@ -254,7 +258,7 @@ def BCRegularizer(model: Any, demos: dict[str, np.ndarray], cfg: PretrainConfig)
     class _BCRegularizer(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
-            self.start = None
+            self.start: int | None = None
             self.updates = 0
 
         def weight(self) -> float:
@@ -304,7 +308,7 @@ def pretrain(model: Any, cfg: PretrainConfig, env_id: str, env_config: dict[str,
         path = cache_dir() / f"demos_{key}.npz"
     if path is not None and path.is_file():
         with np.load(path) as z:
-            demos = {k: z[k] for k in z.files}
+            demos: dict[str, Any] = {k: z[k] for k in z.files}
         cached = True
     else:
         demos = collect_demonstrations(env_id, env_config, cfg.demo_steps, cfg.demo_noise, cfg.demo_seed,

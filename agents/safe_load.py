@@ -40,9 +40,12 @@ import re
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeGuard
 
 from overtake_env.config import ConfigError
+
+if TYPE_CHECKING:  # SB3 (and torch) are imported when a model is loaded
+    from stable_baselines3.common.base_class import BaseAlgorithm
 
 __all__ = ["TRUST_HELP", "UntrustedFileError", "check_weights", "guess_algorithm", "inspect_model_file",
            "load_sb3_model", "read_model_data", "safe_custom_objects"]
@@ -78,7 +81,7 @@ def _trust_hint() -> str:
     return "pass --trust-model to load a file from a source you trust with SB3's unpickling"
 
 
-def _is_serialized(item: Any) -> bool:
+def _is_serialized(item: Any) -> TypeGuard[dict[str, Any]]:
     return isinstance(item, dict) and ":serialized:" in item
 
 
@@ -194,12 +197,13 @@ def _constant(readable_schedule: Any, default: float | None) -> float | None:
     return default
 
 
-def _default(algo_cls: type, name: str) -> Any:
+def _default(algo_cls: type[BaseAlgorithm], name: str) -> Any:
     params = inspect.signature(algo_cls.__init__).parameters
     return params[name].default if name in params else None
 
 
-def _schedules(data: Mapping[str, Any], algo_cls: type, cfg: Any, action_space: Any) -> dict[str, Any]:
+def _schedules(data: Mapping[str, Any], algo_cls: type[BaseAlgorithm], cfg: Any, action_space: Any
+               ) -> dict[str, Any]:
     """The schedule-like entries: from the run config as ``make_model`` builds them, else constants."""
     from stable_baselines3.common.utils import FloatSchedule
 
@@ -235,7 +239,7 @@ def _schedules(data: Mapping[str, Any], algo_cls: type, cfg: Any, action_space: 
     return out
 
 
-def safe_custom_objects(data: Mapping[str, Any], path: str | os.PathLike[str], algo_cls: type,
+def safe_custom_objects(data: Mapping[str, Any], path: str | os.PathLike[str], algo_cls: type[BaseAlgorithm],
                         run_config: Any = None, env_config: Any = None, source: str | None = None
                         ) -> dict[str, Any]:
     """SB3 ``custom_objects`` replacing every pickled entry of a model's ``data`` with an object
@@ -318,6 +322,8 @@ def safe_custom_objects(data: Mapping[str, Any], path: str | os.PathLike[str], a
 LOAD_ERRORS: tuple[type[BaseException], ...] = (RuntimeError, ValueError, LookupError, AssertionError,
                                                 TypeError, pickle.UnpicklingError, EOFError,
                                                 zipfile.BadZipFile)
+#: a trusted load also reads the file itself
+_READ_ERRORS: tuple[type[BaseException], ...] = (*LOAD_ERRORS, OSError)
 
 
 def check_weights(raw: bytes, path: str) -> None:
@@ -374,9 +380,9 @@ def _load_error(err: BaseException, path: str, source: str) -> UntrustedFileErro
                               f"{type(err).__name__}: {first}", source=path)
 
 
-def inspect_model_file(path: str | os.PathLike[str], algo_cls: type | None = None, run_config: Any = None,
-                       env_config: Any = None, source: str | None = None
-                       ) -> tuple[bytes, type, dict[str, Any]]:
+def inspect_model_file(path: str | os.PathLike[str], algo_cls: type[BaseAlgorithm] | None = None,
+                       run_config: Any = None, env_config: Any = None, source: str | None = None
+                       ) -> tuple[bytes, type[BaseAlgorithm], dict[str, Any]]:
     """Read a model zip once and decide, without unpickling anything, how to load it safely.
 
     :returns: the file's bytes, the algorithm class (``algo_cls``, else read from the file's keys) and
@@ -404,9 +410,9 @@ def inspect_model_file(path: str | os.PathLike[str], algo_cls: type | None = Non
     return raw, algo_cls, safe_custom_objects(data, path, algo_cls, run_config, env_config, source)
 
 
-def load_sb3_model(path: str | os.PathLike[str], algo_cls: type | None = None, run_config: Any = None,
-                   env: Any = None, device: str = "cpu", trust: bool = False, env_config: Any = None,
-                   source: str | None = None) -> Any:
+def load_sb3_model(path: str | os.PathLike[str], algo_cls: type[BaseAlgorithm] | None = None,
+                   run_config: Any = None, env: Any = None, device: str = "cpu", trust: bool = False,
+                   env_config: Any = None, source: str | None = None) -> Any:
     """Load an SB3 model zip without unpickling anything from it (see the module docstring).
 
     :param path: the ``.zip``.
@@ -425,8 +431,8 @@ def load_sb3_model(path: str | os.PathLike[str], algo_cls: type | None = None, r
                                      expected="the run's config.yaml")
         try:
             check_weights(Path(path).read_bytes(), str(path))
-            return algo_cls.load(path, env=env, device=device)
-        except (*LOAD_ERRORS, OSError) as err:  # a corrupt or truncated file, trusted or not
+            return algo_cls.load(Path(path), env=env, device=device)
+        except _READ_ERRORS as err:  # a corrupt or truncated file, trusted or not
             raise _load_error(err, str(path), "SB3's own load (--trust-model)") from None
     raw, algo_cls, custom = inspect_model_file(path, algo_cls, run_config, env_config, source)
     check_weights(raw, str(path))

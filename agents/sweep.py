@@ -432,6 +432,7 @@ def _init_local_ray(**kwargs: Any) -> None:
     """
     import ray
     from ray._private import ray_constants
+    from ray._private.worker import RayContext
 
     cluster_mode = ray_constants.ENABLE_RAY_CLUSTER
     ray_constants.ENABLE_RAY_CLUSTER = False
@@ -440,6 +441,7 @@ def _init_local_ray(**kwargs: Any) -> None:
                            **kwargs)
     finally:
         ray_constants.ENABLE_RAY_CLUSTER = cluster_mode
+    assert isinstance(context, RayContext)  # address="local": a driver of its own (not a Ray client)
     node_ip = context.address_info.get("node_ip_address")
     if node_ip != "127.0.0.1":
         ray.shutdown()
@@ -513,7 +515,8 @@ def _run_with_ray(todo: Sequence[Cell], cfg: SweepConfig, train: tuple[dict[str,
         )
         results = tuner.fit()
         failed: dict[str, dict[str, Any]] = {}
-        for result in results:
+        for i in range(len(results)):  # a ResultGrid is indexed, not iterable (to type checkers)
+            result = results[i]
             cell_id = (result.config or {}).get("cell")
             if cell_id is None:  # a trial that never started (the sweep was interrupted): "not run"
                 continue

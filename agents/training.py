@@ -41,7 +41,7 @@ import time
 from collections import deque
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import yaml
@@ -81,18 +81,14 @@ def episode_end(info: Mapping[str, Any]) -> str:
     return "timeout"
 
 
-def _callback_base() -> type:
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    return BaseCallback
-
-
 # ----------------------------------------------------------------------------------------- callbacks
 def LiveStats(total: int, window: int, show_bar: bool) -> Any:
     """Callback: a tqdm bar whose postfix shows the mean return, success and collisions of the last
     ``window`` training episodes (or a progress line every 5 % without a bar)."""
 
-    class _LiveStats(_callback_base()):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _LiveStats(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self.returns: deque[float] = deque(maxlen=window)
@@ -163,7 +159,9 @@ def EpisodeDiagnostics() -> Any:
     - ``episodes/length_s``, ``episodes/mean_speed``, ``episodes/count``.
     """
 
-    class _Diagnostics(_callback_base()):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _Diagnostics(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self._infos: list[Mapping[str, Any]] = []
@@ -229,7 +227,9 @@ def Validation(cfg: TrainConfig, run_dir: Path, normalizer: Any = None) -> Any:
     highest return; the policy at the start of RL, e.g. a clone, included) as ``best_model.zip``.
     Validation time is not counted as training time (attribute ``seconds``)."""
 
-    class _Validation(_callback_base()):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _Validation(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self.rows: list[dict[str, float]] = []
@@ -283,7 +283,9 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
     cur = cfg.curriculum
     path = run_dir / "curriculum.json" if run_dir is not None else None
 
-    class _Curriculum(_callback_base()):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _Curriculum(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self.level = 0
@@ -302,7 +304,8 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
 
         def _set_level(self, level: int) -> None:
             venv.reconfigure(cur.levels[level])
-            self.model._last_obs = self.training_env.reset()
+            # VecEnv.reset is typed array | dict | tuple; the overtaking env's observations are arrays
+            self.model._last_obs = cast(np.ndarray, self.training_env.reset())
             self.model._last_episode_starts = np.ones(self.training_env.num_envs, dtype=bool)
             self._save()
 
@@ -384,6 +387,7 @@ def load_vecnormalize(path: Path, venv: Any) -> Any:
 
     :raises UntrustedFileError: a key is missing, or the observation statistics do not fit ``venv``.
     """
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
     from stable_baselines3.common.vec_env import VecNormalize
 
     with np.load(path, allow_pickle=False) as z:
@@ -400,15 +404,17 @@ def load_vecnormalize(path: Path, venv: Any) -> Any:
                        clip_reward=float(state["clip_reward"]), gamma=float(state["gamma"]),
                        epsilon=float(state["epsilon"]))
     if vec.norm_obs:
-        shape = vec.obs_rms.mean.shape
+        obs_rms = vec.obs_rms
+        assert isinstance(obs_rms, RunningMeanStd), "a Box observation space (one set of statistics)"
+        shape = obs_rms.mean.shape
         for key in ("obs_mean", "obs_var"):
             if state[key].shape != shape:
                 raise UntrustedFileError("observation statistics of another observation space",
                                          source=str(path), key=key, value=f"shape {state[key].shape}",
                                          expected=f"shape {shape} (the env's observation)")
-        vec.obs_rms.mean = state["obs_mean"].astype(np.float64)
-        vec.obs_rms.var = state["obs_var"].astype(np.float64)
-        vec.obs_rms.count = float(state["obs_count"])
+        obs_rms.mean = state["obs_mean"].astype(np.float64)
+        obs_rms.var = state["obs_var"].astype(np.float64)
+        obs_rms.count = float(state["obs_count"])
     vec.ret_rms.mean = np.asarray(state["ret_mean"], dtype=np.float64).reshape(())
     vec.ret_rms.var = np.asarray(state["ret_var"], dtype=np.float64).reshape(())
     vec.ret_rms.count = float(state["ret_count"])
@@ -482,7 +488,9 @@ def StopRequest() -> Any:
     handler of :func:`stop_on_sigint`), so that the model is saved in a consistent state: never in the
     middle of a gradient update, nor of an env step."""
 
-    class _StopRequest(_callback_base()):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _StopRequest(BaseCallback):
         def __init__(self) -> None:
             super().__init__()
             self.requested = False

@@ -26,7 +26,7 @@ import types
 import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal, TypeVar, get_args, get_origin
+from typing import TYPE_CHECKING, Any, Literal, TypeVar, get_args, get_origin
 
 import yaml
 
@@ -48,7 +48,11 @@ __all__ = [
     "with_base",
 ]
 
-T = TypeVar("T")
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+#: a config dataclass
+T = TypeVar("T", bound="DataclassInstance")
 
 
 def _config_dir() -> Path:
@@ -212,7 +216,7 @@ def _type_name(tp: Any) -> str:
         return f"a list of {_type_name(args[0])}" if args else "a list"
     if tp is type(None):
         return "null"
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         return f"a mapping ({tp.__name__})"
     return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(
         tp, getattr(tp, "__name__", str(tp)))
@@ -241,7 +245,7 @@ def _coerce(tp: Any, value: Any, *, source: str, key: str, meta: Mapping[str, An
             raise ConfigError("not a known choice", source=source, key=key, value=value,
                               expected=_type_name(tp))
         return value
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if dataclasses.is_dataclass(value) and isinstance(value, tp):
             return value
         if not isinstance(value, Mapping):
@@ -256,8 +260,8 @@ def _coerce(tp: Any, value: Any, *, source: str, key: str, meta: Mapping[str, An
         if length is not None and len(value) != length:
             raise ConfigError(f"list of length {len(value)}", source=source, key=key, value=value,
                               expected=f"a list of exactly {length} numbers")
-        args = [a for a in get_args(tp) if a is not Ellipsis]
-        item_tp = args[0] if args else Any
+        item_args = [a for a in get_args(tp) if a is not Ellipsis]
+        item_tp = item_args[0] if item_args else Any
         item_meta = {k: v for k, v in meta.items() if k != "length"}
         return tuple(
             _coerce(item_tp, item, source=source, key=f"{key}[{i}]", meta=item_meta)
@@ -546,7 +550,7 @@ def keys_table(cls: type, defaults: Mapping[str, Any], prefix: str = "") -> list
         key = prefix + f.name
         tp = hints.get(f.name, f.type)
         value = defaults.get(f.name) if isinstance(defaults, Mapping) else None
-        if dataclasses.is_dataclass(tp):
+        if isinstance(tp, type) and dataclasses.is_dataclass(tp):
             rows += keys_table(tp, value if isinstance(value, Mapping) else {}, key + ".")
             continue
         meta = f.metadata

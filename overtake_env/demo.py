@@ -45,7 +45,7 @@ def lane_change(model: str, params: VehicleParams, speed: float = 25.0) -> Traje
     return simulate(model, params, controls, dt=0.01, initial_speed=speed, duration=11.0)
 
 
-def summarise(name: str, traj: Trajectory) -> dict[str, float]:
+def summarise(name: str, traj: Trajectory) -> dict[str, str | float]:
     return {
         "manoeuvre": name,
         "peak lateral accel [m/s²]": float(np.max(np.abs(traj.lateral_accel))),
@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{args.model.upper()} on {params.name}:")
     print("  " + " | ".join(keys))
     for r in rows:
-        print("  " + " | ".join(f"{r[k]:.2f}" if isinstance(r[k], float) else r[k] for k in keys))
+        print("  " + " | ".join(f"{r[k]:.2f}" if isinstance(r[k], float) else str(r[k]) for k in keys))
     out = Path(args.out)
     png = plot(results, out / "dstp_demo.png")
     (out / "dstp_demo.json").write_text(json.dumps(rows, indent=2))

@@ -198,6 +198,12 @@ class _Polyline:
         return q[k], d[k] / np.linalg.norm(d[k]), float(dist[k])
 
 
+def _shade(colour: tuple[int, int, int], k: float) -> tuple[int, int, int]:
+    """``colour`` with every channel scaled by ``k`` (truncated to int)."""
+    r, g, b = colour
+    return int(k * r), int(k * g), int(k * b)
+
+
 def _body_outline(length: np.ndarray, width: np.ndarray) -> np.ndarray:
     """Corners (N, 4, 2) of rectangles centred on the origin, x forward, y left."""
     hl, hw = 0.5 * length, 0.5 * width
@@ -297,6 +303,7 @@ class Renderer:
         if snap:
             self._heading = target
         else:
+            assert self._heading is not None  # not snapping: there is a last heading
             delta = (target - self._heading + math.pi) % (2 * math.pi) - math.pi
             self._heading += HEADING_SMOOTHING * delta
         self._last_ego = ego_xy.copy()
@@ -373,7 +380,7 @@ class Renderer:
         if len(vehicles) == 0:
             return
         pose, length, width = vehicles[:, :3], vehicles[:, 3], vehicles[:, 4]
-        outlines = [tuple(int(0.55 * v) for v in c) for c in colours]
+        outlines = [_shade(c, 0.55) for c in colours]
         cars, lorries = ~trucks, trucks
         if cars.any():
             L, W = length[cars], width[cars]
@@ -397,7 +404,7 @@ class Renderer:
             screen = self._local_to_screen(pose[lorries],
                                            _quad(0.5 * L - 0.75, 0.5 * L - 0.25, 0.4 * W, 0.4 * W))
             self._draw_polys(trailer, tc, to)
-            self._draw_polys(cab_poly, [tuple(int(0.8 * v) for v in c) for c in tc], to)
+            self._draw_polys(cab_poly, [_shade(c, 0.8) for c in tc], to)
             self._draw_polys(screen, [GLASS] * int(lorries.sum()))
 
     def _draw_ego(self, ego: np.ndarray, steer: float) -> None:

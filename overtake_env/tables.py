@@ -21,11 +21,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from enum import IntEnum
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 __all__ = ["Column", "column_names", "new_table", "pack", "with_columns"]
+
+#: the IntEnum that names a config vector's entries
+K = TypeVar("K", bound=IntEnum)
 
 
 class Column:
@@ -83,7 +86,7 @@ def with_columns(**tables: type[IntEnum]) -> Any:
     return decorate
 
 
-def pack(columns: type[IntEnum], sources: Mapping[IntEnum, Any], obj: Any = None) -> np.ndarray:
+def pack(columns: type[K], sources: Mapping[K, Any], obj: Any = None) -> np.ndarray:
     """The float64 config vector of ``columns``: entry c is ``sources[c]``, either a number or a
     dotted path into ``obj`` (``"reward.K_overtake"``, ``"car_size.0"`` for an item of a tuple).
 

@@ -30,11 +30,18 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from overtake_env.config import ConfigError
 from overtake_env.paths import check_writable_dir
+
+if TYPE_CHECKING:  # for annotations only: the functions import the vehicle package when they run
+    from overtake_env.vehicle.commonroad import CommonRoadComparison
+    from overtake_env.vehicle.maneuvers import ManeuverResult
+    from overtake_env.vehicle.params import VehicleParams
+    from overtake_env.vehicle.simulate import Trajectory
 
 __all__ = ["compare", "main", "run_validation"]
 
@@ -43,7 +50,7 @@ COMPARED = (("yaw_rate", "yaw rate", "rad/s"), ("lateral_accel", "lateral accel.
             ("y", "lateral position", "m"), ("speed", "speed", "m/s"))
 
 
-def compare(reference: object, other: object) -> dict[str, dict[str, float]]:
+def compare(reference: Trajectory, other: Trajectory) -> dict[str, dict[str, float]]:
     """RMS and peak of ``other − reference`` for each signal of :data:`COMPARED`.
 
     :param reference: trajectory of the reference model (the DSTP).
@@ -60,7 +67,7 @@ def compare(reference: object, other: object) -> dict[str, dict[str, float]]:
     return out
 
 
-def _maneuver_list(params: object) -> list[tuple[str, Callable[[], object]]]:
+def _maneuver_list(params: VehicleParams) -> list[tuple[str, Callable[[], ManeuverResult]]]:
     from overtake_env.vehicle import maneuvers as mv
 
     return [
@@ -86,7 +93,7 @@ def _maneuver_list(params: object) -> list[tuple[str, Callable[[], object]]]:
 _COLOURS = {"dstp": "tab:blue", "full": "tab:red", "commonroad_st": "tab:green"}
 
 
-def _plot_maneuver(result: object, path: Path, dpi: int) -> None:
+def _plot_maneuver(result: ManeuverResult, path: Path, dpi: int) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -146,7 +153,7 @@ def _plot_maneuver(result: object, path: Path, dpi: int) -> None:
     plt.close(fig)
 
 
-def _plot_understeer(result: object, path: Path, dpi: int) -> None:
+def _plot_understeer(result: ManeuverResult, path: Path, dpi: int) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -169,7 +176,7 @@ def _plot_understeer(result: object, path: Path, dpi: int) -> None:
     plt.close(fig)
 
 
-def _plot_commonroad(res: object, path: Path, dpi: int) -> None:
+def _plot_commonroad(res: CommonRoadComparison, path: Path, dpi: int) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -294,7 +301,7 @@ def _fmt(v: float) -> str:
     return f"{v:.3g}"
 
 
-def _write_report(results: Sequence[object], diffs: dict[str, dict], vehicle: str, out: Path,
+def _write_report(results: Sequence[ManeuverResult], diffs: dict[str, dict], vehicle: str, out: Path,
                   elapsed: float, sections: Sequence[str] = ()) -> None:
     lines = [
         f"# DSTP vs full 10-DOF model: validation report (vehicle `{vehicle}`)",
@@ -348,7 +355,7 @@ def _write_report(results: Sequence[object], diffs: dict[str, dict], vehicle: st
     (out / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-def _reading(results: Sequence[object], diffs: dict[str, dict]) -> list[str]:
+def _reading(results: Sequence[ManeuverResult], diffs: dict[str, dict]) -> list[str]:
     """Where the DSTP stops being a good stand-in, from the numbers of this run."""
     by = {r.key: r for r in results}
     out = ["## Reading: where the DSTP stops being a good stand-in", ""]

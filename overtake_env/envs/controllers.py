@@ -21,6 +21,7 @@ from __future__ import annotations
 import enum
 import math
 from types import SimpleNamespace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -33,6 +34,11 @@ from overtake_env.traffic.geometry import curvature_at
 from overtake_env.traffic.kernels import insertion_sort
 from overtake_env.vehicle.params import VehicleParams
 from overtake_env.vehicle.powertrain import steady_pedal_p
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from overtake_env.traffic import Road
 
 __all__ = [
     "FOLLOW",
@@ -125,7 +131,7 @@ def controller_kernel(x, ef, d_target, v_target, seg, p, c, commands):
         _lane_command(e, x, fs, fd, fhe, d_target[e], v_target[e], seg, p, c, commands)
 
 
-def lateral_span(road) -> tuple[float, float]:
+def lateral_span(road: Road) -> tuple[float, float]:
     """(d_home, d_pass) [m]: the span of the lateral target of ``action.type: lateral``, from the centre
     of the home lane to that of the passing lane furthest left (rural road: the oncoming lane; highway:
     the leftmost lane). ``road`` is a :class:`~overtake_env.traffic.Road`."""
@@ -355,8 +361,9 @@ def controller_constants(action: ActionConfig, params: VehicleParams) -> np.ndar
 _lane_vec = np.vectorize(lane_steering_scalar, otypes=[np.float64])
 
 
-def lane_steering(d, d_target, heading_error, speed, curvature, params: VehicleParams, cfg: ActionConfig,
-                  K: float | None = None) -> np.ndarray:
+def lane_steering(d: ArrayLike, d_target: ArrayLike, heading_error: ArrayLike, speed: ArrayLike,
+                  curvature: ArrayLike, params: VehicleParams, cfg: ActionConfig, K: float | None = None
+                  ) -> np.ndarray:
     """:func:`lane_steering_scalar` over arrays (broadcast), for agents; δ [rad]."""
     K = params.understeer_gradient if K is None else K
     return _lane_vec(d, d_target, heading_error, speed, curvature, params.wheelbase, K, params.max_steer,
@@ -364,7 +371,7 @@ def lane_steering(d, d_target, heading_error, speed, curvature, params: VehicleP
                      cfg.max_lateral_accel)
 
 
-def speed_pedal(speed, target, params: VehicleParams, cfg: ActionConfig) -> np.ndarray:
+def speed_pedal(speed: ArrayLike, target: ArrayLike, params: VehicleParams, cfg: ActionConfig) -> np.ndarray:
     """:func:`speed_pedal_scalar` over arrays (broadcast), for agents; pedal ∈ [−max_brake_pedal, 1]."""
     p = params.to_array()
     speed, target = np.broadcast_arrays(np.asarray(speed, dtype=np.float64),

@@ -15,8 +15,9 @@ its next step) but collects no further reward.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -116,6 +117,46 @@ class OvertakeSim:
     :param n_envs: E.
     """
 
+    # The columns that @with_columns makes attributes (Column descriptors), declared for type checkers:
+    # annotations only, they add no class attribute (tests/test_typing.py checks that they name the
+    # columns of the tables exactly). (E,) views of ef, ei, eb:
+    frenet_s: np.ndarray
+    frenet_d: np.ndarray
+    heading_error: np.ndarray
+    start_s: np.ndarray
+    prev_ay: np.ndarray
+    t: np.ndarray
+    potential: np.ndarray
+    excursion_start: np.ndarray
+    time_oncoming: np.ndarray
+    time_out_of_home: np.ndarray
+    min_ttc: np.ndarray
+    peak_ay: np.ndarray
+    peak_jerk: np.ndarray
+    pass_time: np.ndarray
+    lateral_target: np.ndarray
+    lane: np.ndarray
+    prev_lane: np.ndarray
+    target_lane: np.ndarray
+    target_speed: np.ndarray
+    modes: np.ndarray
+    overtakes: np.ndarray
+    returns_home: np.ndarray
+    manoeuvres: np.ndarray
+    return_lane: np.ndarray
+    passes_excursion: np.ndarray
+    collision_kind: np.ndarray
+    collided_with: np.ndarray
+    done: np.ndarray
+    offroad: np.ndarray
+    lost_control: np.ndarray
+    returned_now: np.ndarray
+    # (E, N) views of vf, vi, vb:
+    old_s: np.ndarray
+    pass_lane: np.ndarray
+    passing: np.ndarray
+    follow: np.ndarray
+    old_active: np.ndarray
 
     def __init__(self, config: EnvConfig, n_envs: int = 1) -> None:
         self.cfg = config
@@ -176,7 +217,7 @@ class OvertakeSim:
     def _alloc_tracker(self, n_vehicles: int) -> None:
         self.vf, self.vi, self.vb = tracker_tables(self.E, n_vehicles)
 
-    def reset(self, mask: np.ndarray | None = None, seeds: list[int | None] | None = None) -> np.ndarray:
+    def reset(self, mask: np.ndarray | None = None, seeds: Sequence[int | None] | None = None) -> np.ndarray:
         """Start new episodes in the environments where ``mask`` is True (all by default).
 
         :param mask: (E,) bool.
@@ -257,6 +298,7 @@ class OvertakeSim:
         ego had just pulled out there from behind the same-direction vehicles ahead of its rear within
         ``overtake_start_distance``: their passes are under way (a curriculum's start state)."""
         tr = self.traffic
+        assert tr is not None, "reset() first"
         for e in rows:
             ds = tr.s[e] - self.frenet_s[e]
             front_ahead_of_rear = ds + 0.5 * tr.length[e] > -0.5 * self.params.length
@@ -316,7 +358,7 @@ class OvertakeSim:
         if self.manoeuvre:
             self.modes[:] = np.asarray(actions).reshape(self.E)
         elif self.discrete:
-            a = np.asarray(actions).reshape(self.E)
+            a: np.ndarray = np.asarray(actions).reshape(self.E)
             n_lanes = self.road.n_lanes
             self.target_lane = np.where(a == LANE_LEFT, np.minimum(self.target_lane + 1, n_lanes - 1),
                                         self.target_lane)
@@ -347,6 +389,7 @@ class OvertakeSim:
             return
         if self.manoeuvre:
             tr = self.traffic
+            assert tr is not None, "reset() first"
             manoeuvre_kernel(self.x, self.ef, self.ei, self.ego.t, tr.f, tr.i, tr.b, self.lane_centers,
                              self.geo, self.seg, self.p, self.controller_c, self.manoeuvre_c, self.commands)
             return
@@ -363,6 +406,7 @@ class OvertakeSim:
         rows = [getattr(self, name) for name in self._ROW_ARRAYS]
         for table in (self.ef, self.ei, self.eb, self.vf, self.vi, self.vb):
             rows += list(table)
+        assert self.traffic is not None, "reset() first"
         rows += self.ego.columns() + self.traffic.columns()
         return rows
 
@@ -422,6 +466,7 @@ class OvertakeSim:
     def _step(self, actions: np.ndarray | None, skip: np.ndarray | None, skip_mask: np.ndarray) -> StepResult:
         cfg = self.cfg
         tr = self.traffic
+        assert tr is not None, "reset() first"
         eg = self.ego
         alive = ~self.done
         self.terms[:] = 0.0
@@ -462,7 +507,7 @@ class OvertakeSim:
 
     def _non_finite_message(self, obs: np.ndarray, reward: np.ndarray) -> str:
         """Which environment went non-finite where, and with which vehicle parameters."""
-        bad_x = ~np.isfinite(self.x).all(axis=1)
+        bad_x = cast(np.ndarray, ~np.isfinite(self.x).all(axis=1))  # numpy: bool | array
         bad = bad_x | ~np.isfinite(obs).all(axis=1) | ~np.isfinite(reward)
         e = int(np.flatnonzero(bad)[0])
         names = np.asarray(self.model.state_names)[~np.isfinite(self.x[e])]
@@ -479,6 +524,7 @@ class OvertakeSim:
         ``rows`` are not meaningful)."""
         sel = self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
         tr = self.traffic
+        assert tr is not None, "reset() first"
         out = np.zeros(self.E)
         progress_potential_kernel(self.frenet_s, self.ego.length, tr.s, tr.length, tr.direction, tr.active,
                                   self.overtakes, self.cfg.reward.overtake_margin,
@@ -505,6 +551,7 @@ class OvertakeSim:
             other rows are those of the last call.
         """
         tr = self.traffic
+        assert tr is not None, "reset() first"
         sel = self._all_rows if rows is None else np.asarray(rows, dtype=np.int64)
         observe_kernel(self.x, self.steer_index, self.ef, self.ei, self.ego.t, tr.f, tr.i, tr.b, self.obs_c,
                        self.geo, self.lane_centers, self._obs, sel)

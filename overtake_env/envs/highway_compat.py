@@ -29,6 +29,7 @@ import sys
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 from overtake_env.config import ConfigError
@@ -123,10 +124,11 @@ def _notice(key: str, text: str) -> None:
 
 def _caller_level() -> int:
     """``stacklevel`` of the first frame outside overtake_env and gymnasium (the user's call)."""
-    internal = tuple(str(Path(m.__file__).resolve().parent) for m in (sys.modules["overtake_env"],
-                                                                        sys.modules.get("gymnasium"))
-                     if m is not None and getattr(m, "__file__", None))
-    level, frame = 2, sys._getframe(2)  # 1: _notice, 2: its caller
+    files = [getattr(m, "__file__", None) for m in (sys.modules["overtake_env"], sys.modules.get("gymnasium"))
+             if m is not None]
+    internal = tuple(str(Path(f).resolve().parent) for f in files if f)
+    level = 2
+    frame: FrameType | None = sys._getframe(2)  # 1: _notice, 2: its caller
     while frame is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(internal):
         frame = frame.f_back
         level += 1

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -15,6 +15,9 @@ from overtake_env.envs.config import EnvConfig, as_overrides, load_env_config
 from overtake_env.envs.controllers import MANOEUVRES
 from overtake_env.envs.core import META_ACTIONS, OvertakeSim, observation_dim
 from overtake_env.envs.reward import REWARD_TERMS
+
+if TYPE_CHECKING:  # pygame is imported only when rendering
+    from overtake_env.render import Renderer
 
 __all__ = ["OvertakeEnv", "make_spaces"]
 
@@ -183,7 +186,8 @@ class OvertakeEnv(gym.Env):
     nested dict of it.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+    # not a ClassVar: gymnasium declares Env.metadata an instance attribute (__init__ sets render_fps)
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
 
     def __init__(self, scenario: str = "rural", config: Mapping[str, Any] | None = None,
                  render_mode: str | None = None) -> None:
@@ -199,12 +203,13 @@ class OvertakeEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": self.config.simulation.policy_frequency}
         self.action_space, self.observation_space = make_spaces(self.config)
         self.sim = OvertakeSim(self.config, n_envs=1)
-        self._renderer = None
+        self._renderer: Renderer | None = None
         self._last_terms: dict[str, float] = dict.fromkeys(REWARD_TERMS, 0.0)
         self._warned_after_end = False
 
     # ------------------------------------------------------------------ gymnasium API
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode.
 
         :param seed: the episode's seed (the same seed gives the same episode, bit for bit); None
@@ -227,7 +232,8 @@ class OvertakeEnv(gym.Env):
         # The episode's generator: from the seed when given, else drawn from the env's np_random.
         ep_seed = seed if seed is not None else int(self.np_random.integers(2**63 - 1))
         obs = self.sim.reset(seeds=[ep_seed])
-        self._ended = None
+        #: (observation, terminated, truncated) of the step that ended the episode
+        self._ended: tuple[np.ndarray, bool, bool] | None = None
         self._last_terms = dict.fromkeys(REWARD_TERMS, 0.0)
         info = self.sim.info(0)
         info["rewards"] = dict(self._last_terms)
@@ -235,7 +241,7 @@ class OvertakeEnv(gym.Env):
             self.render()
         return obs[0], info
 
-    def step(self, action):
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Advance one policy step (``1 / simulation.policy_frequency`` s) under ``action``.
 
         :return: (observation, reward, terminated, truncated, info). Once the episode has ended, a
@@ -270,7 +276,7 @@ class OvertakeEnv(gym.Env):
             self._ended = (res.observation[0].copy(), terminated, truncated)
         return res.observation[0], float(res.reward[0]), terminated, truncated, info
 
-    def render(self):
+    def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None

@@ -45,6 +45,7 @@ def scene(sim: OvertakeSim, rewards: Mapping[str, float], e: int = 0) -> Scene:
     params = sim.params
     ego = np.array([sig["x"][0], sig["y"][0], sig["yaw"][0], params.length, params.width])
     tr = sim.traffic
+    assert tr is not None, "reset() first"
     active = tr.active[e]
     X, Y, theta = sim.road.to_global(tr.s[e], tr.d[e])
     yaw = theta + tr.heading[e]

@@ -20,7 +20,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 import overtake_env
 from overtake_env.config import apply_overrides
@@ -51,7 +51,8 @@ def resolve_env_id(env_id: str) -> tuple[str, dict[str, Any]]:
                          f"{', '.join(overtake_env.ENV_IDS)} or a registration of "
                          "overtake_env.envs:OvertakeEnv") from None
     entry = spec.entry_point
-    entry_name = entry if isinstance(entry, str) else f"{entry.__module__}:{entry.__qualname__}"
+    entry_name = (entry if isinstance(entry, str)
+                  else f"{getattr(entry, '__module__', '')}:{getattr(entry, '__qualname__', repr(entry))}")
     if entry_name.replace(".overtake:", ":") != "overtake_env.envs:OvertakeEnv":
         raise ValueError(f"env_id {env_id!r} is {entry_name}, not the overtaking env "
                          "(overtake_env.envs:OvertakeEnv)")
@@ -126,7 +127,7 @@ class OvertakeSB3VecEnv(VecEnv):
                 raise ValueError("actions must be finite")
         self._actions = a
 
-    def step_wait(self):
+    def step_wait(self) -> VecEnvStepReturn:
         t0 = time.perf_counter()
         res = self.sim.step(self._actions)
         obs = res.observation.copy()
@@ -141,9 +142,9 @@ class OvertakeSB3VecEnv(VecEnv):
             info["TimeLimit.truncated"] = time_limit[i]  # as DummyVecEnv gives it, every step
         if done.any():
             idx = np.flatnonzero(done)
-            for i in idx:
-                infos[i]["is_success"] = infos[i]["success"]  # SB3's convention (EvalCallback, Monitor)
-                infos[i]["terminal_observation"] = obs[i].copy()
+            for e in idx:
+                infos[e]["is_success"] = infos[e]["success"]  # SB3's convention (EvalCallback, Monitor)
+                infos[e]["terminal_observation"] = obs[e].copy()
             first = self.sim.reset(done, seeds=self.episodes.episode_seeds(idx))
             obs[done] = first[done]
         self.env_time += time.perf_counter() - t0
@@ -159,13 +160,14 @@ class OvertakeSB3VecEnv(VecEnv):
         self._seeds = [None if seed is None else seed + i for i in range(self.num_envs)]
         return self._seeds
 
-    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         return [getattr(self, attr_name) for _ in self._get_indices(indices)]
 
-    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         setattr(self, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
+                   **method_kwargs: Any) -> list[Any]:
         """The sub-environments are rows of one simulation: a method of the adapter (e.g.
         ``reconfigure``) is called once and its result given for each index."""
         method = getattr(self, method_name, None)
@@ -174,7 +176,7 @@ class OvertakeSB3VecEnv(VecEnv):
         result = method(*method_args, **method_kwargs)
         return [result for _ in self._get_indices(indices)]
 
-    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:

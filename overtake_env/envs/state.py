@@ -15,11 +15,15 @@ The compiled kernels take the tables whole and read the columns by these names.
 from __future__ import annotations
 
 from enum import IntEnum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from overtake_env.envs.reward import TTC_CAP
 from overtake_env.tables import new_table, pack
+
+if TYPE_CHECKING:
+    from overtake_env.traffic import Road
 
 __all__ = ["EB", "EF", "EI", "VB", "VF", "VI", "G", "episode_tables", "road_vector", "tracker_tables"]
 
@@ -103,7 +107,7 @@ class G(IntEnum):
     DT_TRAFFIC = 7  #: traffic interval [s]
 
 
-def road_vector(road, ego_length: float, ego_width: float, dt_traffic: float) -> np.ndarray:
+def road_vector(road: Road, ego_length: float, ego_width: float, dt_traffic: float) -> np.ndarray:
     """The :class:`G` vector of a :class:`~overtake_env.traffic.Road` and the ego's size."""
     return pack(G, {G.N_LANES: "n_lanes", G.LANE_WIDTH: "lane_width", G.HALF_WIDTH: "half_width",
                     G.LANES_FORWARD: "lanes_forward", G.HOME_LANE: "home_lane", G.EGO_LENGTH: ego_length,

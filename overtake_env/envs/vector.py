@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -87,8 +87,9 @@ class OvertakeVectorEnv(VectorEnv):
     :param render_envs: the sub-environments :meth:`render` draws (default all).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10,
-                                          "autoreset_mode": AutoresetMode.NEXT_STEP}
+    # not a ClassVar: gymnasium declares VectorEnv.metadata an instance attribute (__init__ sets render_fps)
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, scenario: str = "rural", config: Mapping[str, Any] | None = None,
                  render_mode: str | None = None, max_episode_steps: int | None = None,
@@ -135,7 +136,8 @@ class OvertakeVectorEnv(VectorEnv):
         self.prev_done = np.zeros(num_envs, dtype=bool)
         self._started = False
 
-    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
         if options:
             raise ValueError("options are not supported by the vector env; pass config= to make_vec")
         N = self.num_envs
@@ -153,7 +155,7 @@ class OvertakeVectorEnv(VectorEnv):
         self._started = True
         return obs.copy(), vector_infos(self.sim, np.zeros((N, len(REWARD_TERMS))))
 
-    def step(self, actions):
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         if not self._started:
             raise RuntimeError("call reset() before step()")
         actions = self._check_actions(actions)

@@ -182,9 +182,9 @@ class Road:
         """
         X, Y, yaw = np.broadcast_arrays(np.asarray(X, dtype=np.float64), np.asarray(Y, dtype=np.float64),
                                         np.asarray(yaw, dtype=np.float64))
-        flat = [np.ascontiguousarray(a).reshape(-1) for a in (X, Y, yaw)]
-        s, d, he = (np.empty(flat[0].shape) for _ in range(3))
-        geometry.to_frenet_many(*flat, self._seg, s, d, he)
+        fx, fy, fyaw = (np.ascontiguousarray(a).reshape(-1) for a in (X, Y, yaw))
+        s, d, he = (np.empty(fx.shape) for _ in range(3))
+        geometry.to_frenet_many(fx, fy, fyaw, self._seg, s, d, he)
         return s.reshape(X.shape), d.reshape(X.shape), he.reshape(X.shape)
 
     def heading(self, s: Any) -> np.ndarray:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
@@ -30,6 +31,9 @@ from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.geometry import traffic_heading
 from overtake_env.traffic.params import CAR, TK, TRUCK, TrafficConfig
 from overtake_env.traffic.road import Road
+
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
 
 __all__ = ["EG", "TB", "TF", "TI", "EgoRelative", "EgoState", "TrafficState", "equilibrium_gap",
            "equilibrium_speed", "init_traffic", "relative_to_ego", "step_traffic"]
@@ -169,8 +173,8 @@ class EgoState:
         self.t = np.ascontiguousarray(t)
 
     @classmethod
-    def make(cls, s, d, speed, heading=0.0, length=4.5, width=1.8, n_envs: int | None = None
-             ) -> EgoState:
+    def make(cls, s: ArrayLike, d: ArrayLike, speed: ArrayLike, heading: ArrayLike = 0.0,
+             length: ArrayLike = 4.5, width: ArrayLike = 1.8, n_envs: int | None = None) -> EgoState:
         """Build from scalars or (E,) arrays (broadcast to ``n_envs`` if given)."""
         vals = [np.atleast_1d(np.asarray(x, dtype=np.float64))
                 for x in (s, d, speed, heading, length, width)]
@@ -329,8 +333,9 @@ def _lane_counts(road: Road, cfg: TrafficConfig, n_vehicles: int | None) -> np.n
     return out
 
 
-def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator | None, ego_s=0.0,
-                 ego_speed=20.0, n_envs: int = 1, ego_d=None, ego_length: float = 4.5,
+def init_traffic(road: Road, cfg: TrafficConfig, rng: np.random.Generator | None, ego_s: ArrayLike = 0.0,
+                 ego_speed: ArrayLike = 20.0, n_envs: int = 1, ego_d: ArrayLike | None = None,
+                 ego_length: float = 4.5,
                  n_vehicles: int | None = None, uniforms: np.ndarray | None = None) -> TrafficState:
     """Initial traffic around the ego, each vehicle at an IDM equilibrium gap behind its leader.
 

@@ -127,7 +127,8 @@ class VehicleModel:
         """Advance ``states`` (N, n_states) in place by ``dt`` under ``commands`` (N, 2); returns deriv."""
         if deriv is None:
             deriv = np.empty_like(states)
-        fn = self.parallel_step_fn if self._threaded(states) else self.step_fn
+        parallel = self.parallel_step_fn
+        fn = parallel if parallel is not None and self._threaded(states) else self.step_fn
         fn(states, commands, p, float(dt), int(substeps or self.substeps(dt)), deriv)
         return deriv
 

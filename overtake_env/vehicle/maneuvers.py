@@ -169,8 +169,8 @@ def run_circular(params: VehicleParams, models: Sequence[str] = MODELS_COMPARED,
     figures = {}
     L = params.wheelbase
     for m, tr in trajs.items():
-        rows = {k: [] for k in ("a_y", "steer", "speed", "yaw_rate", "sideslip", "roll",
-                                "path_error")}
+        rows: dict[str, list[float]] = {k: [] for k in ("a_y", "steer", "speed", "yaw_rate", "sideslip",
+                                                        "roll", "path_error")}
         for k in range(len(accels)):
             sel = (tr.t >= (k + 1) * hold - average) & (tr.t < (k + 1) * hold)
             rows["a_y"].append(np.mean(tr.lateral_accel[sel]))
@@ -312,8 +312,8 @@ def run_braking(params: VehicleParams, road_friction: float = 1.0,
     trajs = {m: simulate(m, vp, u, dt=dt, initial_speed=speed) for m in models}
     figures = {}
     for m, tr in trajs.items():
-        k = np.flatnonzero(tr.speed < 0.1)
-        k = int(k[0]) if k.size else len(tr.t) - 1
+        stopped = np.flatnonzero(tr.speed < 0.1)
+        k = int(stopped[0]) if stopped.size else len(tr.t) - 1
         figures[m] = {"stopping_time_s": float(tr.t[k]), "stopping_distance_m": float(tr.x[k]),
                       "mean_deceleration": speed / max(float(tr.t[k]), 1e-9),
                       "final_speed": float(tr.speed[-1]),
