@@ -23,8 +23,9 @@ test-slow: setup
 test-all: setup
 	$(PY) -m pytest -q
 
-lint: setup
+lint: setup  ## ruff and mypy (the typing test of make test runs the same mypy)
 	$(PY) -m ruff check .
+	$(PY) -m mypy
 
 bench: setup  ## the speed benchmarks, tables printed and JSON in benchmarks/results/
 	$(PY) benchmarks/vehicle.py
