@@ -14,8 +14,9 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from numba import njit
 
-__all__ = ["broadcast_call"]
+__all__ = ["all_finite", "broadcast_call"]
 
 
 def broadcast_call(loop: Callable[..., None], dtype: type, *args: Any) -> Any:
@@ -37,3 +38,19 @@ def broadcast_call(loop: Callable[..., None], dtype: type, *args: Any) -> Any:
     out = np.empty(flat[0].size, dtype=dtype)
     loop(*flat, out)
     return out.reshape(shape) if shape else out[0]
+
+
+@njit(cache=True)
+def all_finite(a, b, c):  # pragma: no cover - compiled
+    """Whether every element of the three contiguous arrays is finite (no NaN, no inf): one compiled
+    pass instead of three numpy reductions (a step's check of its reward, observation and state)."""
+    for v in a.ravel():
+        if not np.isfinite(v):
+            return False
+    for v in b.ravel():
+        if not np.isfinite(v):
+            return False
+    for v in c.ravel():  # noqa: SIM110 - numba compiles the loop, not all() over a generator
+        if not np.isfinite(v):
+            return False
+    return True

@@ -15,12 +15,14 @@ its next step) but collects no further reward.
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
 import numpy as np
 
+from overtake_env.arrays import all_finite
 from overtake_env.envs import kernels as kern
 from overtake_env.envs.config import EnvConfig
 from overtake_env.envs.controllers import (
@@ -47,6 +49,7 @@ from overtake_env.envs.reward import (
     progress_potential_kernel,
     reward_vector,
     success_array,
+    success_scalar,
 )
 from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, episode_tables, road_vector, tracker_tables
 from overtake_env.tables import with_columns
@@ -55,7 +58,7 @@ from overtake_env.traffic import kernels as traffic_kernels
 from overtake_env.traffic.geometry import to_global_point
 from overtake_env.traffic.simulation import _cfg_array, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
-from overtake_env.vehicle.base import lateral_accel
+from overtake_env.vehicle.base import lateral_accel, lateral_accel_scalar
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES",
            "NonFiniteStepError", "OvertakeSim", "StepResult", "observation_dim"]
@@ -82,6 +85,16 @@ _INFO_COLUMNS: dict[str, tuple[str, int]] = {
     "s": ("ef", EF.FRENET_S), "d": ("ef", EF.FRENET_D),
     "peak_lateral_accel": ("ef", EF.PEAK_AY), "peak_jerk": ("ef", EF.PEAK_JERK)}
 _INFO_COLUMNS = {key: (table, int(col)) for key, (table, col) in _INFO_COLUMNS.items()}
+#: (key, table, column) of every info entry in order; table "" for the entries computed
+_INFO_LAYOUT = tuple((key, *_INFO_COLUMNS.get(key, ("", -1))) for key in INFO_KEYS)
+#: The info entries ``info`` computes, in the order it lists them (after the tables' columns).
+_DERIVED_KEYS = ("success", "collision", "collision_kind", "distance", "speed", "lateral_accel", "steer",
+                 "pedal", "pass_durations", "episode_rewards")
+_FLAT_OFFSET = {"ef": 0, "ei": len(EF), "eb": len(EF) + len(EI)}
+#: picks the info entries, in INFO_KEYS order, out of ef + ei + eb + derived (one environment's lists)
+_INFO_PICK = operator.itemgetter(*(
+    _FLAT_OFFSET[_INFO_COLUMNS[key][0]] + _INFO_COLUMNS[key][1] if key in _INFO_COLUMNS
+    else len(EF) + len(EI) + len(EB) + _DERIVED_KEYS.index(key) for key in INFO_KEYS))
 _KIND_NAMES = np.array(COLLISION_KINDS, dtype=object)
 #: (E,) object array of lists -> (E,) object array of copies of them
 _copy_lists = np.frompyfunc(list, 1, 1)
@@ -204,6 +217,13 @@ class OvertakeSim:
         self._obs = np.zeros((E, self.obs_dim))
         self._all_rows = np.arange(E)
         self._no_skip = np.zeros(E, dtype=np.bool_)
+        # Config-derived numbers a step reads (read once: a config property costs µs per step).
+        self._per_traffic = config.physics_per_traffic
+        self._n_traffic = config.physics_per_policy // self._per_traffic
+        self._uniform_shape = (self._n_traffic, config.traffic.max_spawns_per_step,
+                               traffic_kernels.N_SPAWN_UNIFORMS)
+        self._steer_scale = float(config.action.steer_scale)
+        self._t_end = config.episode.duration - 1e-9
         self._alloc_episode_arrays()
 
     # ------------------------------------------------------------------ state
@@ -349,8 +369,7 @@ class OvertakeSim:
 
     def set_commands(self, e: int, steer: float, pedal: float) -> None:
         """Continuous action of environment ``e`` (already finite): clipped, scaled commands."""
-        self.commands[e, 0] = min(max(steer, -1.0), 1.0) * self.cfg.action.steer_scale
-        self.commands[e, 1] = min(max(pedal, -1.0), 1.0)
+        self.commands[e] = (min(max(steer, -1.0), 1.0) * self._steer_scale, min(max(pedal, -1.0), 1.0))
 
     def action_commands(self, actions: np.ndarray) -> None:
         """Turn the agents' actions (E, 2) floats or (E,) ints into commands / controller targets."""
@@ -378,10 +397,10 @@ class OvertakeSim:
             self.lateral_target[:] = np.where(step != 0.0, np.clip(d, min(d0, d1), max(d0, d1)),
                                               self.lateral_target)
             self.commands[:, 1] = np.clip(a[:, 1], -1.0, 1.0)
-        else:
-            a = np.asarray(actions, dtype=np.float64).reshape(self.E, 2)
-            self.commands[:, 0] = np.clip(a[:, 0], -1.0, 1.0) * cfg.steer_scale
-            self.commands[:, 1] = np.clip(a[:, 1], -1.0, 1.0)
+        else:  # clipped to [-1, 1] (np.clip's result, without its Python wrapper)
+            a = np.minimum(np.maximum(np.asarray(actions, dtype=np.float64).reshape(self.E, 2), -1.0), 1.0)
+            self.commands[:, 0] = a[:, 0] * self._steer_scale
+            self.commands[:, 1] = a[:, 1]
 
     def _controller_commands(self) -> None:
         if self.lateral:
@@ -454,34 +473,48 @@ class OvertakeSim:
         if buf is None or buf.shape[2:] != shape:
             self._ubuf = buf = np.empty((E, B, *shape))
             self._upos = np.full(E, B, dtype=np.int64)
-        take = np.ones(E, dtype=bool) if skip is None else ~np.asarray(skip, dtype=bool)
-        for e in np.flatnonzero(take & (self._upos >= B)):
-            self.rngs[e].random(out=buf[e])
-            self._upos[e] = 0
+        take = None if skip is None else ~np.asarray(skip, dtype=bool)
+        refill = self._upos >= B
+        if refill.any():
+            for e in np.flatnonzero(refill if take is None else refill & take):
+                self.rngs[e].random(out=buf[e])
+                self._upos[e] = 0
         pos = np.minimum(self._upos, B - 1)
-        out = buf[np.arange(E), pos]  # (E, n_traffic, spawns, 7)
-        self._upos += take
+        out = buf[self._all_rows, pos]  # (E, n_traffic, spawns, 7)
+        self._upos += 1 if take is None else take
         return np.ascontiguousarray(out.swapaxes(0, 1))
 
+    def _single_uniforms(self, shape: tuple[int, ...]) -> np.ndarray:
+        """(n_traffic, 1, spawns, 7): :meth:`_batched_uniforms` of a single environment, without the
+        batch's index arithmetic (the same block, the same numbers)."""
+        B = self.UNIFORM_BLOCK
+        buf = getattr(self, "_ubuf", None)
+        if buf is None or buf.shape[2:] != shape:
+            self._ubuf = buf = np.empty((1, B, *shape))
+            self._upos = np.full(1, B, dtype=np.int64)
+        pos = int(self._upos[0])
+        if pos >= B:
+            self.rngs[0].random(out=buf[0])
+            pos = 0
+        self._upos[0] = pos + 1
+        return buf[0, pos][:, None]
+
     def _step(self, actions: np.ndarray | None, skip: np.ndarray | None, skip_mask: np.ndarray) -> StepResult:
-        cfg = self.cfg
         tr = self.traffic
         assert tr is not None, "reset() first"
         eg = self.ego
-        alive = ~self.done
+        done = self.done
+        alive = ~done
         self.terms[:] = 0.0
         if actions is not None:
             self.action_commands(actions)
-        per_traffic = cfg.physics_per_traffic
-        n_traffic = cfg.physics_per_policy // per_traffic
+        per_traffic = self._per_traffic
         # One generator per environment: a batch draws exactly what each environment alone would.
-        spawns = cfg.traffic.max_spawns_per_step
-        shape = (n_traffic, spawns, traffic_kernels.N_SPAWN_UNIFORMS)
         if self.E == 1 and skip is None:
-            uniforms = self.rngs[0].random(shape)[:, None]
+            uniforms = self._single_uniforms(self._uniform_shape)
         else:
-            uniforms = self._batched_uniforms(shape, skip)
-        for k in range(n_traffic):
+            uniforms = self._batched_uniforms(self._uniform_shape, skip)
+        for k in range(self._n_traffic):
             if self.controlled:
                 self._controller_commands()
             self.model.step_many(self.x, self.commands, self.p, self.dt, per_traffic, self.deriv, self.nsub)
@@ -494,14 +527,14 @@ class OvertakeSim:
                     if skip is None or not skip[e]:
                         self.pass_durations[e].append(float(self.pass_time[e]))
                     self.returned_now[e] = False
-        terminated = self.done & alive
-        truncated = alive & ~self.done & (self.t >= cfg.episode.duration - 1e-9)
+        terminated = done & alive
+        truncated = alive & ~done & (self.t >= self._t_end)
         if self.progress_weight:
             self._progress_term(alive, terminated, skip)
         reward = self.terms.sum(axis=1)
         self.episode_terms += self.terms
         obs = self.observe()
-        if not (np.isfinite(reward).all() and np.isfinite(obs).all() and np.isfinite(self.x).all()):
+        if not all_finite(reward, obs, self.x):
             raise NonFiniteStepError(self._non_finite_message(obs, reward))
         return StepResult(obs, reward, terminated, truncated, self.terms)
 
@@ -579,15 +612,16 @@ class OvertakeSim:
         of :meth:`info` as (E,) arrays (copies), ``pass_durations`` an object array of lists and
         ``episode_rewards`` a dict of (E,) arrays, one per reward term."""
         derived = self._derived_info(slice(None))
+        tables = {"ef": self.ef.copy(), "ei": self.ei.copy(), "eb": self.eb.copy()}  # rows: the columns
+        episode = self.episode_terms.T.copy()
         out: dict[str, Any] = {}
-        for key in INFO_KEYS:
-            if key in _INFO_COLUMNS:
-                table, col = _INFO_COLUMNS[key]
-                out[key] = getattr(self, table)[col].copy()
+        for key, table, col in _INFO_LAYOUT:
+            if table:
+                out[key] = tables[table][col]
             elif key == "pass_durations":
                 out[key] = _copy_lists(np.fromiter(self.pass_durations, dtype=object, count=self.E))
             elif key == "episode_rewards":
-                out[key] = {name: self.episode_terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
+                out[key] = dict(zip(REWARD_TERMS, episode, strict=True))
             else:
                 out[key] = derived[key]
         return out
@@ -607,19 +641,22 @@ class OvertakeSim:
 
     def info(self, e: int) -> dict[str, Any]:
         """What evaluation needs about environment ``e`` (cumulative over the episode), as Python
-        numbers, strings and lists (the single env's ``info``): the entries of :meth:`info_arrays`."""
-        rows = {"ef": self.ef[:, e].tolist(), "ei": self.ei[:, e].tolist(), "eb": self.eb[:, e].tolist()}
-        derived = self._derived_info(slice(e, e + 1))
-        out: dict[str, Any] = {}
-        for key in INFO_KEYS:
-            if key in _INFO_COLUMNS:
-                table, col = _INFO_COLUMNS[key]
-                out[key] = rows[table][col]
-            elif key == "pass_durations":
-                out[key] = list(self.pass_durations[e])
-            elif key == "episode_rewards":
-                out[key] = dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True))
-            else:
-                value = derived[key][0]
-                out[key] = value.item() if isinstance(value, np.generic) else value
-        return out
+        numbers, strings and lists (the single env's ``info``): the entries of :meth:`info_arrays`,
+        from the same formulas applied to environment ``e``'s numbers (a step of the single env reads
+        this: no arrays are built for one environment)."""
+        ef, ei, eb = self.ef[:, e].tolist(), self.ei[:, e].tolist(), self.eb[:, e].tolist()
+        u, v, r = self.x[e, 3:6].tolist()
+        collided = ei[EI.COLLIDED_WITH] >= 0
+        derived = [  # in the order of _DERIVED_KEYS
+            success_scalar(ei[EI.OVERTAKES], ei[EI.RETURNS_HOME], collided, eb[EB.OFFROAD],
+                           eb[EB.LOST_CONTROL]),
+            collided,
+            COLLISION_KINDS[ei[EI.COLLISION_KIND]],
+            ef[EF.FRENET_S] - ef[EF.START_S],
+            float(np.hypot(u, v)),
+            lateral_accel_scalar.py_func(float(self.deriv[e, 4]), r, u),
+            *self.commands[e].tolist(),
+            list(self.pass_durations[e]),
+            dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True)),
+        ]
+        return dict(zip(INFO_KEYS, _INFO_PICK(ef + ei + eb + derived), strict=True))

@@ -302,6 +302,11 @@ class OvertakeEnv(gym.Env):
             if not 0 <= value < len(names):
                 raise ValueError(f"action must be in 0..{len(names) - 1} ({', '.join(names)}), got {value}")
             return np.array([value])
+        if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
+            steer, pedal = action.tolist()  # the common case (a policy's output), without the checks
+            if not (math.isfinite(steer) and math.isfinite(pedal)):
+                raise ValueError(f"action must be finite, got {action!r}")
+            return steer, pedal
         try:
             steer, pedal = (float(v) for v in np.asarray(action).reshape(-1))
         except (TypeError, ValueError):

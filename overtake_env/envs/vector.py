@@ -28,7 +28,7 @@ from gymnasium.vector.utils import batch_space
 
 from overtake_env.config import config_to_dict
 from overtake_env.envs.config import as_overrides, load_env_config
-from overtake_env.envs.core import OvertakeSim
+from overtake_env.envs.core import INFO_KEYS, OvertakeSim
 from overtake_env.envs.overtake import make_spaces
 from overtake_env.envs.reward import REWARD_TERMS
 
@@ -61,14 +61,17 @@ class BatchedEpisodes:
 def vector_infos(sim: OvertakeSim, terms: np.ndarray) -> dict[str, Any]:
     """The single env's info keys as (N,) arrays with gymnasium's ``_key`` masks."""
     mask = np.ones(sim.E, dtype=bool)
-    info = sim.info_arrays()
     out: dict[str, Any] = {}
-    for key, value in info.items():
+    for key, value in sim.info_arrays().items():
         out[key] = value
-        out["_" + key] = mask
-    out["rewards"] = {name: terms[:, i].copy() for i, name in enumerate(REWARD_TERMS)}
+        out[_MASK_KEYS[key]] = mask
+    out["rewards"] = dict(zip(REWARD_TERMS, terms.T.copy(), strict=True))
     out["_rewards"] = mask
     return out
+
+
+#: gymnasium's mask key of every info key
+_MASK_KEYS = {key: "_" + key for key in INFO_KEYS}
 
 
 class OvertakeVectorEnv(VectorEnv):

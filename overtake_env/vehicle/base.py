@@ -34,15 +34,11 @@ def lateral_accel_scalar(v_dot, r, u):
     return v_dot + r * u
 
 
-@njit(cache=True)
-def _lateral_accel_loop(v_dot, r, u, out):
-    for i in range(out.size):
-        out[i] = lateral_accel_scalar(v_dot[i], r[i], u[i])
-
-
 def lateral_accel(v_dot: Any, r: Any, u: Any) -> Any:
-    """:func:`lateral_accel_scalar` over arrays broadcast together (scalars give a scalar) [m/s²]."""
-    return broadcast_call(_lateral_accel_loop, np.float64, v_dot, r, u)
+    """:func:`lateral_accel_scalar` over arrays broadcast together (scalars give a scalar) [m/s²]: its
+    Python form applied to numpy arrays (two ufuncs, the same IEEE operations as the compiled one)."""
+    f64 = np.float64
+    return lateral_accel_scalar.py_func(np.asarray(v_dot, f64), np.asarray(r, f64), np.asarray(u, f64))[()]
 
 
 @njit(cache=True, inline='always')
