@@ -23,7 +23,8 @@ Order of work (the driver):
    over the cell ids, ``tune.with_resources(trainable, {"cpu": cpus_per_trial})``, failed trials
    retried up to ``max_failures`` times (``tune.FailureConfig``). Locally by default
    (``ray.init(num_cpus=os.cpu_count())``, nothing to start by hand); ``--address`` joins an existing
-   cluster (the repository is shipped as the job's ``working_dir``; the nodes need the dependencies);
+   cluster (from a checkout, the repository is shipped as the job's ``working_dir`` and the nodes need
+   the dependencies; from an installed wheel, the nodes need ``overtake_env`` installed);
 3. every finished cell writes ``<sweep dir>/cells/<cell id>/result.json`` (written by the trial
    and, should the trial run on a node without the shared folder, again by the driver from the
    reported row). ``--resume`` skips the cells whose result has ``status = ok`` and re-runs the others
@@ -56,6 +57,7 @@ import math
 import os
 import re
 import signal
+import socket
 import sys
 import threading
 import time
@@ -86,6 +88,10 @@ __all__ = ["METRIC_COLUMNS", "Cell", "SweepConfig", "aggregate", "load_sweep_con
            "run_cell", "run_sweep", "t_quantile"]
 
 ROOT = Path(__file__).resolve().parents[1]
+#: the source checkout (``pyproject.toml`` beside ``agents/``), None when installed from the wheel: a
+#: checkout's sweeps write under its ``runs/`` and ship it to a cluster as the job's ``working_dir``; an
+#: installed package writes under the current directory's ``runs/`` and the nodes need it installed.
+CHECKOUT = ROOT if (ROOT / "pyproject.toml").is_file() else None
 #: Per-episode metrics of ``agents.evaluate`` (kept in sync by importing lazily; listed for the config check).
 METRIC_COLUMNS = ("success", "collision", "collision_rear_end", "collision_head_on", "collision_side",
                   "offroad", "lost_control", "overtakes", "returns_home", "manoeuvres", "passes_per_km",
@@ -223,7 +229,8 @@ def _train_config_path(cfg: SweepConfig, sweep_source: Path | None) -> Path:
     candidates = [Path(name)]
     if sweep_source is not None and not Path(name).is_absolute():
         candidates.append(sweep_source.parent / name)
-    candidates.append(ROOT / name)
+    if CHECKOUT is not None:
+        candidates.append(CHECKOUT / name)
     for candidate in candidates:
         if candidate.suffix in (".yaml", ".yml") and candidate.is_file():
             return candidate.resolve()
@@ -391,6 +398,10 @@ def _trainable(config: dict[str, Any], *, cells: dict[str, dict[str, Any]], trai
     log_path.parent.mkdir(parents=True, exist_ok=True)
     with open(log_path, "a", buffering=1) as log, contextlib.redirect_stdout(log), \
             contextlib.redirect_stderr(log):
+        import ray
+
+        print(f"[sweep] cell {cell.cell_id} on Ray node {ray.get_runtime_context().get_node_id()} "
+              f"({socket.gethostname()}, pid {os.getpid()})", flush=True)
         try:
             row = run_cell(cell, train_data=train_data, train_source=train_source, sweep_dir=Path(sweep_dir),
                            cfg=cfg)
@@ -404,16 +415,19 @@ def _trainable(config: dict[str, Any], *, cells: dict[str, dict[str, Any]], trai
 def _ray_init(address: str | None) -> None:
     import ray
 
-    env_vars = {"PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
-                "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    env_vars = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
     if os.environ.get(FAIL_ENV):
         env_vars[FAIL_ENV] = os.environ[FAIL_ENV]
     if address:
-        runtime_env = {"working_dir": str(ROOT),
-                       "env_vars": {k: v for k, v in env_vars.items() if k != "PYTHONPATH"},
-                       "excludes": [".git", ".venv", "runs", "docs", "*.zip", "*.mp4", "*.parquet"]}
+        runtime_env: dict[str, Any] = {"env_vars": env_vars}
+        if CHECKOUT is not None:  # installed: the nodes import their own installed copy
+            runtime_env.update(working_dir=str(CHECKOUT),
+                               excludes=[".git", ".venv", "runs", "docs", "*.zip", "*.mp4", "*.parquet"])
         ray.init(address=address, runtime_env=runtime_env, log_to_driver=True)
     else:
+        if CHECKOUT is not None:
+            path = [str(CHECKOUT), os.environ.get("PYTHONPATH")]
+            env_vars["PYTHONPATH"] = os.pathsep.join(filter(None, path))
         _init_local_ray(num_cpus=os.cpu_count(), include_dashboard=False, runtime_env={"env_vars": env_vars},
                         log_to_driver=True, configure_logging=True, logging_level="WARNING")
 
@@ -984,7 +998,7 @@ def run_sweep(cfg: SweepConfig, *, source: Path | None = None, out: str | Path |
     :raises ConfigError: for a bad train config reference, or an existing sweep folder without ``resume``.
     """
     train_path = _train_config_path(cfg, source)
-    default_dir = ROOT / "runs" / "sweep" / (source.stem if source else "sweep")
+    default_dir = (CHECKOUT or Path()) / "runs" / "sweep" / (source.stem if source else "sweep")
     sweep_dir = check_writable_dir(Path(out) if out is not None else default_dir, flag="--out")
     if report_dir is not None:
         check_writable_dir(report_dir, flag="--report-dir")

@@ -131,6 +131,33 @@ def test_the_driver_log_has_one_line_per_cell_per_interval_and_the_cells_keep_th
         assert sum(ln.startswith(f"[sweep] {cell}: ") for ln in log) <= 2 + intervals
 
 
+@pytest.mark.slow
+def test_smoke_sweep_through_address_runs_on_the_other_node_of_a_two_node_cluster(tmp_path):
+    """Issue 14, item 9: a two-node local Ray cluster (``ray.cluster_utils.Cluster``) whose head has no
+    CPU, so that every cell has to run on the second node; the sweep joins it through ``--address``
+    (the repository shipped as the job's working_dir) and every cell trains, is evaluated and is
+    reported as on the local Ray."""
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 0})
+    try:
+        worker = cluster.add_node(num_cpus=2)
+        cluster.wait_for_nodes()
+        out = tmp_path / "smoke"
+        proc = run_cli("--smoke", "--out", str(out), "--address", cluster.address, *TINY, timeout=900)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        table = pd.read_csv(out / "report" / "table.csv")
+        assert len(table) == 4 and (table["status"] == "ok").all()
+        assert table[["success", "collision", "return"]].notna().all().all()
+        for cell in (out / "cells").iterdir():
+            assert attempts(cell) == ["start", "done"]
+            log = (cell / sweep.CELL_LOG).read_text()
+            assert f"on Ray node {worker.node_id}" in log, log[:500]
+            assert cluster.head_node.node_id not in log
+    finally:
+        cluster.shutdown()
+
+
 def test_cell_progress_reads_the_last_training_line(tmp_path):
     assert sweep.cell_progress(tmp_path) == "running (no log on this machine yet)"
     (tmp_path / sweep.CELL_LOG).write_text("")

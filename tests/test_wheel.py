@@ -164,6 +164,19 @@ def test_wheel_works_outside_the_checkout(wheel, tmp_path):
     shown = _run([str(python), "-m", "overtake_env.agents.evaluate", "--help"], cwd=elsewhere).stdout
     assert "usage: python -m overtake_env.agents.evaluate" in shown
 
+    # a smoke sweep on a local Ray from the installed package: its default folder is under the current
+    # directory (not site-packages), and the trials import the installed copy
+    tiny = ["--set", "train_overrides.total_timesteps=512",
+            "--set", "train_overrides.algo_kwargs.n_steps=128",
+            "--set", "train_overrides.env_config.episode.duration=5.0",
+            "--set", "eval_episodes=2", "--verbose", "0", "--no-plots"]
+    _run([str(venv / "bin" / "overtake-sweep"), "--smoke", *tiny], cwd=elsewhere)
+    table = (elsewhere / "runs" / "sweep" / "smoke" / "report" / "table.csv").read_text().splitlines()
+    assert len(table) == 5 and all(",ok," in row for row in table[1:]), table
+    log = next((elsewhere / "runs" / "sweep" / "smoke" / "cells").iterdir()) / "train.log"
+    assert "[sweep] cell" in log.read_text()
+    assert not (site / "overtake_env" / "runs").exists()
+
     assert {p.name for p in site.iterdir() if not p.name.startswith("overtake_env")} == {
         "_overtake_test_deps.pth"}
     for rel, path in _sources("configs", "*.yaml").items():
