@@ -59,6 +59,41 @@ def test_progress_shaping_telescopes_to_the_potential_difference():
     assert info["episode_rewards"]["progress"] == pytest.approx(total)
 
 
+def test_lateral_terms_of_the_potential_pay_pulling_out_and_going_back_and_still_telescope():
+    """``progress_pull_out`` / ``progress_go_back``: while PASS pulls out behind the truck the shaping
+    is positive step by step, while FOLLOW goes back after the pass too; the episode still sums to
+    Φ(end) − Φ(start) (γ = 1), and both terms are gone once the return is counted."""
+    K = 1.0
+    env = gym.make("overtake/Rural-v0", config={
+        "action.type": "manoeuvre", "episode.initial_speed": [20.0, 20.0], "episode.duration": 30.0,
+        "reward": {"K_progress": K, "progress_gamma": 1.0, "progress_distance": 60.0,
+                   "progress_pull_out": 0.5, "progress_go_back": 0.5}})
+    env.reset(seed=3)
+    sim = isolate(env, **TRUCK_AHEAD)
+    sim.potential[0] = K * sim._potential()[0]
+    start = sim.potential[0]
+    total, steps, pulling_out, going_back = 0.0, 0, [], []
+    while True:
+        d_before, passes_before = float(sim.frenet_d[0]), int(sim.overtakes[0])
+        _, _, term, trunc, info = env.step(PASS if steps < 60 else FOLLOW)
+        shaping = info["rewards"]["progress"]
+        total += shaping
+        moved = float(sim.frenet_d[0]) - d_before
+        if info["overtakes"] == passes_before and 0 <= sim.lane[0] <= 1:
+            if moved > 0.05 and passes_before == 0:
+                pulling_out.append(shaping)
+            elif moved < -0.05 and passes_before == 1 and info["returns_home"] == 0:
+                going_back.append(shaping)
+        steps += 1
+        if term or trunc:
+            break
+    assert trunc and not term and info["overtakes"] == 1 and info["returns_home"] == 1
+    assert len(pulling_out) >= 3 and min(pulling_out) > 0.0, pulling_out
+    assert len(going_back) >= 3 and min(going_back) > 0.0, going_back
+    assert total == pytest.approx(sim.potential[0] - start, abs=1e-9)
+    assert sim.potential[0] == pytest.approx(K * 1.0)  # one pass, back home: only the pass is left
+
+
 def test_progress_shaping_is_off_by_default_and_costs_nothing():
     env = gym.make("overtake/Rural-v0")
     env.reset(seed=0)

@@ -67,4 +67,6 @@ reward:
   overtake_start_distance: 120.0  # [m] vehicles further ahead are not being passed
   K_progress: 0.0                 # potential-based progress shaping F = γ K Φ(s') − K Φ(s) (0: off)
   progress_distance: 60.0         # [m] D: Φ rises by one over the last D metres of each pass
+  progress_pull_out: 0.0          # [passes] Φ's pulling-out term: y (way into the next lane) x closeness
+  progress_go_back: 0.0           # [passes] Φ's going-back term: 1 - y while a pass has not gone back
   progress_gamma: 0.995           # γ of the shaping per policy step (= the agent's discount)

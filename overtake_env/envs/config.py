@@ -159,6 +159,12 @@ class RewardConfig(ConfigMapping):
     progress_distance: float = spec(lo=1.0, hi=1000.0, unit="m",
                                     doc="D of the progress potential: Φ rises over the last D metres "
                                         "of each pass")
+    progress_pull_out: float = spec(lo=0.0, hi=10.0, unit="passes",
+                                    doc="weight of Φ's pulling-out term: the way into the next lane left, "
+                                        "times how close the nearest vehicle still to pass is (0: off)")
+    progress_go_back: float = spec(lo=0.0, hi=10.0, unit="passes",
+                                   doc="weight of Φ's going-back term: the way back to the home lane while "
+                                       "a completed pass has not gone back (0: off)")
     progress_gamma: float = spec(lo=0.0, hi=1.0,
                                  doc="γ of the shaping, per policy step: the agent's discount, so that "
                                      "the optimal policy is unchanged")

@@ -51,7 +51,7 @@ from overtake_env.envs.reward import (
     success_array,
     success_scalar,
 )
-from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, episode_tables, road_vector, tracker_tables
+from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, G, episode_tables, road_vector, tracker_tables
 from overtake_env.tables import with_columns
 from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
 from overtake_env.traffic import kernels as traffic_kernels
@@ -224,6 +224,7 @@ class OvertakeSim:
                                traffic_kernels.N_SPAWN_UNIFORMS)
         self._steer_scale = float(config.action.steer_scale)
         self._t_end = config.episode.duration - 1e-9
+        self._home_d = float(self.lane_centers[int(self.geo[G.HOME_LANE])])  # the home lane's centre [m]
         self._alloc_episode_arrays()
 
     # ------------------------------------------------------------------ state
@@ -559,9 +560,11 @@ class OvertakeSim:
         tr = self.traffic
         assert tr is not None, "reset() first"
         out = np.zeros(self.E)
-        progress_potential_kernel(self.frenet_s, self.ego.length, tr.s, tr.length, tr.direction, tr.active,
-                                  self.overtakes, self.cfg.reward.overtake_margin,
-                                  self.cfg.reward.progress_distance, out, sel)
+        rw = self.cfg.reward
+        progress_potential_kernel(self.frenet_s, self.frenet_d, self.ego.length, tr.s, tr.length,
+                                  tr.direction, tr.active, self.overtakes, self.passes_excursion,
+                                  self._home_d, self.road.lane_width, rw.overtake_margin,
+                                  rw.progress_distance, rw.progress_pull_out, rw.progress_go_back, out, sel)
         return out
 
     def _progress_term(self, alive: np.ndarray, terminated: np.ndarray, skip: np.ndarray | None) -> None:

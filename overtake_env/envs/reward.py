@@ -105,8 +105,8 @@ def reward_vector(cfg: Any) -> np.ndarray:
 
 
 @njit(cache=True)
-def progress_potential_kernel(fs, ego_L, tr_s, tr_len, tr_dir, tr_active, overtakes, margin, distance,
-                              out, rows):
+def progress_potential_kernel(fs, fd, ego_L, tr_s, tr_len, tr_dir, tr_active, overtakes, passes_excursion,
+                              home_d, lane_width, margin, distance, w_out, w_back, out, rows):
     """Φ of the progress shaping, per environment of ``rows``, into ``out`` (E,) [passes].
 
     Φ = n_passed + Σ_j clip(1 − g_j / D, 0, 1) over the active same-direction vehicles j not yet
@@ -116,17 +116,32 @@ def progress_potential_kernel(fs, ego_L, tr_s, tr_len, tr_dir, tr_active, overta
     over the unit (Φ is continuous through a counted pass); an aborted pass gives the gain back.
     A vehicle left behind without a counted pass (the ego was never behind it in its lane) drops out
     and takes its unit with it, as the pass definition says it earned nothing.
+
+    Two optional lateral terms measure the rest of the manoeuvre, with y = clip((d − d_home) / w, 0, 1)
+    the ego's way from the home lane's centre ``home_d`` [m] to the next lane's (w = ``lane_width``):
+    ``w_out`` · y · max_j clip(1 − g_j / D, 0, 1) (pulling out, weighted by how close the nearest
+    vehicle still to pass is) and ``w_back`` · (1 − y) while a pass of this excursion has not yet gone
+    back (``passes_excursion`` > 0). Both are potentials of the state, so the optimal policy is
+    unchanged (Ng et al. 1999); both vanish when their event (the pass, the return) is counted.
     """
     N = tr_s.shape[1]
     for e in rows:
         phi = float(overtakes[e])
         s_rear = fs[e] - 0.5 * ego_L[e]
+        closest = 0.0
         for j in range(N):
             if not tr_active[e, j] or tr_dir[e, j] < 0:
                 continue
             g = tr_s[e, j] + 0.5 * tr_len[e, j] + margin - s_rear
             if 0.0 <= g < distance:
                 phi += 1.0 - g / distance
+                closest = max(closest, 1.0 - g / distance)
+        if w_out > 0.0 or w_back > 0.0:
+            y = min(max((fd[e] - home_d) / lane_width, 0.0), 1.0)
+            if w_out > 0.0:
+                phi += w_out * y * closest
+            if w_back > 0.0 and passes_excursion[e] > 0:
+                phi += w_back * (1.0 - y)
         out[e] = phi
 
 
