@@ -312,7 +312,10 @@ class OvertakeSim:
         self.episode_terms[idx] = 0.0
         if self.progress_weight:
             self.potential[idx] = self.progress_weight * self._potential(idx)[idx]
-        return self.observe(idx)
+        obs = self.observe(idx)
+        if not all_finite(self.potential, obs, self.x):  # a start state the model cannot integrate
+            raise NonFiniteStepError(self._non_finite_message(obs, np.zeros(E)))
+        return obs
 
     def _start_passes(self, rows: np.ndarray) -> None:
         """Episodes that start in the passing lane (``episode.start_in_passing_lane``) start as if the
