@@ -196,6 +196,26 @@ def test_a_non_finite_step_raises_naming_the_vehicle(vector: bool) -> None:
         env.step(action)
 
 
+def test_a_non_finite_start_state_raises_at_reset(monkeypatch) -> None:
+    """reset checks its observation, state and potential as a step does: a NaN in the start state
+    raises there (naming the environment), not one step later."""
+    from overtake_env.envs.core import NonFiniteStepError
+
+    env = gym.make("overtake/Rural-v0")
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    observe = sim.observe
+
+    def observe_with_a_nan(rows=None):
+        out = observe(rows)
+        out[0, 3] = np.nan
+        return out
+
+    monkeypatch.setattr(sim, "observe", observe_with_a_nan)
+    with pytest.raises(NonFiniteStepError, match=r"non-finite the observation in environment 0 at t = 0.00"):
+        env.reset(seed=1)
+
+
 @pytest.mark.slow
 @LONG
 @given(config_mutations)
