@@ -61,7 +61,7 @@ class SB3Agent(Agent):
                                    env_config=env_config, device="cpu",
                                    source=str(run_cfg_path) if run_cfg_path is not None else None)
         elif algo is not None:  # SB3's own load; a damaged file is an UntrustedFileError all the same
-            model = load_sb3_model(path, ALGORITHMS[algo], device="cpu", trust=True)
+            model = load_sb3_model(path, ALGORITHMS[algo], run_config=run_cfg, device="cpu", trust=True)
         else:  # trusted, no config: try every class
             errors = []
             for cls_ in ALGORITHMS.values():

@@ -429,9 +429,18 @@ def load_sb3_model(path: str | os.PathLike[str], algo_cls: type[BaseAlgorithm] |
         if algo_cls is None:
             raise UntrustedFileError("which algorithm made the model is not known", source=str(path),
                                      expected="the run's config.yaml")
+        # the policy class from the run config when there is one: a class the file names by module
+        # (``agents.policies.BoundedMeanPolicy`` from a checkout) is not importable from the wheel
+        # (``overtake_env.agents.policies``), and the run config is the trusted source of it anyway
+        if run_config is not None:
+            from .factory import policy_class_of
+
+            trusted: dict[str, Any] | None = {"policy_class": policy_class_of(run_config)}
+        else:
+            trusted = None
         try:
             check_weights(Path(path).read_bytes(), str(path))
-            return algo_cls.load(Path(path), env=env, device=device)
+            return algo_cls.load(Path(path), env=env, device=device, custom_objects=trusted)
         except _READ_ERRORS as err:  # a corrupt or truncated file, trusted or not
             raise _load_error(err, str(path), "SB3's own load (--trust-model)") from None
     raw, algo_cls, custom = inspect_model_file(path, algo_cls, run_config, env_config, source)

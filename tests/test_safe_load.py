@@ -105,6 +105,19 @@ def test_evaluation_ignores_crafted_pickles_and_predicts_as_the_original(run, ru
     assert not marker.exists()
 
 
+def test_trusted_load_takes_the_policy_class_from_the_run_config(run, run_copy):
+    """--trust-model of a file whose policy class is named by a module this install does not have (a
+    checkout's ``agents.policies`` from the wheel, where it is ``overtake_env.agents.policies``): the
+    run config's class is used, the rest is SB3's own load."""
+    pickled = b"cnot_installed_here.policies\nBoundedMeanPolicy\n."  # a GLOBAL opcode: import and look up
+    missing = {":type:": "<class 'abc.ABCMeta'>", ":serialized:": base64.b64encode(pickled).decode()}
+    crafted = craft(run / "model.zip", run_copy / "model.zip", {"policy_class": missing})
+    agent = SB3Agent.load(crafted, trust=True)
+    original = SB3Agent.load(run / "model.zip", trust=True)
+    obs = observations()
+    np.testing.assert_array_equal(agent.act(obs), original.act(obs))
+
+
 def test_an_unknown_pickled_entry_is_refused_naming_the_file_and_key(run, run_copy, tmp_path, capsys):
     marker = tmp_path / "marker"
     crafted = craft(run / "model.zip", run_copy / "model.zip", {"evil": payload(marker)})
