@@ -86,6 +86,9 @@ class PolicyKwargs:
     action_log_std: tuple[float, ...] | None = spec(
         lo=-5.0, hi=2.0, doc="PPO: initial log std per action dimension, e.g. [-2.5, -1.0] for "
                                    "[steer, pedal] (overrides log_std_init; null: all alike)")
+    min_action_log_std: tuple[float, ...] | None = spec(
+        lo=-5.0, hi=2.0, doc="PPO: floor of the log std per action dimension, restored before every "
+                                   "rollout, e.g. [-2.5, -5.0] keeps steering noise (null: none)")
     bounded_mean: bool = spec(doc="PPO on Box actions: tanh on the Gaussian's mean, which then stays "
                                   "inside [-1, 1] (agents/policies.py)")
 
@@ -229,6 +232,10 @@ def _validate(cfg: TrainConfig, source: str) -> None:
         raise ConfigError("only for PPO's Gaussian policy on continuous actions", source=source,
                           key="policy_kwargs.action_log_std", value=list(cfg.policy_kwargs.action_log_std),
                           expected="null")
+    floor = cfg.policy_kwargs.min_action_log_std
+    if floor is not None and (cfg.algo != "ppo" or not gaussian or cfg.algo_kwargs.get("use_sde")):
+        raise ConfigError("only for PPO's Gaussian policy on continuous actions, without gSDE", source=source,
+                          key="policy_kwargs.min_action_log_std", value=list(floor), expected="null")
     if cfg.policy_kwargs.bounded_mean and (cfg.algo != "ppo" or not gaussian or cfg.policy != "MlpPolicy"):
         raise ConfigError("only for PPO's Gaussian MlpPolicy on Box actions", source=source,
                           key="policy_kwargs.bounded_mean", value=True, expected="false")
@@ -532,6 +539,10 @@ def make_model(cfg: TrainConfig, env: Any, tensorboard_log: str | None = None, v
                               value=list(pk.action_log_std), expected=f"{log_std.shape[-1]} values")
         with torch.no_grad():
             log_std.copy_(torch.as_tensor(pk.action_log_std, dtype=log_std.dtype).expand_as(log_std))
+    if pk.min_action_log_std is not None and model.policy.log_std.shape[-1] != len(pk.min_action_log_std):
+        raise ConfigError("one value per action dimension", key="policy_kwargs.min_action_log_std",
+                          value=list(pk.min_action_log_std),
+                          expected=f"{model.policy.log_std.shape[-1]} values")
     return model
 
 

@@ -506,6 +506,26 @@ def StopRequest() -> Any:
     return _StopRequest()
 
 
+def StdFloor(floor: Sequence[float]) -> Any:
+    """Callback: before every rollout, the Gaussian policy's log std is raised to at least ``floor``
+    (one value per action dimension; ``policy_kwargs.min_action_log_std``). PPO shrinks the steering
+    noise of the continuous task to 0.04–0.06 of its scale within 10⁶ steps (docs/learning.md); with a
+    floor the rollouts keep exploring it while the mean is learnt as before."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class _StdFloor(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            log_std = self.model.policy.log_std
+            with torch.no_grad():
+                log_std.copy_(torch.maximum(log_std, torch.as_tensor(floor, dtype=log_std.dtype)))
+
+        def _on_step(self) -> bool:
+            return True
+
+    return _StdFloor()
+
+
 @contextlib.contextmanager
 def stop_on_sigint(stop: Any) -> Iterator[None]:
     """While the block runs, the first SIGINT sets ``stop.requested`` (see :func:`StopRequest`) instead
@@ -796,6 +816,8 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         callbacks.append(validation)
     if cfg.checkpoint_freq:
         callbacks.append(Checkpoints(cfg, run_dir, normalizer))
+    if cfg.policy_kwargs.min_action_log_std is not None:
+        callbacks.append(StdFloor(cfg.policy_kwargs.min_action_log_std))
     stop = StopRequest()
     callbacks.insert(0, stop)
     start_steps = int(model.num_timesteps)

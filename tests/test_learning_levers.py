@@ -317,3 +317,31 @@ def test_reconfigure_applies_each_level_over_the_base_config_not_over_the_last_l
     venv.reconfigure({})
     assert venv.config.traffic.oncoming_density == full and venv.config.reward.K_overtake == 2.0
     venv.reset()
+
+
+def test_steering_noise_floor_is_restored_before_every_rollout(tmp_path):
+    """``policy_kwargs.min_action_log_std``: a log std pushed below the floor (here set by hand, as PPO's
+    updates do on the continuous task) is raised back to it at the next rollout; dimensions above their
+    floor are left alone. Refused where there is no diagonal Gaussian, and with the wrong length."""
+    import torch
+
+    from agents.factory import make_model, make_vec_env, resolve_train_config
+    from agents.training import StdFloor
+    from overtake_env import ConfigError
+
+    data = {"algo": "ppo", "env_id": "overtake/Rural-v0", "total_timesteps": 64, "n_envs": 2,
+            "vec_env": "batched", "policy_kwargs": {"net_arch": [8], "min_action_log_std": [-2.0, -5.0]},
+            "algo_kwargs": {"n_steps": 32, "batch_size": 32, "n_epochs": 1}}
+    cfg = resolve_train_config(data)
+    model = make_model(cfg, make_vec_env(cfg))
+    with torch.no_grad():
+        model.policy.log_std.copy_(torch.tensor([-3.0, -1.0]))
+    floor = StdFloor(cfg.policy_kwargs.min_action_log_std)
+    floor.init_callback(model)
+    floor.on_rollout_start()
+    assert model.policy.log_std.tolist() == [-2.0, -1.0]
+    with pytest.raises(ConfigError, match="min_action_log_std"):
+        resolve_train_config({**data, "env_config": {"action": {"type": "manoeuvre"}}})
+    with pytest.raises(ConfigError, match="min_action_log_std"):
+        make_model(resolve_train_config({**data, "policy_kwargs": {"min_action_log_std": [-2.0]}}),
+                   make_vec_env(cfg))

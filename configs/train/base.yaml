@@ -24,6 +24,7 @@ policy_kwargs:
   ortho_init: true                      # orthogonal initialisation (PPO only)
   log_std_init: null                    # initial log std of the Gaussian policy (PPO, SAC; null: SB3's)
   action_log_std: null                  # PPO: initial log std per action dimension, e.g. [-2.5, -1.0] (null: all alike)
+  min_action_log_std: null              # PPO: floor of the log std per dimension, held at every rollout (null: none)
   bounded_mean: false                   # PPO on Box actions: tanh on the Gaussian's mean (stays inside [-1, 1]; agents/policies.py)
 pretrain:
   demo_steps: 0                         # env steps of baseline driving recorded (0: no demonstrations)
