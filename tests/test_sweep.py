@@ -29,9 +29,11 @@ TINY = ["--set", "train_overrides.total_timesteps=512", "--set", "train_override
         "--verbose", "0", "--no-plots"]
 
 
-def run_cli(*args: str, env: dict[str, str] | None = None, timeout: float = 300
+def run_cli(*args: str, env: dict[str, str] | None = None, timeout: float = 900
             ) -> subprocess.CompletedProcess:
-    """``python -m agents.sweep *args`` from the repository root (no injected failures unless ``env``)."""
+    """``python -m agents.sweep *args`` from the repository root (no injected failures unless ``env``).
+    The timeout only guards against a hang: the smoke sweep takes about 2.5 min beside one training on
+    this 2-core machine and went past 5 min with the whole suite and a training beside it."""
     full_env = {k: v for k, v in os.environ.items() if k != sweep.FAIL_ENV}
     full_env.update(env or {})
     return subprocess.run([sys.executable, "-m", "agents.sweep", *args], cwd=ROOT, env=full_env,
