@@ -472,11 +472,8 @@ class OvertakeSim:
         """(n_traffic, E, spawns, 7) uniforms for one policy step, each environment from its own
         generator. Drawn in blocks of ``UNIFORM_BLOCK`` steps: a generator fills an array in order,
         so a block holds exactly the numbers that step-by-step draws would give."""
-        E, B = self.E, self.UNIFORM_BLOCK
-        buf = getattr(self, "_ubuf", None)
-        if buf is None or buf.shape[2:] != shape:
-            self._ubuf = buf = np.empty((E, B, *shape))
-            self._upos = np.full(E, B, dtype=np.int64)
+        B = self.UNIFORM_BLOCK
+        buf = self._uniform_buffer(shape)
         take = None if skip is None else ~np.asarray(skip, dtype=bool)
         refill = self._upos >= B
         if refill.any():
@@ -488,14 +485,20 @@ class OvertakeSim:
         self._upos += 1 if take is None else take
         return np.ascontiguousarray(out.swapaxes(0, 1))
 
+    def _uniform_buffer(self, shape: tuple[int, ...]) -> np.ndarray:
+        """The (E, UNIFORM_BLOCK, *shape) block of drawn uniforms, (re)made empty (every position
+        ``_upos`` at the end of its block: refilled at the next draw) when the shape changes."""
+        buf = getattr(self, "_ubuf", None)
+        if buf is None or buf.shape[2:] != shape:
+            self._ubuf = buf = np.empty((self.E, self.UNIFORM_BLOCK, *shape))
+            self._upos = np.full(self.E, self.UNIFORM_BLOCK, dtype=np.int64)
+        return buf
+
     def _single_uniforms(self, shape: tuple[int, ...]) -> np.ndarray:
         """(n_traffic, 1, spawns, 7): :meth:`_batched_uniforms` of a single environment, without the
         batch's index arithmetic (the same block, the same numbers)."""
         B = self.UNIFORM_BLOCK
-        buf = getattr(self, "_ubuf", None)
-        if buf is None or buf.shape[2:] != shape:
-            self._ubuf = buf = np.empty((1, B, *shape))
-            self._upos = np.full(1, B, dtype=np.int64)
+        buf = self._uniform_buffer(shape)
         pos = int(self._upos[0])
         if pos >= B:
             self.rngs[0].random(out=buf[0])
