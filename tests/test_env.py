@@ -255,10 +255,31 @@ def test_random_actions_never_give_nan_full_model(env_id):
     random_steps(env_id, 500, seed=13, model="full")
 
 
+def random_steps_batched(env_id, num_envs, n_steps, seed, model="dstp"):
+    """``random_steps`` on the batched env (every sub-env is the single env with its seed, tested in
+    test_vector.py): ``num_envs`` × ``n_steps`` random and extreme steps, through NEXT_STEP resets."""
+    env = gym.make_vec(env_id, num_envs=num_envs, config={"vehicle_model": model})
+    space = env.single_observation_space
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    ended = 0
+    for i in range(n_steps):
+        action = rng.uniform(-1.0, 1.0, (num_envs, 2))
+        extreme = rng.random(num_envs) < 1 / 3  # a third of the actions far outside the box
+        action[extreme] = rng.choice([-5.0, -3.0, 4.0, 5.0], (int(extreme.sum()), 2))
+        obs, reward, term, trunc, info = env.step(action.astype(np.float32))
+        assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward)), (i, obs, reward)
+        assert all(space.contains(o) for o in obs), i
+        assert all(np.all(np.isfinite(v)) for v in info["rewards"].values())
+        ended += int(np.sum(term | trunc))
+    assert ended >= num_envs  # every sub-env went through at least one reset on the way
+    env.close()
+
+
 @pytest.mark.parametrize("env_id", IDS)
 def test_1e5_random_steps_dstp_and_1e4_full_model(env_id):
-    random_steps(env_id, 50_000, seed=21)  # 10⁵ over the two scenarios
-    random_steps(env_id, 5_000, seed=22, model="full")  # 10⁴ over the two scenarios
+    random_steps_batched(env_id, 50, 1_000, seed=21)  # 10⁵ over the two scenarios
+    random_steps_batched(env_id, 10, 500, seed=22, model="full")  # 10⁴ over the two scenarios
 
 
 def test_bad_actions_raise_clear_errors():

@@ -10,6 +10,7 @@ import pytest
 import overtake_env  # noqa: F401  (registers the ids)
 from agents.baseline import RuleBasedAgent
 from agents.evaluate import episode_record, make_batch_policy, rollout_batched, run_episode
+from overtake_env.config import ConfigError
 from overtake_env.envs.controllers import FOLLOW, PASS
 from overtake_env.envs.reward import is_success
 from overtake_env.traffic import TRUCK
@@ -276,6 +277,43 @@ def test_start_in_the_passing_lane_puts_the_passes_of_the_vehicles_ahead_under_w
     a, b = gym.make("overtake/Rural-v0"), gym.make("overtake/Rural-v0", config={
         "episode.start_in_passing_lane": 0.0})
     np.testing.assert_array_equal(a.reset(seed=3)[0], b.reset(seed=3)[0])
+
+
+@pytest.mark.parametrize("vector", [False, True])
+def test_start_pass_progress_places_the_ego_that_far_through_the_pass(vector):
+    """p of ``episode.start_pass_progress``: the centre distance to the nearest vehicle ahead in the
+    home lane is (1 − p) Δs₀ + p Δs₁ (Δs₀ the usual start, Δs₁ a completed pass); the pass is under
+    way and completes while the ego drives on; the batched env starts the same."""
+    base = {"traffic.oncoming_density": 0.0, "episode.start_in_passing_lane": 1.0,
+            "episode.initial_speed": [28.0, 28.0]}
+
+    def start(p, seed=5):
+        cfg = {**base, "episode.start_pass_progress": [p, p]}
+        if vector:
+            env = gym.make_vec("overtake/Rural-v0", num_envs=2, config=cfg)
+            env.reset(seed=[seed, seed + 1])
+        else:
+            env = gym.make("overtake/Rural-v0", config=cfg)
+            env.reset(seed=seed)
+        sim = env.unwrapped.sim
+        tr = sim.traffic
+        ahead = tr.active[0] & (np.abs(tr.d[0] + 1.75) < 1e-6)
+        return env, sim, tr.s[0] - sim.frenet_s[0], ahead
+
+    _, sim0, ds_start, ahead = start(1e-12)  # the same draws as any p, the usual placement
+    j = int(np.flatnonzero(ahead & (ds_start > 0))[np.argmin(ds_start[ahead & (ds_start > 0)])])
+    done_ds = -0.5 * (sim0.traffic.length[0, j] + sim0.params.length) - sim0.cfg.reward.overtake_margin
+    for p in (0.3, 0.9):
+        env, sim, ds, _ = start(p)
+        np.testing.assert_allclose(ds[j], (1 - p) * ds_start[j] + p * done_ds, atol=1e-6)
+        assert abs(sim.frenet_d[0] - 1.75) < 1e-6 and sim.passing[0, j]
+    # p = 0.9: the pass completes within a second of driving on at 28 m/s, in the passing lane
+    for _ in range(10):
+        out = env.step(np.array([[0.0, 0.3]] * 2) if vector else np.array([0.0, 0.3]))
+    overtakes = out[4]["overtakes"][0] if vector else out[4]["overtakes"]
+    assert overtakes >= 1
+    with pytest.raises(ConfigError, match="start_pass_progress"):
+        gym.make("overtake/Rural-v0", config={"episode.start_pass_progress": [0.5, 0.2]})
 
 
 # ------------------------------------------------------------------------ evaluation

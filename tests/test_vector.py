@@ -216,3 +216,40 @@ def test_numpy_integers_are_integers():
     a, _ = env.reset(seed=np.int64(5))
     b, _ = env.reset(seed=5)
     assert env.num_envs == 2 and np.array_equal(a, b)
+
+
+def _frames_of(video) -> int:
+    from moviepy import VideoFileClip
+
+    with VideoFileClip(str(video)) as clip:
+        return sum(1 for _ in clip.iter_frames())
+
+
+def test_videos_of_the_batched_env_through_gymnasium_and_sb3(tmp_path):
+    """The two video recorders users reach for write real videos of the batched env: gymnasium's
+    vector ``RecordVideo`` over ``gym.make_vec``, and SB3's ``VecVideoRecorder`` over
+    ``OvertakeSB3VecEnv`` inside ``VecNormalize`` while PPO learns."""
+    from gymnasium.wrappers.vector import RecordVideo
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize, VecVideoRecorder
+
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    env = RecordVideo(gym.make_vec("overtake/Rural-v0", num_envs=2, render_mode="rgb_array"),
+                      str(tmp_path / "gym"), episode_trigger=lambda e: e == 0, video_length=12,
+                      fps=10)
+    env.reset(seed=0)
+    for _ in range(12):
+        env.step(np.tile([0.0, 0.2], (2, 1)))
+    env.close()
+    (video,) = (tmp_path / "gym").glob("*.mp4")
+    assert _frames_of(video) == 13  # the reset frame and the 12 steps'
+
+    venv = VecNormalize(OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=2, seed=0, render_mode="rgb_array"))
+    venv = VecVideoRecorder(venv, str(tmp_path / "sb3"), record_video_trigger=lambda step: step == 0,
+                            video_length=10)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
+    model.learn(32)
+    venv.close()
+    (video,) = (tmp_path / "sb3").glob("*.mp4")
+    assert _frames_of(video) == 11  # the reset frame and 10 steps

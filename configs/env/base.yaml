@@ -17,6 +17,7 @@ episode:
   max_sideslip: 0.35              # [rad] |β| above it: lost control (20°)
   max_heading_error: 1.57         # [rad] |ψ − ψ_road| above it: spun
   start_in_passing_lane: 0.0      # probability of starting in the passing lane, mid-pass (curriculum)
+  start_pass_progress: [0.0, 0.0] # how far that pass is under way at the start, uniform [lo, hi] (0..0.95)
 
 action:
   type: continuous                # continuous: Box(-1, 1, (2,)) [steer, pedal]; discrete: 5 meta-actions

@@ -61,12 +61,19 @@ class EpisodeConfig(ConfigMapping):
                                         doc="probability that an episode starts in the passing lane, the "
                                             "passes of the vehicles ahead under way (a curriculum's start "
                                             "state; 0: always the home lane)")
+    start_pass_progress: tuple[float, ...] = spec(
+        length=2, lo=0.0, hi=0.95,
+        doc="in an episode that starts in the passing lane, how far the pass of the nearest vehicle ahead "
+            "in the home lane is under way, uniform in [lo, hi]: 0 the ego at its usual start behind it, 1 "
+            "its rear bumper the overtake margin ahead of that vehicle's front (a reverse curriculum's start "
+            "state; [0, 0] draws nothing; meant for levels without oncoming traffic)")
 
     def _check(self) -> None:
-        lo, hi = self.initial_speed
-        if lo > hi:
-            raise ConfigError("lower bound above upper bound", key="initial_speed",
-                              value=list(self.initial_speed), expected="[lo, hi] with lo <= hi")
+        for key in ("initial_speed", "start_pass_progress"):
+            lo, hi = getattr(self, key)
+            if lo > hi:
+                raise ConfigError("lower bound above upper bound", key=key,
+                                  value=list(getattr(self, key)), expected="[lo, hi] with lo <= hi")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -259,6 +259,8 @@ class OvertakeSim:
         p_pass = cfg.episode.start_in_passing_lane
         passing_lane = min(self.road.home_lane + 1, self.road.n_lanes - 1)
         lo, hi = cfg.episode.initial_speed
+        prog_lo, prog_hi = cfg.episode.start_pass_progress
+        progress = np.zeros(len(idx))
         for k, (e, seed) in enumerate(zip(idx, seeds, strict=True)):
             if seed is not None:
                 self.rngs[e] = np.random.default_rng(seed)
@@ -270,6 +272,8 @@ class OvertakeSim:
             speeds[k] = rng.uniform(lo, hi)
             if p_pass > 0.0 and rng.random() < p_pass:
                 d0[k] = float(self.road.lane_center(passing_lane))
+                if prog_hi > 0.0:
+                    progress[k] = rng.uniform(prog_lo, prog_hi)
             rng.random(out=uniforms[k])
         if len(idx):
             # (n, 3): X, Y, θ; one projection per distinct start lane (at most two), not per env
@@ -295,6 +299,8 @@ class OvertakeSim:
                 self.passing[idx] = False
                 self.pass_lane[idx] = 0
                 self.follow[idx] = False
+            if prog_hi > 0.0:
+                self._advance_starts(idx, progress, d0, speeds, home_d)
         self._reset_episode_rows(idx)
         self._project()
         self.prev_lane[idx] = self.lane[idx]
@@ -316,6 +322,35 @@ class OvertakeSim:
         if not all_finite(self.potential, obs, self.x):  # a start state the model cannot integrate
             raise NonFiniteStepError(self._non_finite_message(obs, np.zeros(E)))
         return obs
+
+    def _advance_starts(self, idx: np.ndarray, progress: np.ndarray, d0: np.ndarray, speeds: np.ndarray,
+                        home_d: float) -> None:
+        """Move the ego of each environment ``idx[k]`` with ``progress[k]`` = p > 0 forward along its
+        lane so that the pass of the nearest same-direction vehicle j ahead in the home lane is the
+        fraction p under way: with Δs₀ = s_j − s the centre distance at the usual start and
+        Δs₁ = −(L_j + L)/2 − margin that of a completed pass, the ego starts at Δs = (1 − p) Δs₀ + p Δs₁
+        (``episode.start_pass_progress``). Without such a vehicle within ``overtake_start_distance`` the
+        start is kept."""
+        tr = self.traffic
+        assert tr is not None, "reset() first"
+        L, margin = float(self.params.length), float(self.cfg.reward.overtake_margin)
+        half_lane = 0.5 * float(self.road.lane_width)
+        for k in np.flatnonzero(progress > 0.0):
+            e = idx[k]
+            s = float(self.start_s[e])
+            ds = tr.s[e] - s
+            ahead = (tr.active[e] & (tr.direction[e] > 0) & (np.abs(tr.d[e] - home_d) < half_lane)
+                     & (ds > 0.0) & (ds < self.cfg.reward.overtake_start_distance))
+            if not ahead.any():
+                continue
+            j = int(np.flatnonzero(ahead)[np.argmin(ds[ahead])])
+            done_ds = -0.5 * (float(tr.length[e, j]) + L) - margin
+            s_new = s + progress[k] * (float(ds[j]) - done_ds)
+            X, Y, theta = to_global_point(s_new, float(d0[k]), self.seg)
+            row = self.model.initial_state(self.params, speeds[k:k + 1], np.array([theta]))[0]
+            row[0], row[1] = X, Y
+            self.x[e] = row
+            self.start_s[e] = s_new
 
     def _start_passes(self, rows: np.ndarray) -> None:
         """Episodes that start in the passing lane (``episode.start_in_passing_lane``) start as if the
