@@ -29,12 +29,12 @@ import itertools
 import math
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Renderer", "RoadGeometry", "Scene", "offset_polyline", "polyline_from_xy"]
+__all__ = ["Renderer", "RoadGeometry", "Scene", "View", "offset_polyline", "polyline_from_xy"]
 
 # Colours (RGB).
 GRASS = (92, 134, 70)
@@ -110,6 +110,8 @@ class RoadGeometry:
         ``"edge"`` (a solid edge line).
     :param shoulder_left: ``(M, 2)`` polyline where the lanes end and the left shoulder starts; optional.
     :param shoulder_right: the same on the right; optional.
+    :param lane_bounds: lateral offsets d [m] of the lane boundaries, right edge to left edge (n + 1
+        values for n lanes), for the look-ahead strip; empty: no strip.
     """
 
     left_edge: np.ndarray
@@ -117,6 +119,7 @@ class RoadGeometry:
     lines: tuple[tuple[np.ndarray, str], ...]
     shoulder_left: np.ndarray | None = None
     shoulder_right: np.ndarray | None = None
+    lane_bounds: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -131,6 +134,8 @@ class Scene:
         "pedal": 0.4}``; keys starting with ``r_`` or ``reward`` go to a second panel top-right.
     :param ego_steer: road-wheel angle [rad], the ego's front wheels are drawn turned by it.
     :param collided_with: index of the vehicle the ego hit, drawn highlighted; -1 for none.
+    :param ego_sd: ``(2,)`` arc length s and lateral offset d of the ego [m], for the look-ahead strip.
+    :param vehicles_sd: ``(N, 2)`` s, d of the traffic [m]; the strip is drawn when both are given.
     """
 
     ego: np.ndarray
@@ -140,6 +145,66 @@ class Scene:
     hud: dict[str, float | str] = field(default_factory=dict)
     ego_steer: float = 0.0
     collided_with: int = -1
+    ego_sd: np.ndarray | None = None
+    vehicles_sd: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class View:
+    """What a frame shows: the image, the main view's zoom and where the ego sits in it, and a strip
+    along the bottom that maps the road from ``strip_behind`` behind the ego to ``strip_ahead`` ahead of
+    it (straightened, every lane, every vehicle), so the oncoming gap that decides a pass is in the
+    frame even when it is far beyond the main view (default 400 m, the sight distance the rule-based
+    driver asks for). ``strip_ahead = 0`` turns the strip off.
+
+    :param width: image width [px].
+    :param height: image height [px].
+    :param scale: main view [px/m] (800 px at 6 px/m: about 40 m behind to 93 m ahead of the ego).
+    :param look_ahead: horizontal position of the ego in the main view, a fraction of the width.
+    :param strip_ahead: road drawn ahead of the ego in the strip [m].
+    :param strip_behind: road drawn behind it [m].
+    """
+
+    width: int = 800
+    height: int = 300
+    scale: float = 6.0
+    look_ahead: float = 0.3
+    strip_ahead: float = 400.0
+    strip_behind: float = 60.0
+
+    def __post_init__(self) -> None:
+        checks = {"width": (self.width, 16, 8192, "an integer number of pixels in [16, 8192]"),
+                  "height": (self.height, 16, 8192, "an integer number of pixels in [16, 8192]"),
+                  "scale": (self.scale, 0.05, 100.0, "pixels per metre in [0.05, 100]"),
+                  "look_ahead": (self.look_ahead, 0.0, 1.0, "a fraction of the width in [0, 1]"),
+                  "strip_ahead": (self.strip_ahead, 0.0, 5000.0, "metres in [0, 5000] (0: no strip)"),
+                  "strip_behind": (self.strip_behind, 0.0, 5000.0, "metres in [0, 5000]")}
+        for key, (value, lo, hi, expected) in checks.items():
+            integer = key in ("width", "height")
+            ok = (isinstance(value, int) if integer else isinstance(value, (int, float))) and \
+                not isinstance(value, bool) and math.isfinite(value) and lo <= value <= hi
+            if not ok:
+                raise ValueError(f"render_view.{key} = {value!r}: expected {expected}")
+
+    @classmethod
+    def from_mapping(cls, view: Any) -> View:
+        """A :class:`View` from ``None`` (the defaults), a View, or a mapping of some of its fields;
+        an unknown key raises ``ValueError`` naming it and the known ones."""
+        if view is None:
+            return cls()
+        if isinstance(view, View):
+            return view
+        if not isinstance(view, dict):
+            raise ValueError(f"render_view = {view!r}: expected a mapping of {', '.join(cls._keys())}")
+        unknown = sorted(set(view) - set(cls._keys()))
+        if unknown:
+            raise ValueError(f"render_view: unknown key {unknown[0]!r} (expected some of "
+                             f"{', '.join(cls._keys())})")
+        return cls(**view)
+
+    @classmethod
+    def _keys(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
 
 
 class _Polyline:
@@ -227,15 +292,18 @@ class Renderer:
     :param look_ahead: horizontal position of the ego, as a fraction of the width from the left.
     :param render_fps: frames per second of the clock in ``"human"`` mode.
     :param mode: ``"rgb_array"`` (offscreen, no display needed) or ``"human"`` (a window).
+    :param strip_ahead: road shown ahead of the ego in the look-ahead strip [m] (:class:`View`; 0: none).
+    :param strip_behind: road shown behind it [m].
     """
 
     def __init__(self, road: RoadGeometry, width: int = 800, height: int = 300, scale: float = 6.0,
-                 look_ahead: float = 0.3, render_fps: int = 10, mode: str = "rgb_array") -> None:
+                 look_ahead: float = 0.3, render_fps: int = 10, mode: str = "rgb_array",
+                 strip_ahead: float = 400.0, strip_behind: float = 60.0) -> None:
         if mode not in ("rgb_array", "human"):
             raise ValueError(f"render mode must be 'rgb_array' or 'human', got {mode!r}")
-        if width < 16 or height < 16 or scale <= 0 or not 0.0 <= look_ahead <= 1.0:
-            raise ValueError(f"bad view: width={width}, height={height} (≥ 16 px), scale={scale} (> 0), "
-                             f"look_ahead={look_ahead} (in [0, 1])")
+        View(width=width, height=height, scale=scale, look_ahead=look_ahead, strip_ahead=strip_ahead,
+             strip_behind=strip_behind)  # validates
+        self.strip_ahead, self.strip_behind = float(strip_ahead), float(strip_behind)
         has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) or \
             sys.platform in ("win32", "darwin")
         if mode == "rgb_array" and not has_display:
@@ -519,13 +587,82 @@ class Renderer:
         self._draw_table(state, right=False, with_bars=True, max_height=max_height)
         self._draw_table(rewards, right=True, with_bars=False, max_height=max_height)
 
+    #: Look-ahead strip: pixels per lane, and the margin around the lanes.
+    STRIP_LANE_PX = 8
+    STRIP_MARGIN = 5
+
+    def _strip_height(self) -> int:
+        n = len(self.road.lane_bounds) - 1
+        return 0 if self.strip_ahead <= 0 or n < 1 else n * self.STRIP_LANE_PX + 2 * self.STRIP_MARGIN + 10
+
+    def _draw_strip(self, scene: Scene, oncoming: np.ndarray, trucks: np.ndarray) -> None:
+        """The road from ``strip_behind`` behind the ego to ``strip_ahead`` ahead, straightened along
+        its arc length, across the bottom: every lane (left of the road up), every vehicle at its s and
+        d (the colours of the main view), the ego, and the extent of the main view as an outline."""
+        h = self._strip_height()
+        if not h or scene.ego_sd is None or scene.vehicles_sd is None:
+            return
+        pg, surf = self._pg, self._surface
+        bounds = np.asarray(self.road.lane_bounds, dtype=float)
+        n = len(bounds) - 1
+        lane_w = float(bounds[-1] - bounds[0]) / n
+        m, lane_px = self.STRIP_MARGIN, self.STRIP_LANE_PX
+        top = self.height - h
+        self._panel(0, top, self.width, h)
+        x0, x1 = m, self.width - m
+        span = self.strip_ahead + self.strip_behind
+        px_per_m = (x1 - x0) / span
+        road_top = top + m
+        s_ego, d_ego = (float(v) for v in np.asarray(scene.ego_sd, dtype=float).reshape(2))
+
+        def x_of(ds: float) -> float:
+            return x0 + (ds + self.strip_behind) * px_per_m
+
+        def y_of(d: float) -> float:  # the left edge of the road at the top
+            return road_top + (float(bounds[-1]) - d) / lane_w * lane_px
+
+        pg.draw.rect(surf, ASPHALT, (x0, road_top, x1 - x0, n * lane_px))
+        for k in range(1, n):
+            y = int(road_top + k * lane_px)
+            pg.draw.line(surf, MARKING, (x0, y), (x1, y), 1)
+        # the main view's extent along the road
+        a = x_of(-self.look_ahead * self.width / self.scale)
+        b = x_of((1.0 - self.look_ahead) * self.width / self.scale)
+        pg.draw.rect(surf, HUD_TEXT, (int(max(a, x0)), road_top - 2, int(min(b, x1) - max(a, x0)),
+                                      n * lane_px + 4), 1)
+        sd = np.asarray(scene.vehicles_sd, dtype=float).reshape(-1, 2)
+        lengths = np.asarray(scene.vehicles, dtype=float).reshape(-1, 5)[:, 3]
+        ds = sd[:, 0] - s_ego
+        shown = np.flatnonzero((ds > -self.strip_behind - 10.0) & (ds < self.strip_ahead + 10.0))
+        hit = int(scene.collided_with)
+        for i in shown.tolist():
+            colour = (COLLIDED if i == hit else (ONCOMING_TRUCK if trucks[i] else ONCOMING_CAR) if oncoming[i]
+                      else (SAME_TRUCK if trucks[i] else SAME_CAR))
+            self._strip_box(x_of(float(ds[i])), y_of(float(sd[i, 1])), lengths[i] * px_per_m, lane_px - 2,
+                            colour, x0, x1)
+        self._strip_box(x_of(0.0), y_of(d_ego), float(scene.ego[3]) * px_per_m, lane_px - 2, EGO, x0, x1)
+        label = self._text(f"{self.strip_ahead:g} m ahead", HUD_TEXT, small=True)
+        surf.blit(label, (x1 - label.get_width(), road_top + n * lane_px + 1))
+        back = self._text(f"{self.strip_behind:g} m behind", HUD_KEY, small=True)
+        surf.blit(back, (x0, road_top + n * lane_px + 1))
+
+    def _strip_box(self, x: float, y: float, length_px: float, height_px: int,
+                   colour: tuple[int, int, int], x0: int, x1: int) -> None:
+        """A vehicle of the strip, centred at (x, y), at least 3 px long, clipped to [x0, x1]."""
+        w = max(3.0, length_px)
+        left, right = max(float(x0), x - 0.5 * w), min(float(x1), x + 0.5 * w)
+        if right > left:
+            self._pg.draw.rect(self._surface, colour,
+                               (round(left), round(y - 0.5 * height_px), max(1, round(right - left)),
+                                height_px))
+
     def _draw_scale_bar(self) -> None:
         """A bar of a round length (5, 10, 20, 50 m ...) bottom-left, about a tenth of the width."""
         target = 0.12 * self.width / self.scale
         length = min((m * 10 ** e for e in range(-1, 5) for m in (1, 2, 5) if m * 10 ** e <= target),
                      key=lambda v: target - v, default=target)
         px = round(length * self.scale)
-        x, y = 10, self.height - 12
+        x, y = 10, self.height - 12 - self._strip_height()
         draw = self._pg.draw
         draw.rect(self._surface, (20, 20, 20), (x - 1, y - 1, px + 2, 5))
         draw.rect(self._surface, HUD_TEXT, (x, y, px // 2, 3))
@@ -574,6 +711,7 @@ class Renderer:
                                                               vehicles[hit:hit + 1, 4] + 0.6))[0]
                 self._pg.draw.polygon(self._surface, COLLIDED_OUTLINE, corners.tolist(), 2)
         self._draw_ego(ego, float(scene.ego_steer))
+        self._draw_strip(scene, oncoming, trucks)
         self._draw_scale_bar()
         self._draw_hud(scene.hud)
 
@@ -621,19 +759,24 @@ def rural_demo_road(length: float = 2000.0, lane_width: float = 3.5, shoulder: f
         left_edge=polyline_from_xy(x, half), right_edge=polyline_from_xy(x, -half),
         lines=((polyline_from_xy(x, 0.0), "dashed"), (polyline_from_xy(x, lane_width), "edge"),
                (polyline_from_xy(x, -lane_width), "edge")),
-        shoulder_left=polyline_from_xy(x, lane_width), shoulder_right=polyline_from_xy(x, -lane_width))
+        shoulder_left=polyline_from_xy(x, lane_width), shoulder_right=polyline_from_xy(x, -lane_width),
+        lane_bounds=(-lane_width, 0.0, lane_width))
 
 
 def demo_scene() -> Scene:
-    """The synthetic rural scene of the demo: the ego behind a truck, two oncoming cars."""
+    """The synthetic rural scene of the demo: the ego behind a truck, two oncoming cars in view and
+    an oncoming truck 300 m ahead, in the look-ahead strip only (the road runs along +X, so s = X)."""
+    vehicles = np.array([[28.0, -1.75, 0.0, 12.0, 2.5],
+                         [62.0, 1.75, math.pi, 4.5, 1.8],
+                         [88.0, 1.65, math.pi - 0.01, 4.5, 1.8],
+                         [-35.0, -1.75, 0.0, 4.5, 1.8],
+                         [300.0, 1.75, math.pi, 12.0, 2.5]])
     return Scene(
         ego=np.array([0.0, -1.75, 0.0, 4.5, 1.8]),
-        vehicles=np.array([[28.0, -1.75, 0.0, 12.0, 2.5],
-                           [62.0, 1.75, math.pi, 4.5, 1.8],
-                           [88.0, 1.65, math.pi - 0.01, 4.5, 1.8],
-                           [-35.0, -1.75, 0.0, 4.5, 1.8]]),
-        oncoming=np.array([False, True, True, False]),
-        is_truck=np.array([True, False, False, False]),
+        vehicles=vehicles,
+        oncoming=np.array([False, True, True, False, True]),
+        is_truck=np.array([True, False, False, False, True]),
+        ego_sd=np.array([0.0, -1.75]), vehicles_sd=vehicles[:, :2].copy(),
         hud={"speed km/h": 83.2, "steer": 0.12, "pedal": 0.4, "time s": 12.3,
              "r_overtake": 1.0, "r_goback": 0.0, "r_speed": 0.83, "r_oncoming": -0.05, "reward": 1.78},
         ego_steer=0.05)

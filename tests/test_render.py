@@ -104,6 +104,51 @@ def test_vehicles_outside_the_view_and_an_ego_off_the_road(renderer):
     assert not np.all(lost == np.array(render.ASPHALT, dtype=np.uint8), axis=-1).any()
 
 
+def test_the_look_ahead_strip_shows_the_oncoming_gap_beyond_the_main_view():
+    """An oncoming truck 300 m ahead is outside the main view (about 93 m ahead) but in the strip
+    along the bottom, at its distance and in its lane; ``strip_ahead=0`` removes the strip."""
+    scene = render.demo_scene()
+    far = Renderer(render.rural_demo_road(), width=W, height=H, scale=SCALE, look_ahead=LOOK_AHEAD,
+                   strip_ahead=400.0, strip_behind=60.0)
+    frame = far.render(scene)
+    strip_h = far._strip_height()
+    assert strip_h > 0
+    truck = np.all(frame == np.array(render.ONCOMING_TRUCK, dtype=np.uint8), axis=-1)
+    rows, cols = np.nonzero(truck)
+    assert len(rows) and rows.min() >= H - strip_h  # drawn in the strip only
+    m = Renderer.STRIP_MARGIN
+    x_expected = m + (300.0 + 60.0) * (W - 2 * m) / 460.0
+    assert abs(cols.mean() - x_expected) < 2.0
+    lane_px = Renderer.STRIP_LANE_PX
+    assert rows.max() < H - strip_h + m + lane_px  # the upper lane of the strip: the oncoming lane
+    ego = np.all(frame[H - strip_h:] == np.array(render.EGO, dtype=np.uint8), axis=-1)
+    assert np.nonzero(ego)[0].min() >= m + lane_px  # the ego in the lower lane of the strip
+    far.close()
+    off = Renderer(render.rural_demo_road(), width=W, height=H, scale=SCALE, look_ahead=LOOK_AHEAD,
+                   strip_ahead=0.0)
+    assert not np.all(off.render(scene) == np.array(render.ONCOMING_TRUCK, dtype=np.uint8), axis=-1).any()
+    off.close()
+
+
+def test_render_view_configures_the_frames_of_every_env_kind():
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    view = {"width": 640, "height": 240, "strip_ahead": 250.0}
+    single = gym.make("overtake/Rural-v0", render_mode="rgb_array", render_view=view)
+    single.reset(seed=0)
+    assert single.render().shape == (240, 640, 3)
+    vector = gym.make_vec("overtake/Rural-v0", num_envs=2, render_mode="rgb_array", render_view=view)
+    vector.reset(seed=0)
+    assert [f.shape for f in vector.render()] == [(240, 640, 3)] * 2
+    sb3 = OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=1, render_mode="rgb_array", render_view=view)
+    sb3.reset()
+    assert sb3.get_images()[0].shape == (240, 640, 3)
+    for bad, match in (({"zoom": 2}, "unknown key 'zoom'"), ({"scale": 0}, r"render_view\.scale = 0"),
+                       ({"strip_ahead": float("nan")}, "strip_ahead")):
+        with pytest.raises(ValueError, match=match):
+            gym.make("overtake/Rural-v0", render_view=bad)
+
+
 def test_no_vehicles(renderer):
     scene = Scene(ego=np.array(car(5.0, -1.75)), vehicles=np.zeros((0, 5)), oncoming=np.zeros(0, bool),
                   is_truck=np.zeros(0, bool), hud={})

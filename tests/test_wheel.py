@@ -173,14 +173,14 @@ def test_wheel_works_outside_the_checkout(wheel, tmp_path):
         from stable_baselines3.common.vec_env import VecNormalize, VecVideoRecorder
         import overtake_env
         from overtake_env.envs.sb3 import OvertakeSB3VecEnv
-        env = RecordVideo(gym.make_vec("overtake/Rural-v0", num_envs=2, render_mode="rgb_array"), "videos_gym",
-                          episode_trigger=lambda e: e == 0, video_length=8)
+        env = gym.make_vec("overtake/Rural-v0", num_envs=2, render_mode="rgb_array")
+        env = RecordVideo(env, "videos_gym", episode_trigger=lambda e: e == 0, video_length=8)
         env.reset(seed=0)
         for _ in range(8):
             env.step(np.tile([0.0, 0.2], (2, 1)))
         env.close()
         venv = VecNormalize(OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=2, seed=0, render_mode="rgb_array"))
-        venv = VecVideoRecorder(venv, "videos_sb3", record_video_trigger=lambda step: step == 0, video_length=8)
+        venv = VecVideoRecorder(venv, "videos_sb3", record_video_trigger=lambda s: s == 0, video_length=8)
         PPO("MlpPolicy", venv, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu").learn(32)
         venv.close()
     """

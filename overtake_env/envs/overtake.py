@@ -174,7 +174,11 @@ class OvertakeEnv(gym.Env):
 
     ## Arguments
 
-    ``gymnasium.make("overtake/Rural-v0", config={...}, render_mode=None | "rgb_array" | "human")``.
+    ``gymnasium.make("overtake/Rural-v0", config={...}, render_mode=None | "rgb_array" | "human",
+    render_view={...})``. ``render_view`` sets what a frame shows (:class:`~overtake_env.render.View`:
+    ``width``, ``height`` [px], ``scale`` [px/m], ``look_ahead``, and the look-ahead strip along the bottom,
+    ``strip_ahead`` / ``strip_behind`` [m], default 400 m ahead: the oncoming gap of a pass is in the
+    frame although the main view shows about 93 m ahead).
     ``config`` is merged over ``configs/env/<scenario>.yaml`` (dotted keys allowed:
     ``{"reward.K_overtake": 2.0}``) and validated: a bad value raises ``ConfigError``; highway-env's
     keys (``duration``, ``policy_frequency``, ...) are read as ours where they mean the same, with a
@@ -190,8 +194,11 @@ class OvertakeEnv(gym.Env):
     metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}  # noqa: RUF012
 
     def __init__(self, scenario: str = "rural", config: Mapping[str, Any] | None = None,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, render_view: Mapping[str, Any] | None = None) -> None:
+        from overtake_env.render import View  # numpy only: pygame is imported by the Renderer
+
         self.scenario = scenario
+        self.render_view = View.from_mapping(render_view)
         self._overrides: dict[str, Any] = as_overrides(config)
         self.config = load_env_config(scenario, self._overrides)
         #: from configure(): (its overrides, and what _prepare made of them), taken over by reset()
@@ -283,7 +290,8 @@ class OvertakeEnv(gym.Env):
         from overtake_env.envs.rendering import render_frame
 
         frame, self._renderer = render_frame(self.sim, self._last_terms, self._renderer,
-                                             mode=self.render_mode, fps=self.metadata["render_fps"])
+                                             mode=self.render_mode, fps=self.metadata["render_fps"],
+                                             view=self.render_view)
         return frame if self.render_mode == "rgb_array" else None
 
     def close(self) -> None:

@@ -6,12 +6,13 @@ Imported only when an environment renders, so ``import overtake_env`` never load
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 
 from overtake_env.envs.core import OvertakeSim
-from overtake_env.render import Renderer, RoadGeometry, Scene
+from overtake_env.render import Renderer, RoadGeometry, Scene, View
 from overtake_env.traffic import TRUCK, Road
 
 SAMPLE_SPACING = 2.0  # [m] between polyline points of the drawn road
@@ -36,7 +37,8 @@ def road_geometry(road: Road) -> RoadGeometry:
         separates_directions = k == road.lanes_forward and road.lanes_forward > 1
         lines.append((line(d), "solid" if separates_directions else "dashed"))
     return RoadGeometry(left_edge=line(road.half_width), right_edge=line(-road.half_width),
-                        lines=tuple(lines), shoulder_left=line(edge), shoulder_right=line(-edge))
+                        lines=tuple(lines), shoulder_left=line(edge), shoulder_right=line(-edge),
+                        lane_bounds=tuple(float(k - 0.5 * n) * w for k in range(n + 1)))
 
 
 def scene(sim: OvertakeSim, rewards: Mapping[str, float], e: int = 0) -> Scene:
@@ -67,20 +69,24 @@ def scene(sim: OvertakeSim, rewards: Mapping[str, float], e: int = 0) -> Scene:
         hud[f"r_{name}"] = round(value, 3)
     return Scene(ego=ego, vehicles=vehicles, oncoming=(tr.direction[e] < 0)[active],
                  is_truck=(tr.vehicle_class[e] == TRUCK)[active], hud=hud,
-                 ego_steer=float(sig["steer"][0]), collided_with=collided)
+                 ego_steer=float(sig["steer"][0]), collided_with=collided,
+                 ego_sd=np.array([sim.frenet_s[e], sim.frenet_d[e]]),
+                 vehicles_sd=np.column_stack([tr.s[e], tr.d[e]])[active])
 
 
 def render_frame(sim: OvertakeSim, rewards: Mapping[str, float], renderer: Renderer | None,
-                 mode: str = "rgb_array", fps: int = 10, e: int = 0) -> tuple[np.ndarray, Renderer]:
-    """Draw environment ``e`` of ``sim``; creates the renderer (``mode``, ``fps``) on first use.
-    Returns (frame (H, W, 3) uint8, renderer)."""
+                 mode: str = "rgb_array", fps: int = 10, e: int = 0,
+                 view: View | None = None) -> tuple[np.ndarray, Renderer]:
+    """Draw environment ``e`` of ``sim``; creates the renderer (``mode``, ``fps``, ``view``) on first
+    use. Returns (frame (H, W, 3) uint8, renderer)."""
     if renderer is None:
-        renderer = Renderer(road_geometry(sim.road), mode=mode, render_fps=fps)
+        renderer = Renderer(road_geometry(sim.road), mode=mode, render_fps=fps,
+                            **asdict(view if view is not None else View()))
     return renderer.render(scene(sim, rewards, e)), renderer
 
 
 def render_frames(sim: OvertakeSim, terms: np.ndarray, renderers: dict[int, Renderer], envs: Any,
-                  fps: int) -> tuple[np.ndarray, ...]:
+                  fps: int, view: View | None = None) -> tuple[np.ndarray, ...]:
     """Frames of the environments ``envs`` of ``sim`` with the reward terms ``terms`` (E, 9) of their
     last step; ``renderers`` (env -> Renderer) is filled on first use and reused."""
     from overtake_env.envs.reward import REWARD_TERMS
@@ -88,6 +94,6 @@ def render_frames(sim: OvertakeSim, terms: np.ndarray, renderers: dict[int, Rend
     frames = []
     for e in envs:
         rewards = dict(zip(REWARD_TERMS, terms[e].tolist(), strict=True))
-        frame, renderers[e] = render_frame(sim, rewards, renderers.get(e), fps=fps, e=e)
+        frame, renderers[e] = render_frame(sim, rewards, renderers.get(e), fps=fps, e=e, view=view)
         frames.append(frame)
     return tuple(frames)

@@ -69,6 +69,8 @@ class OvertakeSB3VecEnv(VecEnv):
     :param seed: seed of the first reset (environment i gets ``seed + i``); None draws.
     :param render_mode: None or ``"rgb_array"``: ``get_images()`` (and so SB3's ``render()`` and
         ``VecVideoRecorder``) draws every sub-environment.
+    :param render_view: what a frame shows, as for ``gymnasium.make(env_id, render_view=...)``
+        (:class:`~overtake_env.render.View`).
 
     Infos are those of the single env, for every sub-environment at every step (with ``rewards``, the
     reward terms of the step), plus SB3's ``terminal_observation``, ``TimeLimit.truncated`` and
@@ -76,7 +78,11 @@ class OvertakeSB3VecEnv(VecEnv):
     """
 
     def __init__(self, env_id: str, n_envs: int, config: Mapping[str, Any] | None = None,
-                 seed: int | None = None, render_mode: str | None = None) -> None:
+                 seed: int | None = None, render_mode: str | None = None,
+                 render_view: Mapping[str, Any] | None = None) -> None:
+        from overtake_env.render import View  # numpy only: pygame is imported by the Renderer
+
+        self.render_view = View.from_mapping(render_view)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.env_id = env_id
@@ -186,4 +192,4 @@ class OvertakeSB3VecEnv(VecEnv):
         from overtake_env.envs.rendering import render_frames
 
         return list(render_frames(self.sim, self._last_terms, self._renderers, range(self.num_envs),
-                                  self.config.simulation.policy_frequency))
+                                  self.config.simulation.policy_frequency, self.render_view))

@@ -88,6 +88,8 @@ class OvertakeVectorEnv(VectorEnv):
     :param max_episode_steps: truncate episodes after this many steps (sets ``episode.duration`` to
         max_episode_steps / policy_frequency when that is shorter), as ``gymnasium.make`` does.
     :param render_envs: the sub-environments :meth:`render` draws (default all).
+    :param render_view: what a frame shows, as for :class:`~overtake_env.envs.OvertakeEnv`
+        (:class:`~overtake_env.render.View`).
     """
 
     # not a ClassVar: gymnasium declares VectorEnv.metadata an instance attribute (__init__ sets render_fps)
@@ -96,7 +98,11 @@ class OvertakeVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, scenario: str = "rural", config: Mapping[str, Any] | None = None,
                  render_mode: str | None = None, max_episode_steps: int | None = None,
-                 render_envs: Sequence[int] | None = None) -> None:
+                 render_envs: Sequence[int] | None = None,
+                 render_view: Mapping[str, Any] | None = None) -> None:
+        from overtake_env.render import View  # numpy only: pygame is imported by the Renderer
+
+        self.render_view = View.from_mapping(render_view)
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array' for the batched env, got "
                              f"{render_mode!r} (a window: gymnasium.wrappers.vector.HumanRendering over it)")
@@ -192,7 +198,7 @@ class OvertakeVectorEnv(VectorEnv):
         from overtake_env.envs.rendering import render_frames
 
         return render_frames(self.sim, self._last_terms, self._renderers, self.render_envs,
-                             self.metadata["render_fps"])
+                             self.metadata["render_fps"], self.render_view)
 
     def config_dict(self) -> dict[str, Any]:
         """The configuration of every sub-environment as a plain nested dict (every key)."""
