@@ -88,9 +88,13 @@ REFUSED: dict[str, tuple[str | None, str]] = {
                           "traffic.min_gap)"),
     "other_vehicles_type": (None, "traffic is IDM + MOBIL; its constants are under traffic.*"),
     "neighbour_vehicles_connected_lanes": (None, "the observation takes the K nearest vehicles on the road"),
-    **{key: (None, "the view is not part of the env config (render_mode 'rgb_array' or 'human' only)")
-       for key in ("screen_width", "screen_height", "centering_position", "scaling", "show_trajectories",
-                   "render_agent", "offscreen_rendering", "real_time_rendering")},
+    **{key: (None, "the view is not part of the env config: "
+                   f"gymnasium.make(..., render_view={{{view!r}: ...}})")
+       for key, view in (("screen_width", "width"), ("screen_height", "height"), ("scaling", "scale"),
+                         ("centering_position", "look_ahead"))},
+    **{key: (None, "the view is not part of the env config (render_mode 'rgb_array' or 'human', and "
+                   "render_view={...} of gymnasium.make)")
+       for key in ("show_trajectories", "render_agent", "offscreen_rendering", "real_time_rendering")},
     "manual_control": (None, "there is no keyboard control"),
 }
 
