@@ -102,9 +102,9 @@ class CurriculumConfig:
                                             "is usually {} (the full task)")
     advance_at: float = spec(lo=0.0, hi=1.0,
                              doc="next level when the training success rate reaches this")
-    max_collisions: float = spec(lo=0.0, hi=1.0,
-                                 doc="... and the collision rate over the same episodes is at most this "
-                                     "(1: success alone decides)")
+    max_failures: float = spec(lo=0.0, hi=1.0,
+                               doc="... and the share of those episodes that ended in a collision, off the "
+                                   "road or out of control is at most this (1: success alone decides)")
     window: int = spec(lo=1, hi=100_000, doc="training episodes the success rate is taken over")
     min_steps: int = spec(lo=0, hi=1e10, doc="env steps spent on a level at least")
 

@@ -272,8 +272,9 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
                         resume_steps: int | None = None) -> Any:
     """Callback of ``curriculum:``: the training envs start on ``levels[0]`` (env config overrides) and
     move to the next level at the end of a rollout once the success rate of the last ``window``
-    training episodes on the level reaches ``advance_at`` and their collision rate is at most
-    ``max_collisions``, after at least ``min_steps`` on it. The
+    training episodes on the level reaches ``advance_at`` and the share of them that failed is at most
+    ``max_failures`` (episodes ended by a collision, off the road or out of control), after at least
+    ``min_steps`` on it. The
     last level is the full task when it is ``{}``. Recorded as ``curriculum/level`` and
     ``curriculum/success``; the levels reached are kept in ``history`` as (env steps, level) and, with
     ``run_dir``, in ``run_dir/curriculum.json`` at every change.
@@ -293,7 +294,7 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.level_start = 0
             self.history: list[tuple[int, int]] = [(0, 0)]
             self.success: deque[float] = deque(maxlen=cur.window)
-            self.collided: deque[float] = deque(maxlen=cur.window)
+            self.failed: deque[float] = deque(maxlen=cur.window)
             if resume_steps is not None and path is not None and path.is_file():
                 saved = [(int(t), int(lv)) for t, lv in json.loads(path.read_text())["history"]]
                 self.history = [h for h in saved if h[0] <= resume_steps] or [(0, 0)]
@@ -321,23 +322,24 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
                 if done:
                     self.success.append(float(is_success(info)))
-                    self.collided.append(float(bool(info.get("collision", False))))
+                    self.failed.append(float(bool(info.get("collision") or info.get("offroad")
+                                                  or info.get("lost_control"))))
             return True
 
         def _on_rollout_end(self) -> None:
             rate = float(np.mean(self.success)) if self.success else 0.0
-            collisions = float(np.mean(self.collided)) if self.collided else 0.0
+            failures = float(np.mean(self.failed)) if self.failed else 0.0
             self.logger.record("curriculum/level", self.level)
             self.logger.record("curriculum/success", rate)
-            self.logger.record("curriculum/collisions", collisions)
+            self.logger.record("curriculum/failures", failures)
             if self.level >= len(cur.levels) - 1:
                 return
             if (self.num_timesteps - self.level_start >= cur.min_steps and len(self.success) == cur.window
-                    and rate >= cur.advance_at and collisions <= cur.max_collisions):
+                    and rate >= cur.advance_at and failures <= cur.max_failures):
                 self.level += 1
                 self.level_start = self.num_timesteps
                 self.success.clear()
-                self.collided.clear()
+                self.failed.clear()
                 self.history.append((int(self.num_timesteps), self.level))
                 self._set_level(self.level)
                 print(f"[train] curriculum: level {self.level} at {self.num_timesteps} steps "

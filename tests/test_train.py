@@ -172,20 +172,20 @@ def test_curriculum_advances_through_its_levels_and_validation_uses_the_full_tas
     assert "curriculum/level" in progress[0]
 
 
-@pytest.mark.parametrize("max_collisions", [0.0, 1.0])
-def test_curriculum_waits_for_few_enough_collisions(tmp_path, max_collisions):
+@pytest.mark.parametrize("max_failures", [0.0, 1.0])
+def test_curriculum_waits_for_few_enough_failures(tmp_path, max_failures):
     """A level whose episodes all end in a head-on collision (starting in a dense oncoming lane) is
-    left at once when only success counts (advance_at 0) and never with max_collisions 0."""
+    left at once when only success counts (advance_at 0) and never with max_failures 0."""
     crash = {"episode.start_in_passing_lane": 1.0, "traffic.oncoming_density": 40.0}
     cfg = tiny_config("ppo", steps=384, n_envs=2, vec_env="batched", eval_freq=0,
                       env_config={**TINY_ENV, "episode": {"duration": 3.0}},
-                      curriculum={"levels": [crash, {}], "advance_at": 0.0, "max_collisions": max_collisions,
+                      curriculum={"levels": [crash, {}], "advance_at": 0.0, "max_failures": max_failures,
                                   "window": 2, "min_steps": 0})
     run = train.train(cfg, source="<test>", out=tmp_path, run_name="col")
     rows = list(csv.DictReader((run / "logs" / "progress.csv").open()))
-    assert float(rows[0]["curriculum/collisions"]) == 1.0  # every episode of the level collided
+    assert float(rows[0]["curriculum/failures"]) == 1.0  # every episode of the level collided
     levels = [level for _, level in json.loads((run / "metrics.json").read_text())["curriculum"]]
-    assert levels == ([0] if max_collisions == 0.0 else [0, 1])
+    assert levels == ([0] if max_failures == 0.0 else [0, 1])
 
 
 def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):

@@ -14,7 +14,7 @@ normalize_observation: false            # VecNormalize the observation (saved wi
 curriculum:
   levels: []                            # env config overrides of each training level, easiest first ([]: none)
   advance_at: 0.7                       # next level when the training success rate reaches this
-  max_collisions: 1.0                   # ... and the collision rate over the same episodes is at most this
+  max_failures: 1.0                     # ... and at most this share of them ended in a collision, off-road or out of control
   window: 200                           # training episodes the success rate is taken over
   min_steps: 100000                     # [env steps] spent on a level at least
 action_noise: null                      # std of Gaussian action noise (SAC/TD3), in action units
