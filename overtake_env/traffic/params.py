@@ -150,9 +150,12 @@ class TrafficConfig(ConfigMapping):
     oncoming_truck_fraction: float = spec(lo=0.0, hi=1.0, doc="share of trucks, oncoming")
     # --- density and recycling around the ego
     density: float = spec(lo=0.0, hi=150.0, unit="veh/km/lane",
-                          doc="vehicles per km in each lane of the ego's direction")
+                          doc="vehicles per km in each lane of the ego's direction; each lane holds "
+                              "round(density × (range_behind + range_ahead) / 1000) vehicles")
     oncoming_density: float = spec(lo=0.0, hi=150.0, unit="veh/km/lane",
-                                   doc="vehicles per km in each oncoming lane")
+                                   doc="vehicles per km in each oncoming lane, rounded to a count the "
+                                       "same way (on the rural road's 650 m: 0 below 0.77, 1 up to 2.3, "
+                                       "2 at the default 3)")
     range_behind: float = spec(lo=20.0, hi=5000.0, unit="m",
                                doc="a vehicle more than this behind the ego is recycled ahead")
     range_ahead: float = spec(lo=20.0, hi=5000.0, unit="m",
