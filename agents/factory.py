@@ -129,6 +129,9 @@ class TrainConfig:
     normalize_reward: bool = spec(doc="VecNormalize the reward (scaled by a running return std)")
     normalize_observation: bool = spec(doc="VecNormalize the observation (running mean and std, "
                                                   "saved with the model and applied by agents.evaluate)")
+    normalize_epsilon: float = spec(lo=1e-12, hi=1.0, doc="ε of VecNormalize: x / sqrt(var + ε); a "
+                                    "larger ε bounds how far a feature that did not vary so far is "
+                                    "amplified when it does (the first oncoming vehicle of a curriculum)")
     curriculum: CurriculumConfig = spec()
     action_noise: float | None = spec(lo=0.0, hi=2.0,
                                       doc="std of Gaussian action noise (SAC/TD3), in action units")

@@ -773,7 +773,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
             env = VecNormalize.load(str(vecnormalize_state), env)
         else:
             env = VecNormalize(env, norm_obs=cfg.normalize_observation, norm_reward=cfg.normalize_reward,
-                               gamma=gamma, clip_obs=10.0)
+                               gamma=gamma, clip_obs=10.0, epsilon=cfg.normalize_epsilon)
         normalizer = env
     if resume is not None:
         model = load_sb3_model(resume, ALGORITHMS[cfg.algo], run_config=cfg, env=env, device=cfg.device,

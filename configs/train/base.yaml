@@ -11,6 +11,7 @@ eval_episodes: 10                       # validation episodes per validation
 checkpoint_freq: 25000                  # [env steps] between checkpoints (0: never)
 normalize_reward: false                 # VecNormalize the reward (scaled by a running return std)
 normalize_observation: false            # VecNormalize the observation (saved with the model, applied by agents.evaluate)
+normalize_epsilon: 1.0e-8                # VecNormalize's ε in x / sqrt(var + ε) (SB3's default)
 curriculum:
   levels: []                            # env config overrides of each training level, easiest first ([]: none)
   advance_at: 0.7                       # next level when the training success rate reaches this
