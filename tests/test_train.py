@@ -193,15 +193,16 @@ def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):
     from agents.learned import SB3Agent
 
     cfg = tiny_config("ppo", steps=256, n_envs=2, vec_env="batched", normalize_observation=True,
-                      normalize_reward=True)
+                      normalize_reward=True, normalize_epsilon=0.01)
     run = train.train(cfg, source="<test>", out=tmp_path, run_name="norm")
     stats = normalization_file(run / "model.zip")
     assert stats == run / "obs_normalization.npz" and (run / "vecnormalize.pkl").is_file()
     agent = SB3Agent.load(run / "model.zip")
     assert agent.normalization is not None and np.any(agent.normalization["var"] != 1.0)
+    assert agent.normalization["epsilon"] == 0.01  # normalize_epsilon, saved and applied
     obs = np.zeros((3, agent.normalization["mean"].size), dtype=np.float32)
     raw, _ = agent.model.predict(obs, deterministic=True)
-    seen = np.clip((obs - agent.normalization["mean"]) / np.sqrt(agent.normalization["var"] + 1e-8), -10, 10)
+    seen = np.clip((obs - agent.normalization["mean"]) / np.sqrt(agent.normalization["var"] + 0.01), -10, 10)
     expected, _ = agent.model.predict(seen.astype(np.float32), deterministic=True)
     np.testing.assert_array_equal(agent.act(obs), expected)
     assert not np.array_equal(raw, expected)  # the statistics change what the policy sees
