@@ -27,8 +27,10 @@ from __future__ import annotations
 
 import itertools
 import math
+import numbers
 import os
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -181,10 +183,11 @@ class View:
                   "strip_behind": (self.strip_behind, 0.0, 5000.0, "metres in [0, 5000]")}
         for key, (value, lo, hi, expected) in checks.items():
             integer = key in ("width", "height")
-            ok = (isinstance(value, int) if integer else isinstance(value, (int, float))) and \
+            ok = (isinstance(value, numbers.Integral) if integer else isinstance(value, numbers.Real)) and \
                 not isinstance(value, bool) and math.isfinite(value) and lo <= value <= hi
             if not ok:
                 raise ValueError(f"render_view.{key} = {value!r}: expected {expected}")
+            object.__setattr__(self, key, int(value) if integer else float(value))  # numpy scalars too
 
     @classmethod
     def from_mapping(cls, view: Any) -> View:
@@ -194,7 +197,7 @@ class View:
             return cls()
         if isinstance(view, View):
             return view
-        if not isinstance(view, dict):
+        if not isinstance(view, Mapping):
             raise ValueError(f"render_view = {view!r}: expected a mapping of {', '.join(cls._keys())}")
         unknown = sorted(set(view) - set(cls._keys()))
         if unknown:
@@ -304,6 +307,7 @@ class Renderer:
         View(width=width, height=height, scale=scale, look_ahead=look_ahead, strip_ahead=strip_ahead,
              strip_behind=strip_behind)  # validates
         self.strip_ahead, self.strip_behind = float(strip_ahead), float(strip_behind)
+        self._strip_drawn = 0  # [px] height of the strip in the last frame (the scale bar sits above it)
         has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) or \
             sys.platform in ("win32", "darwin")
         if mode == "rgb_array" and not has_display:
@@ -600,8 +604,10 @@ class Renderer:
         its arc length, across the bottom: every lane (left of the road up), every vehicle at its s and
         d (the colours of the main view), the ego, and the extent of the main view as an outline."""
         h = self._strip_height()
+        self._strip_drawn = 0
         if not h or scene.ego_sd is None or scene.vehicles_sd is None:
             return
+        self._strip_drawn = h
         pg, surf = self._pg, self._surface
         bounds = np.asarray(self.road.lane_bounds, dtype=float)
         n = len(bounds) - 1
@@ -662,7 +668,7 @@ class Renderer:
         length = min((m * 10 ** e for e in range(-1, 5) for m in (1, 2, 5) if m * 10 ** e <= target),
                      key=lambda v: target - v, default=target)
         px = round(length * self.scale)
-        x, y = 10, self.height - 12 - self._strip_height()
+        x, y = 10, self.height - 12 - self._strip_drawn
         draw = self._pg.draw
         draw.rect(self._surface, (20, 20, 20), (x - 1, y - 1, px + 2, 5))
         draw.rect(self._surface, HUD_TEXT, (x, y, px // 2, 3))

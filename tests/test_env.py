@@ -262,7 +262,7 @@ def random_steps_batched(env_id, num_envs, n_steps, seed, model="dstp"):
     space = env.single_observation_space
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
-    ended = 0
+    ended = np.zeros(num_envs, dtype=bool)
     for i in range(n_steps):
         action = rng.uniform(-1.0, 1.0, (num_envs, 2))
         extreme = rng.random(num_envs) < 1 / 3  # a third of the actions far outside the box
@@ -271,8 +271,8 @@ def random_steps_batched(env_id, num_envs, n_steps, seed, model="dstp"):
         assert np.all(np.isfinite(obs)) and np.all(np.isfinite(reward)), (i, obs, reward)
         assert all(space.contains(o) for o in obs), i
         assert all(np.all(np.isfinite(v)) for v in info["rewards"].values())
-        ended += int(np.sum(term | trunc))
-    assert ended >= num_envs  # every sub-env went through at least one reset on the way
+        ended |= term | trunc
+    assert ended.all()  # every sub-env went through at least one reset on the way
     env.close()
 
 

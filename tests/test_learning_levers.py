@@ -283,7 +283,7 @@ def test_start_in_the_passing_lane_puts_the_passes_of_the_vehicles_ahead_under_w
 def test_start_pass_progress_places_the_ego_that_far_through_the_pass(vector):
     """p of ``episode.start_pass_progress``: the centre distance to the nearest vehicle ahead in the
     home lane is (1 − p) Δs₀ + p Δs₁ (Δs₀ the usual start, Δs₁ a completed pass); the pass is under
-    way and completes while the ego drives on; the batched env starts the same."""
+    way and completes while the ego drives on; in both the single and the batched env."""
     base = {"traffic.oncoming_density": 0.0, "episode.start_in_passing_lane": 1.0,
             "episode.initial_speed": [28.0, 28.0]}
 
@@ -314,6 +314,30 @@ def test_start_pass_progress_places_the_ego_that_far_through_the_pass(vector):
     assert overtakes >= 1
     with pytest.raises(ConfigError, match="start_pass_progress"):
         gym.make("overtake/Rural-v0", config={"episode.start_pass_progress": [0.5, 0.2]})
+
+
+def test_start_pass_progress_is_the_same_in_the_batched_env_and_never_lands_on_a_vehicle():
+    """Sub-env i of the batched env starts where the single env with seed i starts, also after a
+    partial reset; on the highway, whose passing lane has traffic of its own, no moved start overlaps
+    a vehicle (those starts are kept where they were)."""
+    cfg = {"episode.start_in_passing_lane": 1.0, "episode.start_pass_progress": [0.2, 0.9],
+           "traffic.oncoming_density": 0.0}
+    vec = gym.make_vec("overtake/Rural-v0", num_envs=3, config=cfg)
+    vec.reset(seed=[11, 12, 13])
+    vec.unwrapped.sim.reset(np.array([False, True, False]), seeds=[40])
+    for e, seed in enumerate((11, 40, 13)):
+        single = gym.make("overtake/Rural-v0", config=cfg)
+        single.reset(seed=seed)
+        assert single.unwrapped.sim.frenet_s[0] == vec.unwrapped.sim.frenet_s[e]
+        np.testing.assert_array_equal(single.unwrapped.sim.x[0], vec.unwrapped.sim.x[e])
+    hw = gym.make_vec("overtake/Highway-v0", num_envs=50, config={
+        "episode.start_in_passing_lane": 1.0, "episode.start_pass_progress": [0.9, 0.9]})
+    hw.reset(seed=list(range(50)))
+    sim = hw.unwrapped.sim
+    tr = sim.traffic
+    same_lane = tr.active & (np.abs(tr.d - sim.frenet_d[:, None]) < 0.5 * sim.road.lane_width)
+    gap = np.abs(tr.s - sim.frenet_s[:, None]) - 0.5 * (tr.length + sim.params.length)
+    assert not np.any(same_lane & (gap < 0.0))
 
 
 # ------------------------------------------------------------------------ evaluation

@@ -143,6 +143,10 @@ def test_render_view_configures_the_frames_of_every_env_kind():
     sb3 = OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=1, render_mode="rgb_array", render_view=view)
     sb3.reset()
     assert sb3.get_images()[0].shape == (240, 640, 3)
+    from types import MappingProxyType
+
+    assert gym.make("overtake/Rural-v0", render_view=MappingProxyType(
+        {"width": np.int64(320), "scale": np.float32(4.0)})).unwrapped.render_view.width == 320
     for bad, match in (({"zoom": 2}, "unknown key 'zoom'"), ({"scale": 0}, r"render_view\.scale = 0"),
                        ({"strip_ahead": float("nan")}, "strip_ahead")):
         with pytest.raises(ValueError, match=match):

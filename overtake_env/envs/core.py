@@ -323,14 +323,18 @@ class OvertakeSim:
             raise NonFiniteStepError(self._non_finite_message(obs, np.zeros(E)))
         return obs
 
+    #: Free bumper-to-bumper distance [m] in its lane that a start moved by start_pass_progress needs.
+    START_CLEARANCE = 10.0
+
     def _advance_starts(self, idx: np.ndarray, progress: np.ndarray, d0: np.ndarray, speeds: np.ndarray,
                         home_d: float) -> None:
         """Move the ego of each environment ``idx[k]`` with ``progress[k]`` = p > 0 forward along its
         lane so that the pass of the nearest same-direction vehicle j ahead in the home lane is the
         fraction p under way: with Δs₀ = s_j − s the centre distance at the usual start and
         Δs₁ = −(L_j + L)/2 − margin that of a completed pass, the ego starts at Δs = (1 − p) Δs₀ + p Δs₁
-        (``episode.start_pass_progress``). Without such a vehicle within ``overtake_start_distance`` the
-        start is kept."""
+        (``episode.start_pass_progress``). Without such a vehicle within ``overtake_start_distance``, or
+        with a vehicle of the ego's own lane within ``START_CLEARANCE`` [m] (bumper to bumper) of
+        where it would start, the start is kept."""
         tr = self.traffic
         assert tr is not None, "reset() first"
         L, margin = float(self.params.length), float(self.cfg.reward.overtake_margin)
@@ -346,6 +350,11 @@ class OvertakeSim:
             j = int(np.flatnonzero(ahead)[np.argmin(ds[ahead])])
             done_ds = -0.5 * (float(tr.length[e, j]) + L) - margin
             s_new = s + progress[k] * (float(ds[j]) - done_ds)
+            # no vehicle of the ego's own lane (highway traffic, an oncoming car) where it would land
+            in_lane = tr.active[e] & (np.abs(tr.d[e] - d0[k]) < half_lane)
+            clear = 0.5 * (tr.length[e] + L) + self.START_CLEARANCE
+            if np.any(in_lane & (np.abs(tr.s[e] - s_new) < clear)):
+                continue
             X, Y, theta = to_global_point(s_new, float(d0[k]), self.seg)
             row = self.model.initial_state(self.params, speeds[k:k + 1], np.array([theta]))[0]
             row[0], row[1] = X, Y
