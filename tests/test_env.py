@@ -255,10 +255,12 @@ def test_random_actions_never_give_nan_full_model(env_id):
     random_steps(env_id, 500, seed=13, model="full")
 
 
-def random_steps_batched(env_id, num_envs, n_steps, seed, model="dstp"):
+def random_steps_batched(env_id, num_envs, n_steps, seed, model="dstp", duration=60.0):
     """``random_steps`` on the batched env (every sub-env is the single env with its seed, tested in
-    test_vector.py): ``num_envs`` × ``n_steps`` random and extreme steps, through NEXT_STEP resets."""
-    env = gym.make_vec(env_id, num_envs=num_envs, config={"vehicle_model": model})
+    test_vector.py): ``num_envs`` × ``n_steps`` random and extreme steps, through NEXT_STEP resets
+    (episodes of ``duration`` [s] at most)."""
+    env = gym.make_vec(env_id, num_envs=num_envs,
+                       config={"vehicle_model": model, "episode.duration": duration})
     space = env.single_observation_space
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
@@ -279,7 +281,7 @@ def random_steps_batched(env_id, num_envs, n_steps, seed, model="dstp"):
 @pytest.mark.parametrize("env_id", IDS)
 def test_1e5_random_steps_dstp_and_1e4_full_model(env_id):
     random_steps_batched(env_id, 50, 1_000, seed=21)  # 10⁵ over the two scenarios
-    random_steps_batched(env_id, 10, 500, seed=22, model="full")  # 10⁴ over the two scenarios
+    random_steps_batched(env_id, 10, 500, seed=22, model="full", duration=20.0)  # 10⁴ over the two
 
 
 def test_bad_actions_raise_clear_errors():
