@@ -3,7 +3,9 @@
 # penalties on the collision's footing, progress shaping, a start-state curriculum). It does NOT yet learn
 # to overtake within 2e6 steps (docs/learning.md: it learns to drive, to pass from a flying start, not to
 # change lanes at speed); ppo_rural_meta.yaml learns the task from the reward alone on manoeuvre decisions,
-# ppo_rural_bc.yaml on these actions from a clone of the baseline. Keys: `python train.py --help`.
+# ppo_rural_bc.yaml on these actions from a clone of the baseline; ppo_rural_reverse.yaml (starts part-way
+# through the pass) learns to change lanes and pass on an empty oncoming lane, not yet the full task.
+# Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
 env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
