@@ -20,6 +20,7 @@ import dataclasses
 import difflib
 import json
 import math
+import numbers
 import os
 import re
 import types
@@ -28,6 +29,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, TypeVar, get_args, get_origin
 
+import numpy as np
 import yaml
 
 __all__ = [
@@ -273,16 +275,17 @@ def _coerce(tp: Any, value: Any, *, source: str, key: str, meta: Mapping[str, An
             raise ConfigError("wrong type", source=source, key=key, value=value, expected="true or false")
         return value
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
             else:
                 raise ConfigError("wrong type", source=source, key=key, value=value,
                                   expected="an integer")
+        value = int(value)  # numpy integers too
         _check_range(float(value), source=source, key=key, meta=meta)
         return value
     if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):  # numpy numbers too
             raise ConfigError("wrong type", source=source, key=key, value=value, expected="a number")
         value = float(value)
         if not math.isfinite(value):

@@ -27,14 +27,14 @@ from __future__ import annotations
 
 import itertools
 import math
-import numbers
 import os
 import sys
-from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from overtake_env.config import build, spec
 
 __all__ = ["Renderer", "RoadGeometry", "Scene", "View", "offset_polyline", "polyline_from_xy"]
 
@@ -151,63 +151,33 @@ class Scene:
     vehicles_sd: np.ndarray | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class View:
     """What a frame shows: the image, the main view's zoom and where the ego sits in it, and a strip
     along the bottom that maps the road from ``strip_behind`` behind the ego to ``strip_ahead`` ahead of
     it (straightened, every lane, every vehicle), so the oncoming gap that decides a pass is in the
     frame even when it is far beyond the main view (default 400 m, the sight distance the rule-based
-    driver asks for). ``strip_ahead = 0`` turns the strip off.
-
-    :param width: image width [px].
-    :param height: image height [px].
-    :param scale: main view [px/m] (800 px at 6 px/m: about 40 m behind to 93 m ahead of the ego).
-    :param look_ahead: horizontal position of the ego in the main view, a fraction of the width.
-    :param strip_ahead: road drawn ahead of the ego in the strip [m].
-    :param strip_behind: road drawn behind it [m].
+    driver asks for). ``strip_ahead = 0`` turns the strip off. Fields are declared and validated as
+    every config block is (:func:`overtake_env.config.spec`, :func:`~overtake_env.config.build`).
     """
 
-    width: int = 800
-    height: int = 300
-    scale: float = 6.0
-    look_ahead: float = 0.3
-    strip_ahead: float = 400.0
-    strip_behind: float = 60.0
-
-    def __post_init__(self) -> None:
-        checks = {"width": (self.width, 16, 8192, "an integer number of pixels in [16, 8192]"),
-                  "height": (self.height, 16, 8192, "an integer number of pixels in [16, 8192]"),
-                  "scale": (self.scale, 0.05, 100.0, "pixels per metre in [0.05, 100]"),
-                  "look_ahead": (self.look_ahead, 0.0, 1.0, "a fraction of the width in [0, 1]"),
-                  "strip_ahead": (self.strip_ahead, 0.0, 5000.0, "metres in [0, 5000] (0: no strip)"),
-                  "strip_behind": (self.strip_behind, 0.0, 5000.0, "metres in [0, 5000]")}
-        for key, (value, lo, hi, expected) in checks.items():
-            integer = key in ("width", "height")
-            ok = (isinstance(value, numbers.Integral) if integer else isinstance(value, numbers.Real)) and \
-                not isinstance(value, bool) and math.isfinite(value) and lo <= value <= hi
-            if not ok:
-                raise ValueError(f"render_view.{key} = {value!r}: expected {expected}")
-            object.__setattr__(self, key, int(value) if integer else float(value))  # numpy scalars too
+    width: int = spec(800, lo=16, hi=8192, unit="px", doc="image width")
+    height: int = spec(300, lo=16, hi=8192, unit="px", doc="image height")
+    scale: float = spec(6.0, lo=0.05, hi=100.0, unit="px/m",
+                        doc="main view zoom (800 px at 6 px/m: about 40 m behind to 93 m ahead of the ego)")
+    look_ahead: float = spec(0.3, lo=0.0, hi=1.0,
+                             doc="horizontal position of the ego, a fraction of the width")
+    strip_ahead: float = spec(400.0, lo=0.0, hi=5000.0, unit="m",
+                              doc="road drawn ahead of the ego in the strip (0: none)")
+    strip_behind: float = spec(60.0, lo=0.0, hi=5000.0, unit="m", doc="road drawn behind it")
 
     @classmethod
     def from_mapping(cls, view: Any) -> View:
         """A :class:`View` from ``None`` (the defaults), a View, or a mapping of some of its fields;
-        an unknown key raises ``ValueError`` naming it and the known ones."""
-        if view is None:
-            return cls()
+        a bad key or value raises :class:`~overtake_env.config.ConfigError` naming ``render_view.<key>``."""
         if isinstance(view, View):
             return view
-        if not isinstance(view, Mapping):
-            raise ValueError(f"render_view = {view!r}: expected a mapping of {', '.join(cls._keys())}")
-        unknown = sorted(set(view) - set(cls._keys()))
-        if unknown:
-            raise ValueError(f"render_view: unknown key {unknown[0]!r} (expected some of "
-                             f"{', '.join(cls._keys())})")
-        return cls(**view)
-
-    @classmethod
-    def _keys(cls) -> tuple[str, ...]:
-        return tuple(f.name for f in fields(cls))
+        return build(cls, view, source="render_view", prefix="render_view")
 
 
 class _Polyline:
@@ -304,8 +274,8 @@ class Renderer:
                  strip_ahead: float = 400.0, strip_behind: float = 60.0) -> None:
         if mode not in ("rgb_array", "human"):
             raise ValueError(f"render mode must be 'rgb_array' or 'human', got {mode!r}")
-        View(width=width, height=height, scale=scale, look_ahead=look_ahead, strip_ahead=strip_ahead,
-             strip_behind=strip_behind)  # validates
+        View.from_mapping({"width": width, "height": height, "scale": scale, "look_ahead": look_ahead,
+                           "strip_ahead": strip_ahead, "strip_behind": strip_behind})  # validates
         self.strip_ahead, self.strip_behind = float(strip_ahead), float(strip_behind)
         self._strip_drawn = 0  # [px] height of the strip in the last frame (the scale bar sits above it)
         has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) or \

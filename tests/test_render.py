@@ -147,7 +147,8 @@ def test_render_view_configures_the_frames_of_every_env_kind():
 
     assert gym.make("overtake/Rural-v0", render_view=MappingProxyType(
         {"width": np.int64(320), "scale": np.float32(4.0)})).unwrapped.render_view.width == 320
-    for bad, match in (({"zoom": 2}, "unknown key 'zoom'"), ({"scale": 0}, r"render_view\.scale = 0"),
+    for bad, match in (({"zoom": 2}, r"render_view\.zoom = 2: unknown key"),
+                       ({"scale": 0}, r"render_view\.scale = 0"),
                        ({"strip_ahead": float("nan")}, "strip_ahead")):
         with pytest.raises(ValueError, match=match):
             gym.make("overtake/Rural-v0", render_view=bad)
