@@ -21,6 +21,7 @@ import inspect
 import math
 import os
 import time
+import typing
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -558,13 +559,15 @@ def fields_doc() -> str:
 
     def lines(cls: type, prefix: str = "") -> list[str]:
         out = []
+        hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):
             default = f.default if f.default is not dataclasses.MISSING else (
                 f.default_factory() if f.default_factory is not dataclasses.MISSING else "")
-            if dataclasses.is_dataclass(default):
-                summary = (type(default).__doc__ or "").strip().splitlines()[0]
+            section = type(default) if dataclasses.is_dataclass(default) else hints.get(f.name)
+            if isinstance(section, type) and dataclasses.is_dataclass(section):  # e.g. curriculum
+                summary = (section.__doc__ or "").strip().splitlines()[0]
                 out.append(f"  {prefix + f.name:<26} {'':<12} {summary}")
-                out += lines(type(default), f"{prefix}{f.name}.")
+                out += lines(section, f"{prefix}{f.name}.")
                 continue
             out.append(f"  {prefix + f.name:<26} {default!s:<12} {f.metadata.get('doc', '')}")
         return out
