@@ -255,6 +255,60 @@ def test_recycling_keeps_vehicles_in_range_without_overlap():
     assert respawned > 10
 
 
+def _oncoming_cycle(cfg, road: Road, seed: int, seconds: float = 600.0,
+                    n_envs: int = 8) -> tuple[float, float]:
+    """(mean time [s] between appearances of oncoming vehicles at the range end, share of the time an
+    oncoming vehicle is in range) around an ego at 25 m/s in the home lane."""
+    rng = np.random.default_rng(seed)
+    st = init_traffic(road, cfg, rng, ego_s=0.0, ego_speed=25.0, n_envs=n_envs)
+    ego = EgoState.make(0.0, road.lane_centers[0], 25.0, n_envs=n_envs)
+    onc = st.direction < 0
+    appearances, in_range, steps = 0, 0, round(seconds / DT)
+    for _ in range(steps):
+        s_before, was = st.s.copy(), st.active & onc
+        st = step_traffic(st, road, cfg, ego, DT, rng, inplace=True)
+        now = st.active & onc
+        # a vehicle placed again: it was out, or it jumped from behind the ego to ahead within a step
+        appearances += int((now & (~was | (st.s - s_before > 50.0))).sum())
+        in_range += int(now.sum())
+        ego.s = ego.s + 25.0 * DT
+    return seconds * n_envs / max(appearances, 1), in_range / (steps * n_envs * onc[0].sum())
+
+
+def test_oncoming_respawn_delay_thins_the_flow_by_its_mean_wait():
+    """One oncoming vehicle (0.9 veh/km on the rural road's 650 m) passes the ego every 650 m / ~47 m/s
+    ≈ 14 s; oncoming_respawn_delay τ adds an exponential wait of mean τ to each cycle."""
+    road_cfg, cfg = load_scenario("rural")
+    road = Road(road_cfg)
+    one = dataclasses.replace(cfg, oncoming_density=0.9)
+    assert one.vehicles_per_lane(oncoming=True) == 1
+    cycle0, share0 = _oncoming_cycle(one, road, seed=11)
+    assert 11.0 < cycle0 < 17.0 and share0 == 1.0
+    for tau in (10.0, 30.0):
+        cycle, share = _oncoming_cycle(dataclasses.replace(one, oncoming_respawn_delay=tau), road, seed=11)
+        assert 0.75 * tau < cycle - cycle0 < 1.3 * tau, (tau, cycle, cycle0)
+        assert share == pytest.approx(cycle0 / cycle, abs=0.1)
+    # the vehicles of the ego's own direction are not delayed (a waiting vehicle takes one of the
+    # max_spawns_per_step attempts of a step, so they may wait a step more now and then)
+    out_share = []
+    for tau in (0.0, 30.0):
+        c = dataclasses.replace(cfg, oncoming_respawn_delay=tau)
+        rng = np.random.default_rng(3)
+        st = init_traffic(road, c, rng, ego_s=0.0, ego_speed=25.0, n_envs=4)
+        ego = EgoState.make(0.0, road.lane_centers[0], 25.0, n_envs=4)
+        fwd = st.direction > 0
+        out = recycled = 0
+        for _ in range(1200):
+            s_before = st.s.copy()
+            st = step_traffic(st, road, c, ego, DT, rng, inplace=True)
+            ego.s = ego.s + 25.0 * DT
+            out += int((~st.active & fwd).sum())
+            recycled += int(((np.abs(st.s - s_before) > 50.0) & fwd).sum())
+        assert recycled >= 20
+        out_share.append(out / (1200 * fwd.sum()))
+    assert out_share[1] < out_share[0] + 0.02
+
+
 # ---------------------------------------------------------------------------------------- collisions
 def test_ego_collision_kinds():
     road, cfg = _highway()

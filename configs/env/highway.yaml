@@ -47,4 +47,5 @@ traffic:
   spawn_jitter: 100.0             # [m]
   spawn_max_braking: 2.0          # [m/s²]
   max_spawns_per_step: 2          # [-]
+  oncoming_respawn_delay: 0.0     # [s] (no oncoming lanes on the highway)
   ego_lane_overlap: 0.25          # [m]

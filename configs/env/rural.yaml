@@ -47,4 +47,5 @@ traffic:
   spawn_jitter: 60.0              # plus up to this much, uniformly [m]
   spawn_max_braking: 2.0          # a spawn forces no one to brake harder [m/s²]
   max_spawns_per_step: 2          # recycling attempts per step [-]
+  oncoming_respawn_delay: 0.0     # mean extra wait [s] of a recycled oncoming vehicle (0: none; a curriculum thins the flow with it)
   ego_lane_overlap: 0.25          # the ego counts in a lane it enters by more than this [m]

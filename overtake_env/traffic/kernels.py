@@ -198,6 +198,8 @@ def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, ski
     T_lc = cfg[TK.LANE_CHANGE_DURATION]
     allow_opposite = cfg[TK.OVERTAKING_IN_ONCOMING_LANE] > 0.5
     sight = cfg[TK.OVERTAKE_SIGHT_DISTANCE]
+    tau_respawn = cfg[TK.ONCOMING_RESPAWN_DELAY]
+    respawn_p = 1.0 - np.exp(-dt / tau_respawn) if tau_respawn > 0.0 else 1.0
     s0 = cfg[TK.MIN_GAP]
     for e in range(E):
         if skip[e]:
@@ -408,6 +410,14 @@ def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, ski
             # the widest free stretch of the zone; the first admissible one (see _spawn_speed) is
             # taken. Otherwise the vehicle stays inactive and is retried at a later step.
             di = direction[e, i]
+            u_lane = uniforms[e, n_try, 0]
+            if di < 0 and respawn_p < 1.0:
+                # a recycled oncoming vehicle waits, Exp(τ): it may reappear with probability p per
+                # step; u < p decides it and u / p, again uniform on [0, 1), picks the lane
+                if u_lane >= respawn_p:
+                    n_try += 1
+                    continue
+                u_lane = u_lane / respawn_p
             n_same = 0
             for k in range(n_lanes):
                 if lane_dir[k] == di:
@@ -425,7 +435,7 @@ def step_kernel(tf, ti, tb, eg, lane_c, lane_dir, lane_w, cfg, uniforms, dt, ski
                 z_hi = max(z_far, z_near)
                 s_jit = es + end * (r_end - cfg[TK.SPAWN_MARGIN]
                                     - cfg[TK.SPAWN_JITTER] * uniforms[e, n_try, 5])
-                first_lane = min(int(uniforms[e, n_try, 0] * n_same), n_same - 1)
+                first_lane = min(int(u_lane * n_same), n_same - 1)
                 placed = False
                 for attempt in range(n_same):
                     pick = (first_lane + attempt) % n_same

@@ -62,6 +62,7 @@ class TK(IntEnum):
     DELTA_HI = 32
     T_LO = 33
     T_HI = 34
+    ONCOMING_RESPAWN_DELAY = 35
 
 
 #: Where each :class:`TK` entry comes from in a :class:`TrafficConfig`.
@@ -101,6 +102,7 @@ _TK_SOURCE: dict[TK, str] = {
     TK.DELTA_HI: "delta.1",
     TK.T_LO: "time_headway.0",
     TK.T_HI: "time_headway.1",
+    TK.ONCOMING_RESPAWN_DELAY: "oncoming_respawn_delay",
 }
 
 
@@ -167,6 +169,13 @@ class TrafficConfig(ConfigMapping):
     spawn_max_braking: float = spec(lo=0.0, lo_open=True, hi=10.0, unit="m/s²",
                                     doc="a spawn may make no one (itself included) brake harder")
     max_spawns_per_step: int = spec(lo=1, hi=16, doc="recycling attempts per env per step")
+    oncoming_respawn_delay: float = spec(
+        lo=0.0, hi=600.0, unit="s",
+        doc="mean τ of an exponential wait before a recycled oncoming vehicle may reappear ahead (each "
+            "traffic step it may with probability 1 − exp(−dt/τ)); thins the oncoming flow below what a "
+            "count of vehicles gives (one vehicle on the rural road passes the ego every ~13 s, plus τ). "
+            "0: it reappears at the first admissible attempt. A waiting vehicle takes one of the step's "
+            "max_spawns_per_step attempts")
     ego_lane_overlap: float = spec(lo=0.0, hi=2.0, unit="m",
                                    doc="the ego counts in a lane it enters by more than this")
 
