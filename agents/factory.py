@@ -133,6 +133,14 @@ class TrainConfig:
     normalize_epsilon: float = spec(lo=1e-12, hi=1.0, doc="ε of VecNormalize: x / sqrt(var + ε); a "
                                     "larger ε bounds how far a feature that did not vary so far is "
                                     "amplified when it does (the first oncoming vehicle of a curriculum)")
+    normalize_warmup_steps: int = spec(
+        lo=0, hi=1e8, unit="env steps",
+        doc="before training, this many env steps of uniformly random actions on the train config's own "
+            "env config (the full task, not a curriculum level; seeds from 2 000 000 000 down) set the "
+            "observation statistics (0: they start empty; needs normalize_observation)")
+    normalize_freeze_observation: bool = spec(
+        doc="keep the observation statistics fixed during training (those of the warm-up, or of the run "
+            "resumed); the return statistics still update")
     curriculum: CurriculumConfig = spec()
     action_noise: float | None = spec(lo=0.0, hi=2.0,
                                       doc="std of Gaussian action noise (SAC/TD3), in action units")
@@ -150,6 +158,11 @@ class TrainConfig:
         if self.env_id not in overtake_env.ENV_IDS:
             raise ConfigError("unknown env id", key="env_id", value=self.env_id,
                               expected="one of " + ", ".join(overtake_env.ENV_IDS))
+        for key in ("normalize_warmup_steps", "normalize_freeze_observation"):
+            if getattr(self, key) and not self.normalize_observation:
+                raise ConfigError("observation statistics need normalize_observation: true", key=key,
+                                  value=getattr(self, key),
+                                  expected="0 / false, or normalize_observation: true")
 
 
 def env_config_of(cfg: TrainConfig, overrides: Mapping[str, Any] | None = None) -> EnvConfig:

@@ -358,6 +358,57 @@ def obs_normalization(normalizer: Any) -> dict[str, Any] | None:
             "clip": float(normalizer.clip_obs), "epsilon": float(normalizer.epsilon)}
 
 
+#: First episode seed of the warm-up that sets the observation statistics (``normalize_warmup_steps``),
+#: plus the train config's seed: apart from training (0..), validation (10⁶..) and evaluation (2·10⁶..).
+WARMUP_SEED = 900_000_000
+
+
+def warmup_observation_statistics(cfg: TrainConfig, steps: int) -> tuple[np.ndarray, np.ndarray, int]:
+    """Mean, variance and count of the observations of ``steps`` env steps (rounded up to whole vector
+    steps, resets included) of uniformly random actions on ``cfg``'s own env config: the full task, the
+    traffic a curriculum's first levels leave out included (``normalize_warmup_steps``)."""
+    venv = make_vec_env(cfg, first_seed=WARMUP_SEED + cfg.seed)
+    try:
+        rng = np.random.default_rng(WARMUP_SEED + cfg.seed)
+        space = venv.action_space
+        rows = [np.asarray(venv.reset(), dtype=np.float64)]
+        for _ in range(-(-steps // venv.num_envs)):
+            if hasattr(space, "n"):
+                act: np.ndarray = rng.integers(0, int(space.n), size=venv.num_envs)
+            else:
+                act = rng.uniform(space.low, space.high, size=(venv.num_envs, *space.shape))
+            obs, _, _, _ = venv.step(act)
+            rows.append(np.asarray(obs, dtype=np.float64))
+    finally:
+        venv.close()
+    x = np.concatenate(rows)
+    return x.mean(axis=0), x.var(axis=0), len(x)
+
+
+def FrozenStatistics(mean: np.ndarray, var: np.ndarray, count: float) -> Any:
+    """SB3's ``RunningMeanStd`` with these statistics, which ``update`` leaves as they are
+    (``normalize_freeze_observation``)."""
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    class _Frozen(RunningMeanStd):
+        def update(self, arr: np.ndarray) -> None:
+            pass
+
+        def __reduce__(self) -> tuple[Any, ...]:  # SB3's vecnormalize.pkl: plain statistics
+            return (_running_mean_std, (self.mean, self.var, self.count))
+
+    return _running_mean_std(mean, var, count, cls=_Frozen)
+
+
+def _running_mean_std(mean: np.ndarray, var: np.ndarray, count: float, cls: Any = None) -> Any:
+    """An SB3 ``RunningMeanStd`` (or ``cls``) holding these statistics."""
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    rms = (cls or RunningMeanStd)(shape=np.shape(mean))
+    rms.mean, rms.var, rms.count = np.array(mean, dtype=np.float64), np.array(var, dtype=np.float64), count
+    return rms
+
+
 def save_obs_normalization(normalizer: Any, path: Path) -> None:
     """Write the statistics of :func:`obs_normalization` as a plain ``.npz`` (no pickle)."""
     stats = obs_normalization(normalizer)
@@ -774,6 +825,15 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         else:
             env = VecNormalize(env, norm_obs=cfg.normalize_observation, norm_reward=cfg.normalize_reward,
                                gamma=gamma, clip_obs=10.0, epsilon=cfg.normalize_epsilon)
+            if cfg.normalize_warmup_steps:
+                t0 = time.perf_counter()
+                mean, var, count = warmup_observation_statistics(cfg, cfg.normalize_warmup_steps)
+                env.obs_rms = _running_mean_std(mean, var, float(count))
+                print(f"[train] observation statistics from {count} observations of random actions on the "
+                      f"full task ({time.perf_counter() - t0:.0f} s)", flush=True)
+        if cfg.normalize_freeze_observation:
+            rms = env.obs_rms
+            env.obs_rms = FrozenStatistics(rms.mean, rms.var, rms.count)
         normalizer = env
     if resume is not None:
         model = load_sb3_model(resume, ALGORITHMS[cfg.algo], run_config=cfg, env=env, device=cfg.device,

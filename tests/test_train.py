@@ -13,8 +13,7 @@ import yaml
 import train
 from agents import factory
 from agents.evaluate import evaluate_agent
-from overtake_env import ConfigError
-from overtake_env.config import CONFIG_DIR
+from overtake_env.config import CONFIG_DIR, ConfigError
 
 TINY_ENV = {"episode": {"duration": 5.0}}
 TINY_ALGO = {
@@ -206,6 +205,43 @@ def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):
     expected, _ = agent.model.predict(seen.astype(np.float32), deterministic=True)
     np.testing.assert_array_equal(agent.act(obs), expected)
     assert not np.array_equal(raw, expected)  # the statistics change what the policy sees
+
+
+def level_cfg_traffic(level: dict) -> dict:
+    """The ``traffic:`` section of an env config from a curriculum level's ``traffic.*`` overrides."""
+    return {key.split(".", 1)[1]: value for key, value in level.items() if key.startswith("traffic.")}
+
+
+def test_warmup_statistics_come_from_the_full_task_and_stay_frozen(tmp_path):
+    """normalize_warmup_steps takes the observation statistics from random actions on the train config's
+    own env (the oncoming lane's features vary although the curriculum level has no oncoming traffic);
+    normalize_freeze_observation keeps them through training, SB3's pickle included."""
+    import pickle
+
+    level = {"traffic.oncoming_density": 0.0}
+    cfg = tiny_config("ppo", steps=256, n_envs=2, vec_env="batched", normalize_observation=True,
+                      normalize_reward=True, normalize_warmup_steps=300, normalize_freeze_observation=True,
+                      curriculum={"levels": [level], "advance_at": 1.0, "window": 2, "min_steps": 0})
+    from agents.training import warmup_observation_statistics
+
+    warm = warmup_observation_statistics(factory.resolve_train_config(cfg, [], source="<test>"), 300)
+    assert warm[2] == 2 + 2 * 150 and np.all(np.isfinite(warm[0])) and np.all(warm[1] >= 0.0)
+    run = train.train(cfg, source="<test>", out=tmp_path, run_name="warm")
+    with np.load(run / "obs_normalization.npz") as z:
+        np.testing.assert_array_equal(z["mean"], warm[0])  # frozen: training did not move them
+        np.testing.assert_array_equal(z["var"], warm[1])
+    with (run / "vecnormalize.pkl").open("rb") as f:
+        np.testing.assert_array_equal(pickle.load(f).obs_rms.var, warm[1])
+    # the "oncoming" column of each observed vehicle varied in the warm-up; on the level it never does
+    level_cfg = dict(cfg, env_config={**TINY_ENV, "traffic": level_cfg_traffic(level)})
+    resolved = factory.resolve_train_config(cfg, [], source="<test>")
+    at_level = warmup_observation_statistics(
+        factory.resolve_train_config(level_cfg, [], source="<test>"), 300)
+    k = factory.env_config_of(resolved).observation.vehicles_count
+    oncoming = [8 + 6 * j + 5 for j in range(k)]
+    assert warm[1][oncoming].max() > 0.01 and at_level[1][oncoming].max() == 0.0
+    with pytest.raises(ConfigError, match="normalize_warmup_steps"):
+        factory.resolve_train_config(dict(cfg, normalize_observation=False), [], source="<test>")
 
 
 def test_resume_continues_on_the_curriculum_level_it_was_on(tmp_path, capsys):

@@ -12,6 +12,8 @@ checkpoint_freq: 25000                  # [env steps] between checkpoints (0: ne
 normalize_reward: false                 # VecNormalize the reward (scaled by a running return std)
 normalize_observation: false            # VecNormalize the observation (saved with the model, applied by agents.evaluate)
 normalize_epsilon: 1.0e-8                # VecNormalize's ε in x / sqrt(var + ε) (SB3's default)
+normalize_warmup_steps: 0               # [env steps] of random actions on the full task that set the observation statistics before training (0: none)
+normalize_freeze_observation: false     # keep the observation statistics fixed during training (the return statistics still update)
 curriculum:
   levels: []                            # env config overrides of each training level, easiest first ([]: none)
   advance_at: 0.7                       # next level when the training success rate reaches this
