@@ -413,15 +413,21 @@ def make_agent(spec: str, env: gym.Env | Any, seed: int = 0, trust_model: bool =
                          trust=trust_model)
 
 
-def make_batch_policy(spec: str, config: Any, n_envs: int, seed: int = 0, trust_model: bool = False
-                      ) -> BatchPolicy:
+def make_batch_policy(spec: str, config: Any, n_envs: int, seed: int = 0, trust_model: bool = False,
+                      stochastic: bool = False) -> BatchPolicy:
     """The :class:`BatchPolicy` of an agent spec for ``n_envs`` slots of the env ``config``: a model
-    acts on the whole batch, the baseline and the random agent have one instance per slot (the
-    random one seeded ``seed + slot``)."""
+    acts on the whole batch (with ``stochastic``, sampling its actions, torch seeded with ``seed``), the
+    baseline and the random agent have one instance per slot (the random one seeded ``seed + slot``)."""
     if spec in ("baseline", "random"):
         stub = _env_stub(config)
         return SlotAgents([make_agent(spec, stub, seed=seed + i) for i in range(n_envs)])
     agent = make_agent(spec, _env_stub(config), trust_model=trust_model)
+    if stochastic:
+        import torch
+
+        assert isinstance(agent, SB3Agent)
+        agent.deterministic = False
+        torch.manual_seed(seed)
     return FunctionPolicy(agent.act)
 
 
@@ -471,7 +477,7 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
                    overrides: Mapping[str, Any] | None = None, out: str | Path | None = None,
                    video: str | Path | None = None, video_episodes: int = 2, plots: int = 2,
                    name: str | None = None, verbose: bool = True, batch: int = 20,
-                   trust_model: bool = False) -> dict[str, Any]:
+                   trust_model: bool = False, stochastic: bool = False) -> dict[str, Any]:
     """Evaluate one agent on ``episodes`` seeds ``seed, seed + 1, ...`` (batched, :func:`rollout_batched`).
 
     :param spec: ``baseline``, ``random`` or a model ``.zip``.
@@ -483,6 +489,8 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
     :param name: label (default: from ``spec``).
     :param batch: episodes simulated side by side.
     :param trust_model: load the model with SB3's unpickling (runs code stored in the file).
+    :param stochastic: a model samples its actions (torch seeded with ``seed``; the episodes then also
+        depend on ``batch``) instead of acting on its mean.
     :returns: ``{"agent", "env_id", "env_config", "episodes": [records], "summary": {...}}``.
     """
     from overtake_env.envs.config import load_env_config
@@ -498,7 +506,7 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
     out_dir = Path(out) if out is not None else None
     seeds = list(range(seed, seed + episodes))
     n = min(batch, episodes)
-    policy = make_batch_policy(spec, config, n, seed=seed, trust_model=trust_model)
+    policy = make_batch_policy(spec, config, n, seed=seed, trust_model=trust_model, stochastic=stochastic)
     t0 = time.perf_counter()
     records, trajectories = rollout_batched(policy, env_id, env_cfg, seeds, n_envs=n, config=config,
                                             record=range(min(plots, episodes)) if out_dir is not None else ())
@@ -510,23 +518,30 @@ def evaluate_agent(spec: str, *, episodes: int, seed: int, env_id: str | None = 
                      title=f"{label}, {env_id}, seed {seeds[k]}: {outcome_text(records[k])}",
                      road=config.road)
     if video:
-        _record_videos(spec, env_id, env_cfg, seeds[:video_episodes], Path(video), label, trust_model)
+        _record_videos(spec, env_id, env_cfg, seeds[:video_episodes], Path(video), label, trust_model,
+                       stochastic)
     result = {"agent": label, "spec": spec, "env_id": env_id, "env_config": env_cfg, "first_seed": seed,
-              "episodes": records, "summary": summarise(records)}
+              "stochastic": stochastic, "episodes": records, "summary": summarise(records)}
     if out_dir is not None:
         write_outputs(result, out_dir)
     return result
 
 
 def _record_videos(spec: str, env_id: str, env_cfg: Mapping[str, Any], seeds: Sequence[int], folder: Path,
-                   label: str, trust_model: bool = False) -> None:
-    """MP4s of the episodes ``seeds`` (single env, rendered)."""
+                   label: str, trust_model: bool = False, stochastic: bool = False) -> None:
+    """MP4s of the episodes ``seeds`` (single env, rendered; a ``stochastic`` model samples its actions,
+    torch seeded with the first seed)."""
     from gymnasium.wrappers import RecordVideo
 
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
     folder.mkdir(parents=True, exist_ok=True)
     env = gym.make(env_id, config=dict(env_cfg), render_mode="rgb_array")
     agent = make_agent(spec, env, seed=seeds[0] if seeds else 0, trust_model=trust_model)
+    if stochastic and isinstance(agent, SB3Agent):
+        import torch
+
+        agent.deterministic = False
+        torch.manual_seed(seeds[0] if seeds else 0)
     env = RecordVideo(env, str(folder), episode_trigger=lambda i: True, name_prefix=label.replace("/", "_"),
                       disable_logger=True)
     for s in seeds:
@@ -679,6 +694,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--trust-model", action="store_true", help=TRUST_HELP + " (default: a model "
                         "is loaded without unpickling, its spaces, policy and schedules rebuilt from its "
                         "run's config.yaml or the evaluation env)")
+    parser.add_argument("--stochastic", action="store_true",
+                        help="a model samples its actions as in training (torch seeded with --seed) instead "
+                             "of acting on its mean: for a Gaussian policy whose manoeuvres come from its "
+                             "noise (default: deterministic)")
     args = parser.parse_args(argv)
     results: list[dict[str, Any]] = []
     gaps: dict[str, Any] = {}
@@ -696,13 +715,14 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                                  overrides=overrides, out=out / label,
                                  video=Path(args.video) / label if args.video else None,
                                  video_episodes=args.video_episodes, plots=args.plots, name=label,
-                                 batch=args.batch, trust_model=args.trust_model)
+                                 batch=args.batch, trust_model=args.trust_model, stochastic=args.stochastic)
             results.append(res)
             if args.vehicle_model == "full":
                 full = evaluate_agent(spec, episodes=args.episodes, seed=args.seed, env_id=args.env,
                                       overrides=apply_overrides(overrides, {"vehicle_model": "full"}),
                                       out=out / f"{label}_full", plots=args.plots, name=f"{label} (full)",
-                                      batch=args.batch, trust_model=args.trust_model)
+                                      batch=args.batch, trust_model=args.trust_model,
+                                      stochastic=args.stochastic)
                 results.append(full)
                 gaps[label] = paired_difference(res["episodes"], full["episodes"])
                 (out / f"{label}_sim_to_sim_gap.json").write_text(json.dumps(gaps[label], indent=2))

@@ -18,17 +18,22 @@ __all__ = ["SB3Agent"]
 
 
 class SB3Agent(Agent):
-    """A trained Stable-Baselines3 model acting deterministically (``model.predict(obs, True)``),
-    on one observation or a batch; with ``normalization`` (the training's VecNormalize statistics) it
-    normalises what it sees as during training.
+    """A trained Stable-Baselines3 model acting deterministically (``model.predict(obs, True)``: the
+    mean of a Gaussian policy, the arg-max of a discrete one) or, with ``deterministic=False``, sampling
+    its actions as in training (torch's generator: seed it for repeatable episodes), on one observation
+    or a batch; with ``normalization`` (the training's VecNormalize statistics) it normalises what it
+    sees as during training.
 
     :param model: a loaded SB3 model (PPO, SAC, TD3, DQN, ...).
     :param name: label in tables.
     :param normalization: ``{"mean", "var", "clip", "epsilon"}`` or None.
+    :param deterministic: act on the policy's mean / arg-max (True) or sample (False).
     """
 
-    def __init__(self, model: Any, name: str = "sb3", normalization: dict[str, Any] | None = None) -> None:
+    def __init__(self, model: Any, name: str = "sb3", normalization: dict[str, Any] | None = None,
+                 deterministic: bool = True) -> None:
         self.model = model
+        self.deterministic = deterministic
         self.action_space = model.action_space
         self.name = name
         self.normalization = normalization
@@ -86,7 +91,7 @@ class SB3Agent(Agent):
                    normalization=load_normalization(stats, trust=trust) if stats is not None else None)
 
     def act(self, obs: np.ndarray) -> Any:
-        action, _ = self.model.predict(normalize(obs, self.normalization), deterministic=True)
+        action, _ = self.model.predict(normalize(obs, self.normalization), deterministic=self.deterministic)
         return action
 
 

@@ -244,6 +244,20 @@ def test_warmup_statistics_come_from_the_full_task_and_stay_frozen(tmp_path):
         factory.resolve_train_config(dict(cfg, normalize_observation=False), [], source="<test>")
 
 
+def test_stochastic_evaluation_samples_repeatably(tmp_path):
+    """--stochastic: the model samples its actions, torch seeded with the first episode seed, so the same
+    seed gives the same episodes, and they differ from those of the policy's mean."""
+    run = train.train(tiny_config("ppo", steps=128, eval_freq=0, checkpoint_freq=0), source="<test>",
+                      out=tmp_path, run_name="sto")
+    kw = dict(episodes=3, seed=2_000_000, verbose=False, overrides={"episode": {"duration": 5.0}})
+    a = evaluate_agent(str(run / "model.zip"), stochastic=True, **kw)
+    b = evaluate_agent(str(run / "model.zip"), stochastic=True, **kw)
+    mean = evaluate_agent(str(run / "model.zip"), **kw)
+    speeds = [[r["mean_speed"] for r in res["episodes"]] for res in (a, b, mean)]
+    assert speeds[0] == speeds[1] and speeds[0] != speeds[2]
+    assert a["stochastic"] and not mean["stochastic"]
+
+
 def test_resume_continues_on_the_curriculum_level_it_was_on(tmp_path, capsys):
     """A resumed run (e.g. after Ctrl-C) continues on its curriculum level, not on level 0 or on the full
     task: the levels reached are kept in curriculum.json and read back at the checkpoint's step count."""
