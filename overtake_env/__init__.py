@@ -14,6 +14,9 @@ if sys.argv[:1] == ["-m"]:  # `python -m` is importing its packages: Ctrl-C give
 from gymnasium.envs.registration import register, registry
 
 from overtake_env.config import ConfigError
+from overtake_env.kernel_cache import drop_stale_kernels
+
+drop_stale_kernels()  # before any kernel loads: numba's cache does not see a changed callee's file
 
 __version__ = "0.1.0"
 __all__ = ["ENV_IDS", "ConfigError", "__version__"]
