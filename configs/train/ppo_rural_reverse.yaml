@@ -1,9 +1,12 @@
 # PPO on the rural road with continuous [steer, pedal] actions, from the reward alone, with a reverse
-# curriculum of start states part-way through the pass (episode.start_pass_progress). It is run R11 of
-# docs/learning.md: it learns the whole manoeuvre (pull out, pass, go back) on the road without oncoming
-# traffic (96-97 % training success at level 4 by ~1e6 steps) and then stops pulling out once the first
-# oncoming vehicle appears: 0 % success on the full task. Kept to reproduce that result and as the start
-# of the next attempt (docs/learning.md, "Starts part-way through a pass"). Keys: `python train.py --help`.
+# curriculum of start states part-way through the pass (episode.start_pass_progress) and then a thinned
+# oncoming flow (traffic.oncoming_respawn_delay): one oncoming vehicle at tau 60, 30, 15, 5 s, then
+# always, then two (the full task's density) at tau 60 ... 1 s, then the full task. docs/learning.md,
+# "Two oncoming vehicles": with seed 0 it reaches two vehicles at tau 15 s by 4.2e6 steps; its final
+# model (6e6 steps) scores 77 % success / 22 % collisions there and 12 % / 34 % on the full task
+# (200 held-out episodes); seeds 2 and 3 never get past the first oncoming vehicle (level 5) or the
+# home-lane starts (level 3). The target (>= 90 % on the full task in <= 2e6 steps) is not met.
+# Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
 env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
@@ -17,7 +20,7 @@ env_config:                     # overrides of configs/env/rural.yaml (the train
     progress_pull_out: 1.0        # lateral terms of the potential: pulling out behind a vehicle to pass
     progress_go_back: 1.0         # ... and going back after a pass
     progress_gamma: 0.995         # = algo_kwargs.gamma
-total_timesteps: 2000000        # [env steps], summed over the environments (the target budget)
+total_timesteps: 6000000        # [env steps], summed over the environments (3x the target budget)
 n_envs: 16
 vec_env: batched
 seed: 0
@@ -28,17 +31,27 @@ checkpoint_freq: 500000
 normalize_reward: true          # VecNormalize of the returns
 normalize_observation: true     # and of the observations (heading error and yaw rate are small numbers)
 normalize_epsilon: 0.01         # a feature that never varied (no oncoming traffic yet) is amplified at most x10, not x1e4
-curriculum:                     # reverse curriculum: starts part-way through a pass first; oncoming 0.9 veh/km = 1 vehicle
-  levels:
+curriculum:                     # starts part-way through a pass first, then a thinned oncoming flow
+  levels:                       # (oncoming 0.9 veh/km = 1 vehicle, 3.0 = 2: densities are counts)
     - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.6, 0.9]}
     - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.2, 0.9]}
     - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0]}
     - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 0.5}
     - {traffic.oncoming_density: 0.0}
+    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 60.0}
+    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 30.0}
+    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 15.0}
+    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 5.0}
     - {traffic.oncoming_density: 0.9}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 60.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 30.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 15.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 5.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 2.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 1.0}
     - {}
   advance_at: 0.5
-  max_failures: 0.05              # and at most 5 % of a level's episodes failed
+  max_failures: 0.1               # and at most 10 % of a level's episodes failed
   window: 200
   min_steps: 50000
 pretrain:
