@@ -108,6 +108,10 @@ class CurriculumConfig:
                                    "road or out of control is at most this (1: success alone decides)")
     window: int = spec(lo=1, hi=100_000, doc="training episodes the success rate is taken over")
     min_steps: int = spec(lo=0, hi=1e10, doc="env steps spent on a level at least")
+    demote_below: float = spec(lo=0.0, hi=1.0,
+                               doc="back to the previous level when, after min_steps on a level and a full "
+                                   "window, the success rate is below this (a policy that stopped passing "
+                                   "relearns it where it last could; 0: never)")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -274,7 +274,8 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
     move to the next level at the end of a rollout once the success rate of the last ``window``
     training episodes on the level reaches ``advance_at`` and the share of them that failed is at most
     ``max_failures`` (episodes ended by a collision, off the road or out of control), after at least
-    ``min_steps`` on it. The
+    ``min_steps`` on it. With ``demote_below`` > 0 it moves back one level when, under the same
+    conditions of steps and window, the success rate is below ``demote_below``. The
     last level is the full task when it is ``{}``. Recorded as ``curriculum/level`` and
     ``curriculum/success``; the levels reached are kept in ``history`` as (env steps, level) and, with
     ``run_dir``, in ``run_dir/curriculum.json`` at every change.
@@ -332,18 +333,23 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.logger.record("curriculum/level", self.level)
             self.logger.record("curriculum/success", rate)
             self.logger.record("curriculum/failures", failures)
-            if self.level >= len(cur.levels) - 1:
+            if self.num_timesteps - self.level_start < cur.min_steps or len(self.success) < cur.window:
                 return
-            if (self.num_timesteps - self.level_start >= cur.min_steps and len(self.success) == cur.window
-                    and rate >= cur.advance_at and failures <= cur.max_failures):
-                self.level += 1
-                self.level_start = self.num_timesteps
-                self.success.clear()
-                self.failed.clear()
-                self.history.append((int(self.num_timesteps), self.level))
-                self._set_level(self.level)
-                print(f"[train] curriculum: level {self.level} at {self.num_timesteps} steps "
-                      f"({cur.levels[self.level]})", flush=True)
+            if (self.level < len(cur.levels) - 1 and rate >= cur.advance_at
+                    and failures <= cur.max_failures):
+                self._move(self.level + 1, "")
+            elif self.level > 0 and rate < cur.demote_below:
+                self._move(self.level - 1, f", back: success {rate:.0%} < demote_below {cur.demote_below:g}")
+
+        def _move(self, level: int, why: str) -> None:
+            self.level = level
+            self.level_start = self.num_timesteps
+            self.success.clear()
+            self.failed.clear()
+            self.history.append((int(self.num_timesteps), self.level))
+            self._set_level(self.level)
+            print(f"[train] curriculum: level {self.level} at {self.num_timesteps} steps "
+                  f"({cur.levels[self.level]}{why})", flush=True)
 
     return _Curriculum()
 

@@ -187,6 +187,20 @@ def test_curriculum_waits_for_few_enough_failures(tmp_path, max_failures):
     assert levels == ([0] if max_failures == 0.0 else [0, 1])
 
 
+def test_curriculum_moves_back_a_level_when_success_falls_below_demote_below(tmp_path):
+    """Level 1 crashes every episode (0 % success): with demote_below the run goes back to level 0
+    (where advance_at 0 sends it forward again at once); without it, it stays."""
+    crash = {"episode.start_in_passing_lane": 1.0, "traffic.oncoming_density": 40.0}
+    for demote_below, expected in [(0.5, [0, 1, 0, 1]), (0.0, [0, 1])]:
+        cfg = tiny_config("ppo", steps=640, n_envs=2, vec_env="batched", eval_freq=0,
+                          env_config={**TINY_ENV, "episode": {"duration": 3.0}},
+                          curriculum={"levels": [{}, crash], "advance_at": 0.0, "max_failures": 1.0,
+                                      "window": 2, "min_steps": 0, "demote_below": demote_below})
+        run = train.train(cfg, source="<test>", out=tmp_path, run_name=f"demote{demote_below}")
+        levels = [level for _, level in json.loads((run / "metrics.json").read_text())["curriculum"]]
+        assert levels[:4] == expected
+
+
 def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):
     from agents.base import normalization_file
     from agents.learned import SB3Agent

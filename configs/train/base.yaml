@@ -20,6 +20,7 @@ curriculum:
   max_failures: 1.0                     # ... and at most this share of them ended in a collision, off-road or out of control
   window: 200                           # training episodes the success rate is taken over
   min_steps: 100000                     # [env steps] spent on a level at least
+  demote_below: 0.0                     # back one level when the success rate falls below this (0: never)
 action_noise: null                      # std of Gaussian action noise (SAC/TD3), in action units
 policy: MlpPolicy                       # SB3 policy class name
 policy_kwargs:
