@@ -1,11 +1,12 @@
 # PPO on the rural road with continuous [steer, pedal] actions, from the reward alone, with a reverse
 # curriculum of start states part-way through the pass (episode.start_pass_progress) and then a thinned
 # oncoming flow (traffic.oncoming_respawn_delay): one oncoming vehicle at tau 60, 30, 15, 5 s, then
-# always, then two (the full task's density) at tau 60 ... 1 s, then the full task. docs/learning.md,
-# "Two oncoming vehicles": with seed 0 it reaches two vehicles at tau 15 s by 4.2e6 steps; its final
-# model (6e6 steps) scores 77 % success / 22 % collisions there and 12 % / 34 % on the full task
-# (200 held-out episodes); seeds 2 and 3 never get past the first oncoming vehicle (level 5) or the
-# home-lane starts (level 3). The target (>= 90 % on the full task in <= 2e6 steps) is not met.
+# always, then two (the full task's count) at tau 60 ... 1 s, then the full task. docs/learning.md,
+# "Two oncoming vehicles": run as it is with seed 0 it reaches two vehicles at tau 5 s by 4.1e6 steps
+# and there stops pulling out (final model: 0 % success, 0 % collisions on 200 held-out episodes of the
+# full task: a follower). The same seed resumed at 3e6 steps took another path: 77 % success at two
+# vehicles, tau 15 s, and, pushed on with max_failures 0.3, 20.5 % / 14.5 % on the full task at 9e6.
+# Seeds 1-3 stop earlier. The target (>= 90 % on the full task in <= 2e6 steps) is not met.
 # Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
