@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -35,7 +36,8 @@ from common import RESULTS, table, write_json
 FOLLOW = {"slow_margin": 20.0}
 
 
-def drive(env_config: dict[str, Any], follow: bool, episodes: int, seed: int) -> dict[str, Any]:
+def drive(env_config: dict[str, Any], follow: bool, episodes: int, seed: int,
+          env_id: str = "overtake/Rural-v0") -> dict[str, Any]:
     """Per-step reward terms of the rule-based driver (``follow``: the one that never passes) over
     ``episodes`` seeds, each term with unit weight: the drivers are scripted, so their episodes do not
     depend on the reward and any weights can be applied afterwards (:func:`score`)."""
@@ -48,7 +50,7 @@ def drive(env_config: dict[str, Any], follow: bool, episodes: int, seed: int) ->
     from overtake_env.envs.reward import REWARD_TERMS, is_success
 
     unit = {**dict(env_config.get("reward", {})), **{f"K_{t}": 1.0 for t in REWARD_TERMS}, "K_progress": 0.0}
-    env = gym.make("overtake/Rural-v0", config={**env_config, "reward": unit})
+    env = gym.make(env_id, config={**env_config, "reward": unit})
     params = load_baseline_params(env.unwrapped.config.action)  # type: ignore[attr-defined]
     if follow:
         params = dataclasses.replace(params, **FOLLOW)
@@ -100,13 +102,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: expected at least 1")
 
+    import overtake_env
     from agents.factory import resolve_train_config
-    from overtake_env.config import read_layered
+    from overtake_env.config import ConfigError, read_layered
+    from overtake_env.envs.config import load_env_config
     from overtake_env.envs.reward import REWARD_TERMS
 
     grid: list[tuple[str, list[float]]] = []
+    weights_known = [f"K_{t}" for t in REWARD_TERMS if t != "progress"]
     for spec in args.grid:
         key, _, values = spec.partition("=")
+        if key.strip() not in weights_known:  # other reward keys change the episodes, not their score
+            parser.error(f"--grid {spec!r}: {key.strip()!r} is not a weight of a reward term "
+                         f"(expected one of {', '.join(weights_known)})")
         try:
             grid.append((key.strip(), [float(v) for v in values.split(",")]))
         except ValueError:
@@ -117,17 +125,23 @@ def main(argv: list[str] | None = None) -> int:
         cfg = resolve_train_config(data, source=source)
         gamma = float(cfg.algo_kwargs.get("gamma", 0.99))
         base = dict(cfg.env_config)
-        from overtake_env.envs.config import load_env_config
-
-        runs = {label: drive(base, follow, args.episodes, args.seed)
-                for label, follow in (("baseline", False), ("follow", True))}
-        for point in itertools.product(*[[(k, v) for v in vals] for k, vals in grid]) if grid else [()]:
+        scenario = overtake_env.ENV_IDS[cfg.env_id]
+        points = list(itertools.product(*[[(k, v) for v in vals] for k, vals in grid])) if grid else [()]
+        rewards = []
+        for point in points:  # every grid point validated before anything is simulated
             overrides = {**base, "reward": {**dict(base.get("reward", {})), **dict(point)}}
-            reward = load_env_config("rural", overrides).reward
+            try:
+                rewards.append(load_env_config(scenario, overrides).reward)
+            except ConfigError as err:
+                parser.error(f"--grid: {err}")
+        runs = {label: drive(base, follow, args.episodes, args.seed, cfg.env_id)
+                for label, follow in (("baseline", False), ("follow", True))}
+        for point, reward in zip(points, rewards, strict=True):
             weights = {f"K_{t}": float(getattr(reward, f"K_{t}")) for t in REWARD_TERMS}
             scored = {label: score(run, weights, gamma) for label, run in runs.items()}
             margin = ((scored["baseline"]["return"] - scored["follow"]["return"])
                       / max(scored["baseline"]["passes"], 1e-9))
+            risk = margin / reward.K_collision if reward.K_collision > 0 else math.inf
             label_w = ", ".join(f"{k}={v:g}" for k, v in point) or "as configured"
             for label, r in scored.items():
                 rows.append({"config": Path(str(name)).stem, "weights": label_w, "driver": label,
@@ -135,9 +149,9 @@ def main(argv: list[str] | None = None) -> int:
                              "passes": r["passes"], "success": r["success"],
                              **{f"r_{t}": v for t, v in r["terms"].items()},
                              "margin_per_pass": margin if label == "baseline" else "",
-                             "break_even_risk": margin / reward.K_collision if label == "baseline" else ""})
+                             "break_even_risk": risk if label == "baseline" else ""})
             print(f"{Path(str(name)).stem} [{label_w}]: margin per pass {margin:.2f}, "
-                  f"break-even collision risk per pass {margin / reward.K_collision:.2%}", flush=True)
+                  f"break-even collision risk per pass {risk:.2%}", flush=True)
     cols = ["config", "weights", "driver", "return", "discounted", "passes", "success", "r_overtake",
             "r_goback", "r_speed", "r_oncoming", "r_comfort", "margin_per_pass", "break_even_risk"]
     print(table(rows, cols))
