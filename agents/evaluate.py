@@ -423,12 +423,18 @@ def make_batch_policy(spec: str, config: Any, n_envs: int, seed: int = 0, trust_
         return SlotAgents([make_agent(spec, stub, seed=seed + i) for i in range(n_envs)])
     agent = make_agent(spec, _env_stub(config), trust_model=trust_model)
     if stochastic:
+        _sample_actions(agent, seed)
+    return FunctionPolicy(agent.act)
+
+
+def _sample_actions(agent: Any, seed: int) -> None:
+    """Make a model agent sample its actions, torch's generator seeded with ``seed`` (repeatable);
+    the rule-based and random agents are left as they are."""
+    if isinstance(agent, SB3Agent):
         import torch
 
-        assert isinstance(agent, SB3Agent)
         agent.deterministic = False
         torch.manual_seed(seed)
-    return FunctionPolicy(agent.act)
 
 
 def agent_label(spec: str) -> str:
@@ -537,11 +543,8 @@ def _record_videos(spec: str, env_id: str, env_cfg: Mapping[str, Any], seeds: Se
     folder.mkdir(parents=True, exist_ok=True)
     env = gym.make(env_id, config=dict(env_cfg), render_mode="rgb_array")
     agent = make_agent(spec, env, seed=seeds[0] if seeds else 0, trust_model=trust_model)
-    if stochastic and isinstance(agent, SB3Agent):
-        import torch
-
-        agent.deterministic = False
-        torch.manual_seed(seeds[0] if seeds else 0)
+    if stochastic:
+        _sample_actions(agent, seeds[0] if seeds else 0)
     env = RecordVideo(env, str(folder), episode_trigger=lambda i: True, name_prefix=label.replace("/", "_"),
                       disable_logger=True)
     for s in seeds:
