@@ -112,6 +112,12 @@ class CurriculumConfig:
                                doc="back to the previous level when, after min_steps on a level and a full "
                                    "window, the success rate is below this (a policy that stopped passing "
                                    "relearns it where it last could; 0: never)")
+    replay: float = spec(lo=0.0, hi=0.5,
+                         doc="share of the training envs kept on an earlier level, drawn uniformly from "
+                             "replay_from .. level - 1 and redrawn once each of them has ended an episode "
+                             "there (against forgetting what the earlier levels taught; their episodes do "
+                             "not count towards advancing; 0: none)")
+    replay_from: int = spec(lo=0, hi=1000, doc="first level the replayed envs are drawn from")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -286,9 +292,30 @@ def _validate(cfg: TrainConfig, source: str) -> None:
     if cfg.curriculum.levels and cfg.vec_env != "batched":
         raise ConfigError("a curriculum needs the batched env", source=source, key="vec_env",
                           value=cfg.vec_env, expected="batched")
+    if cfg.curriculum.replay > 0:
+        if not cfg.curriculum.levels:
+            raise ConfigError("replaying earlier levels needs a curriculum", source=source,
+                              key="curriculum.replay", value=cfg.curriculum.replay,
+                              expected="0 without curriculum.levels")
+        if cfg.n_envs < 2:
+            raise ConfigError("replaying earlier levels needs at least 2 training envs", source=source,
+                              key="curriculum.replay", value=cfg.curriculum.replay,
+                              expected=f"0 with n_envs = {cfg.n_envs}")
+        if cfg.curriculum.replay_from >= len(cfg.curriculum.levels) - 1:
+            raise ConfigError("replay_from must name a level before the last", source=source,
+                              key="curriculum.replay_from", value=cfg.curriculum.replay_from,
+                              expected=f"0 .. {len(cfg.curriculum.levels) - 2}")
     if cfg.action_noise is not None and cfg.algo not in ("sac", "td3"):
         raise ConfigError("action noise is for the off-policy continuous algorithms", source=source,
                           key="action_noise", value=cfg.action_noise, expected="null for " + cfg.algo)
+
+
+def replay_env_count(cfg: TrainConfig) -> int:
+    """Training envs kept on an earlier curriculum level: ``curriculum.replay`` of ``n_envs``, rounded,
+    at least 1 when the share is above 0 and at most ``n_envs - 1``."""
+    if cfg.curriculum.replay <= 0:
+        return 0
+    return min(max(round(cfg.curriculum.replay * cfg.n_envs), 1), cfg.n_envs - 1)
 
 
 def _batched_available() -> bool:
@@ -426,7 +453,7 @@ def make_env(env_id: str, env_config: Mapping[str, Any], first_seed: int, stride
 
 def make_vec_env(cfg: TrainConfig, *, n_envs: int | None = None, first_seed: int | None = None,
                  cycle: int | None = None, kind: str | None = None, timer: bool = False,
-                 env_overrides: Mapping[str, Any] | None = None) -> Any:
+                 env_overrides: Mapping[str, Any] | None = None, replay_envs: int = 0) -> Any:
     """The VecMonitor-wrapped vector env of ``cfg`` (training seeds unless ``first_seed`` is given).
 
     :param n_envs: number of envs (default ``cfg.n_envs``).
@@ -437,6 +464,8 @@ def make_vec_env(cfg: TrainConfig, *, n_envs: int | None = None, first_seed: int
         env falls back to ``dummy``).
     :param timer: wrap each env in :class:`EnvStepTimer`.
     :param env_overrides: merged over ``cfg.env_config``.
+    :param replay_envs: the last this many of the batched envs are a second simulation, for the
+        curriculum's replayed level (:class:`agents.level_mix.LevelMixVecEnv`).
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecMonitor
 
@@ -452,7 +481,11 @@ def make_vec_env(cfg: TrainConfig, *, n_envs: int | None = None, first_seed: int
         # its episodes are seeded by SB3's env.seed(seed) (model seed), not by EpisodeSeeds.
         from overtake_env.envs.sb3 import OvertakeSB3VecEnv
 
-        venv: VecEnv = OvertakeSB3VecEnv(cfg.env_id, n_envs=n, config=env_config)
+        venv: VecEnv = OvertakeSB3VecEnv(cfg.env_id, n_envs=n - replay_envs, config=env_config)
+        if replay_envs:
+            from .level_mix import LevelMixVecEnv
+
+            venv = LevelMixVecEnv(venv, OvertakeSB3VecEnv(cfg.env_id, n_envs=replay_envs, config=env_config))
         venv.seed(first)
         return VecMonitor(venv, info_keywords=("overtakes", "collision", "returns_home"))
     thunks = [make_env(cfg.env_id, env_config, first + rank, n, cycle, timer=timer) for rank in range(n)]

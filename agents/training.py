@@ -56,6 +56,7 @@ from .factory import (
     find_run_config,
     make_model,
     make_vec_env,
+    replay_env_count,
     resolve_train_config,
     train_config_to_dict,
 )
@@ -157,6 +158,8 @@ def EpisodeDiagnostics() -> Any:
       ``episodes/went_back``: went back after a pass; ``episodes/success``;
     - ``episodes/reward_<term>``: the mean per-episode sum of each reward term;
     - ``episodes/length_s``, ``episodes/mean_speed``, ``episodes/count``.
+
+    The episodes of a curriculum's replayed level (``curriculum.replay``) are left out.
     """
 
     from stable_baselines3.common.callbacks import BaseCallback
@@ -168,7 +171,7 @@ def EpisodeDiagnostics() -> Any:
 
         def _on_step(self) -> bool:
             for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
-                if done:
+                if done and not info.get("curriculum_replay"):
                     self._infos.append(info)
             return True
 
@@ -280,6 +283,12 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
     ``curriculum/success``; the levels reached are kept in ``history`` as (env steps, level) and, with
     ``run_dir``, in ``run_dir/curriculum.json`` at every change.
 
+    With ``replay`` > 0 (``venv`` a :class:`~agents.level_mix.LevelMixVecEnv`) its last envs run a level
+    drawn uniformly from ``replay_from`` .. level − 1 (the current one while there is none), redrawn at
+    the end of the first rollout in which each of them has ended an episode on the drawn level; their
+    episodes do not count towards moving. Recorded as ``curriculum/replay_level`` and
+    ``curriculum/replay_success`` (the replayed episodes of the rollout).
+
     :param resume_steps: a resumed run continues on the level it was on at this step count (read from
         ``curriculum.json``; level 0 if there is none).
     """
@@ -296,6 +305,11 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.history: list[tuple[int, int]] = [(0, 0)]
             self.success: deque[float] = deque(maxlen=cur.window)
             self.failed: deque[float] = deque(maxlen=cur.window)
+            self.replay_rows = np.asarray(getattr(venv, "replay_rows", np.arange(0)))
+            self.replay_level = 0
+            self.replay_ended = np.zeros(len(self.replay_rows), dtype=bool)
+            self.replay_success: list[float] = []
+            self.replay_rng = np.random.default_rng([cfg.seed, 0x5E91A7])
             if resume_steps is not None and path is not None and path.is_file():
                 saved = [(int(t), int(lv)) for t, lv in json.loads(path.read_text())["history"]]
                 self.history = [h for h in saved if h[0] <= resume_steps] or [(0, 0)]
@@ -308,6 +322,9 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
 
         def _set_level(self, level: int) -> None:
             venv.reconfigure(cur.levels[level])
+            if len(self.replay_rows):
+                self._draw_replay_level()
+                venv.replay.reconfigure(cur.levels[self.replay_level])
             # VecEnv.reset is typed array | dict | tuple; the overtaking env's observations are arrays
             self.model._last_obs = cast(np.ndarray, self.training_env.reset())
             self.model._last_episode_starts = np.ones(self.training_env.num_envs, dtype=bool)
@@ -319,9 +336,18 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
                       flush=True)
             self._set_level(self.level)
 
+        def _draw_replay_level(self) -> None:
+            lo = min(cur.replay_from, self.level)
+            self.replay_level = (int(self.replay_rng.integers(lo, self.level)) if self.level > lo
+                                 else self.level)
+            self.replay_ended[:] = False
+
         def _on_step(self) -> bool:
-            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
-                if done:
+            for row, (done, info) in enumerate(zip(self.locals["dones"], self.locals["infos"], strict=True)):
+                if done and info.get("curriculum_replay"):
+                    self.replay_ended[row - int(self.replay_rows[0])] = True
+                    self.replay_success.append(float(is_success(info)))
+                elif done:
                     self.success.append(float(is_success(info)))
                     self.failed.append(float(bool(info.get("collision") or info.get("offroad")
                                                   or info.get("lost_control"))))
@@ -333,6 +359,17 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.logger.record("curriculum/level", self.level)
             self.logger.record("curriculum/success", rate)
             self.logger.record("curriculum/failures", failures)
+            if len(self.replay_rows):
+                self.logger.record("curriculum/replay_level", self.replay_level)
+                if self.replay_success:
+                    self.logger.record("curriculum/replay_success", float(np.mean(self.replay_success)))
+                self.replay_success = []
+                if self.replay_ended.all():
+                    self._draw_replay_level()
+                    from .level_mix import reset_rows
+
+                    obs = venv.reconfigure_replay(cur.levels[self.replay_level])
+                    reset_rows(self.training_env, self.model, self.replay_rows, obs)
             if self.num_timesteps - self.level_start < cur.min_steps or len(self.success) < cur.window:
                 return
             if (self.level < len(cur.levels) - 1 and rate >= cur.advance_at
@@ -819,7 +856,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         f"# resolved train config (source: {source}{' + ' + ' '.join(overrides) if overrides else ''})\n"
         + yaml.safe_dump(train_config_to_dict(cfg), sort_keys=False))
 
-    env = make_vec_env(cfg)
+    env = make_vec_env(cfg, replay_envs=replay_env_count(cfg))
     adapter = env.venv if cfg.vec_env == "batched" else None  # the batched env (timed, reconfigurable)
     normalizer = None
     gamma = float(cfg.algo_kwargs.get("gamma", 0.99))

@@ -291,3 +291,93 @@ def test_resume_continues_on_the_curriculum_level_it_was_on(tmp_path, capsys):
     resumed = json.loads((run / "curriculum.json").read_text())["history"]
     assert resumed[: len([h for h in history if h[0] <= 256])] == [h for h in history if h[0] <= 256]
     assert f"resumed on level {at_256}" in capsys.readouterr().out
+
+
+def test_level_mix_steps_its_two_parts_as_their_own_envs_would():
+    """LevelMixVecEnv's rows are bit for bit those of its two simulations stepped alone, seeded as one
+    env's rows (row i from seed + i); the replayed rows are marked in their infos."""
+    from agents.level_mix import LevelMixVecEnv
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    crowded = {**TINY_ENV, "traffic": {"oncoming_density": 3.0}}
+    parts = lambda: (OvertakeSB3VecEnv("overtake/Rural-v0", 3, config=TINY_ENV),  # noqa: E731
+                     OvertakeSB3VecEnv("overtake/Rural-v0", 2, config=crowded))
+    mix = LevelMixVecEnv(*parts())
+    main, replay = parts()
+    mix.seed(7)
+    main.seed(7)
+    replay.seed(10)
+    obs = mix.reset()
+    np.testing.assert_array_equal(obs, np.concatenate([main.reset(), replay.reset()]))
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        a = rng.uniform(-1, 1, (5, 2))
+        mix.step_async(a)
+        main.step_async(a[:3])
+        replay.step_async(a[3:])
+        o, r, d, infos = mix.step_wait()
+        om, rm, dm, _ = main.step_wait()
+        orr, rr, dr, _ = replay.step_wait()
+        np.testing.assert_array_equal(o, np.concatenate([om, orr]))
+        np.testing.assert_array_equal(r, np.concatenate([rm, rr]))
+        np.testing.assert_array_equal(d, np.concatenate([dm, dr]))
+        assert [bool(i.get("curriculum_replay")) for i in infos] == [False] * 3 + [True] * 2
+    assert mix.env_steps == 5 * 40 and list(mix.replay_rows) == [3, 4]
+
+
+def test_reset_rows_restarts_the_wrappers_sums_and_normalises_the_new_observations():
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from agents.level_mix import LevelMixVecEnv, reset_rows
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    mix = LevelMixVecEnv(OvertakeSB3VecEnv("overtake/Rural-v0", 2, config=TINY_ENV),
+                         OvertakeSB3VecEnv("overtake/Rural-v0", 1, config=TINY_ENV))
+    mix.seed(0)
+    env = VecNormalize(VecMonitor(mix), gamma=0.99)
+    last = env.reset()
+    for _ in range(5):
+        last, *_ = env.step(np.zeros((3, 2)))
+    monitor = env.venv
+    assert np.all(monitor.episode_lengths == 5) and np.all(env.returns != 0.0)
+
+    class Model:  # the two fields of an SB3 algorithm that reset_rows sets
+        _last_obs = last.copy()
+        _last_episode_starts = np.zeros(3, dtype=bool)
+
+    first = mix.reconfigure_replay({"traffic.oncoming_density": 0.0})
+    reset_rows(env, Model, mix.replay_rows, first)
+    assert list(monitor.episode_lengths) == [5, 5, 0] and monitor.episode_returns[2] == 0.0
+    assert env.returns[2] == 0.0 and env.returns[0] != 0.0
+    np.testing.assert_array_equal(Model._last_obs[2], env.normalize_obs(first)[0])
+    np.testing.assert_array_equal(Model._last_obs[:2], last[:2])
+    assert list(Model._last_episode_starts) == [False, False, True]
+    assert mix.replay.config.traffic.oncoming_density == 0.0
+    assert mix.main.config.traffic.oncoming_density > 0.0
+
+
+def test_curriculum_replay_keeps_envs_on_an_earlier_level_and_leaves_their_episodes_out(tmp_path):
+    """With replay, one env of two runs level 0 while the other reaches the crashing level 1: the
+    level's failure share counts the crashing env's episodes alone, and so do the episode statistics."""
+    crash = {"episode.start_in_passing_lane": 1.0, "traffic.oncoming_density": 40.0}
+    cfg = tiny_config("ppo", steps=1280, n_envs=2, vec_env="batched", eval_freq=0,
+                      env_config={**TINY_ENV, "episode": {"duration": 3.0}},
+                      curriculum={"levels": [{}, crash], "advance_at": 0.0, "max_failures": 1.0,
+                                  "window": 2, "min_steps": 0, "replay": 0.5})
+    run = train.train(cfg, source="<test>", out=tmp_path, run_name="replay")
+    with open(run / "logs" / "progress.csv") as f:
+        rows = [r for r in csv.DictReader(f)
+                if r.get("curriculum/level") == "1" and r.get("curriculum/replay_success")]
+    assert rows, "no rollout on level 1 with replayed episodes"
+    for r in rows:
+        assert r["curriculum/replay_level"] == "0"
+        assert float(r["curriculum/failures"]) == 1.0  # the replayed level-0 episodes do not crash
+        if r.get("episodes/count"):
+            collided = sum(float(r[f"episodes/end_{k}"] or 0) for k in ("rear_end", "head_on", "side"))
+            assert collided == 1.0
+
+
+def test_replay_is_refused_without_a_curriculum():
+    with pytest.raises(ConfigError, match=r"curriculum\.replay"):
+        factory.resolve_train_config(tiny_config("ppo", vec_env="batched", curriculum={"replay": 0.25}),
+                                     [], source="<test>")
