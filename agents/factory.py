@@ -481,11 +481,12 @@ def make_vec_env(cfg: TrainConfig, *, n_envs: int | None = None, first_seed: int
         # its episodes are seeded by SB3's env.seed(seed) (model seed), not by EpisodeSeeds.
         from overtake_env.envs.sb3 import OvertakeSB3VecEnv
 
-        venv: VecEnv = OvertakeSB3VecEnv(cfg.env_id, n_envs=n - replay_envs, config=env_config)
+        main = OvertakeSB3VecEnv(cfg.env_id, n_envs=n - replay_envs, config=env_config)
+        venv: VecEnv = main
         if replay_envs:
             from .level_mix import LevelMixVecEnv
 
-            venv = LevelMixVecEnv(venv, OvertakeSB3VecEnv(cfg.env_id, n_envs=replay_envs, config=env_config))
+            venv = LevelMixVecEnv(main, OvertakeSB3VecEnv(cfg.env_id, n_envs=replay_envs, config=env_config))
         venv.seed(first)
         return VecMonitor(venv, info_keywords=("overtakes", "collision", "returns_home"))
     thunks = [make_env(cfg.env_id, env_config, first + rank, n, cycle, timer=timer) for rank in range(n)]

@@ -13,7 +13,7 @@ of the replayed rows carry ``curriculum_replay: True``.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -134,9 +134,9 @@ def reset_rows(training_env: Any, model: Any, rows: np.ndarray, obs: np.ndarray)
             w.episode_returns[rows] = 0.0
             w.episode_lengths[rows] = 0
         elif isinstance(w, VecNormalize):
-            w.old_obs[rows] = out
+            cast(np.ndarray, w.old_obs)[rows] = out
             w.returns[rows] = 0.0
-            out = w.normalize_obs(out)
+            out = cast(np.ndarray, w.normalize_obs(out))
         else:
             raise TypeError(f"cannot reset rows below a {type(w).__name__}")
     model._last_obs[rows] = out
