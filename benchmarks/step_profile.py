@@ -5,7 +5,8 @@ per-call cost, for this checkout and (side by side) another git revision.
 
 For each tree and batch size N (N = 1: ``gymnasium.make``; N > 1: ``gymnasium.make_vec``), random
 continuous actions on ``overtake/Rural-v0``. The kernels the simulation calls are wrapped by name at
-run time (``interval_kernel``, the vehicle model's step, the observation kernels), so the same probe
+run time (``interval_kernel``, the vehicle model's step, ``dstp_intervals_kernel`` which fuses the two
+for the DSTP, the observation kernels), so the same probe
 times any revision: per call µs and calls per env step; the rest of a step is Python (the env
 shell, action checks, info dicts, wrappers). The *dispatch* cost is the time of a call that does
 no work: ``interval_kernel`` with every environment skipped and the observation kernel with no
@@ -38,6 +39,8 @@ from overtake_env.envs import core, kernels
 n_envs, steps, tree = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
 assert overtake_env.__file__.startswith(tree), (overtake_env.__file__, tree)
 mods = {"interval_kernel": kernels}
+if hasattr(kernels, "dstp_intervals_kernel"):  # a policy step's vehicle steps and intervals in one call
+    mods["dstp_intervals_kernel"] = kernels
 try:
     from overtake_env.envs import observation
     mods["observe_kernel"] = observation
@@ -86,10 +89,15 @@ per_step = {k: v / steps * 1e6 for k, v in spent.items()}
 per_call = {k: spent[k] / calls[k] * 1e6 for k in spent}
 # dispatch: the same arguments, no work
 disp = {}
-a = list(captured["interval_kernel"]); a[-1] = np.ones_like(a[-1]); a = tuple(a)
-for _ in range(200): orig["interval_kernel"](*a)
+if "interval_kernel" in captured:
+    name = "interval_kernel"
+    a = list(captured[name]); a[-1] = np.ones_like(a[-1]); a = tuple(a)
+else:  # the fused kernel, from past its last interval: no work
+    name = "dstp_intervals_kernel"
+    a = list(captured[name]); a[-1] = a[-5].shape[0]; a = tuple(a)
+for _ in range(200): orig[name](*a)
 t0 = time.perf_counter()
-for _ in range(5000): orig["interval_kernel"](*a)
+for _ in range(5000): orig[name](*a)
 disp["interval_kernel"] = (time.perf_counter() - t0) / 5000 * 1e6
 disp["interval_kernel arguments"] = len(a)
 a = list(captured["observe_kernel"]); a[-1] = np.zeros(0, dtype=np.int64); a = tuple(a)
@@ -170,16 +178,17 @@ def main(argv: list[str] | None = None) -> int:
     print("\novertake/Rural-v0, random continuous actions, medians of "
           f"{args.repeats} alternating runs of {args.steps} steps\n")
     print("| tree | N | µs per env-step | µs per step | of which: vehicle model | interval_kernel | "
-          "observation | Python and the rest | interval_kernel dispatch µs (args) | "
-          "observe dispatch µs (args) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+          "both fused (dstp_intervals_kernel) | observation | Python and the rest | "
+          "interval (or fused) kernel dispatch µs (args) | observe dispatch µs (args) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for (name, n), m in med.items():
         ps = m["per_step_us"]
         obs = ps.get("observe_kernel", 0.0) + ps.get("lane_features_kernel", 0.0)
         rest = m["us_per_step"] - sum(ps.values())
         d = m["dispatch_us"]
         print(f"| {name} | {n} | {m['us_per_env_step']:.2f} | {m['us_per_step']:.0f} | "
-              f"{ps.get('vehicle model', 0.0):.0f} | {ps.get('interval_kernel', 0.0):.0f} | {obs:.0f} | "
+              f"{ps.get('vehicle model', 0.0):.0f} | {ps.get('interval_kernel', 0.0):.0f} | "
+              f"{ps.get('dstp_intervals_kernel', 0.0):.0f} | {obs:.0f} | "
               f"{rest:.0f} | "
               f"{d['interval_kernel']:.1f} ({d['interval_kernel arguments']:.0f}) | "
               f"{d['observe_kernel']:.1f} ({d['observe_kernel arguments']:.0f}) |")

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-__all__ = ["all_finite", "broadcast_call"]
+__all__ = ["all_finite", "broadcast_call", "row_sum"]
 
 
 def broadcast_call(loop: Callable[..., None], dtype: type, *args: Any) -> Any:
@@ -54,3 +54,34 @@ def all_finite(a, b, c):  # pragma: no cover - compiled
         if not np.isfinite(v):
             return False
     return True
+
+
+@njit(cache=True, inline="always")
+def row_sum(a):  # pragma: no cover - compiled
+    """Σ of a contiguous 1-D float64 array of at most 128 elements in numpy's order (its pairwise
+    summation: eight partial sums, combined as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then
+    the rest in turn; below eight, left to right), so a kernel's row sum equals ``a.sum()`` and
+    ``x.sum(axis=1)`` of a C-contiguous ``x`` bit for bit."""
+    n = a.shape[0]
+    if n < 8:
+        s = 0.0
+        for i in range(n):
+            s += a[i]
+        return s
+    r0, r1, r2, r3, r4, r5, r6, r7 = a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7]
+    i = 8
+    while i < n - n % 8:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    s = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        s += a[i]
+        i += 1
+    return s

@@ -400,3 +400,40 @@ def test_bad_reset_options_change_nothing_and_a_finished_episode_stays_finished(
     again, reward, terminated2, truncated2, _ = env.unwrapped.step(np.zeros(2, dtype=np.float32))
     assert reward == 0.0 and terminated2 and not truncated2 and np.array_equal(again, obs)
     env.close()
+
+
+def test_oncoming_vehicles_behind_the_ego_can_be_left_out_of_the_observation():
+    """observation.oncoming_behind false: an oncoming vehicle whose front bumper is behind the ego's rear
+    is neither among the observed vehicles nor in the lane features; one beside or ahead still is."""
+    from overtake_env.envs.observation import observation_dim
+
+    seen = {}
+    for behind in (True, False):
+        env = gym.make("overtake/Rural-v0", config={"observation": {"oncoming_behind": behind}})
+        env.reset(seed=0)
+        sim = env.unwrapped.sim
+        tr = sim.traffic
+        counts, checked = [], 0
+        for _ in range(300):
+            obs, *_, term, trunc, _ = env.step(np.array([0.0, 0.3], dtype=np.float32))
+            rows = obs[8:8 + 6 * 8].reshape(8, 6)
+            ds = tr.s[0] - sim.frenet_s[0]
+            passed = tr.active[0] & (tr.direction[0] < 0) & (ds + 0.5 * tr.length[0] < -0.5 * sim.ego.length)
+            ahead = tr.active[0] & (tr.direction[0] < 0) & ~passed & (np.abs(ds) <= 400.0)
+            shown = (rows[:, 0] > 0.5) & (rows[:, 5] > 0.5)
+            behind_left = tr.active[0] & (tr.direction[0] < 0) & (ds < 0) & (np.abs(ds) <= 400.0)
+            left_rear_gap = obs[8 + 6 * 8 + 5 + 3]  # the lane to the ego's left (the oncoming lane)
+            if not behind and sim.lane[0] == 0 and np.all(passed[behind_left]):
+                assert left_rear_gap == 1.0  # nothing behind in the oncoming lane: passed ones are not seen
+                checked += int(passed.any())
+            counts.append((int(passed.sum()), int(shown.sum()), int(ahead.sum())))
+            if term or trunc:
+                break
+        assert obs.shape == (observation_dim(sim.cfg),)
+        seen[behind] = np.array(counts)
+        assert behind or checked > 0  # the lane features were checked with a passed vehicle behind
+    passed, shown, ahead = seen[False].T
+    assert passed.sum() > 0, "no oncoming vehicle went past the ego in the episode"
+    np.testing.assert_array_equal(shown, ahead)  # only those ahead or beside are seen
+    passed, shown, ahead = seen[True].T
+    assert np.all(shown >= ahead) and np.any(shown > ahead)  # with the default, the passed ones too

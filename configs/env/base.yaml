@@ -52,6 +52,7 @@ observation:
   lane_features: true             # + 15 features: gaps and closing rates ahead / behind in the ego's, left, right lane
   gap_scale: 30.0                 # [m] g₀ of the lane features' bumper gaps, g / (|g| + g₀)
   ttc_scale: 2.0                  # [s] the lane features' closing rates, ttc_scale / TTC
+  oncoming_behind: true           # see oncoming vehicles after they have passed the ego (false: left out)
 
 reward:
   K_overtake: 1.0                 # + per vehicle passed

@@ -138,6 +138,9 @@ class ObservationConfig(ConfigMapping):
     lane_features: bool = spec(doc="append gaps and closing rates in the ego's lane and its neighbours")
     gap_scale: float = spec(lo=1.0, hi=500.0, unit="m", doc="g₀ of the lane features' gaps, g / (|g| + g₀)")
     ttc_scale: float = spec(lo=0.1, hi=60.0, unit="s", doc="the lane features' closing rates are this / TTC")
+    oncoming_behind: bool = spec(doc="see the oncoming vehicles that have passed the ego (front bumper "
+                                     "behind its rear); false: they are left out of the vehicle rows and the "
+                                     "lane features (they move away and cannot meet it)")
 
 
 @dataclass(frozen=True, kw_only=True)

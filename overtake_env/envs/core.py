@@ -59,6 +59,7 @@ from overtake_env.traffic.geometry import to_global_point
 from overtake_env.traffic.simulation import _cfg_array, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
 from overtake_env.vehicle.base import lateral_accel, lateral_accel_scalar
+from overtake_env.vehicle.dstp import dstp_repeat
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES",
            "NonFiniteStepError", "OvertakeSim", "StepResult", "observation_dim"]
@@ -219,6 +220,8 @@ class OvertakeSim:
         self._no_skip = np.zeros(E, dtype=np.bool_)
         # Config-derived numbers a step reads (read once: a config property costs µs per step).
         self._per_traffic = config.physics_per_traffic
+        #: the DSTP without controllers: a policy step's intervals run in one compiled call
+        self._fused_dstp = self.model.repeat_fn is dstp_repeat and not self.controlled
         self._n_traffic = config.physics_per_policy // self._per_traffic
         self._uniform_shape = (self._n_traffic, config.traffic.max_spawns_per_step,
                                traffic_kernels.N_SPAWN_UNIFORMS)
@@ -565,25 +568,37 @@ class OvertakeSim:
             uniforms = self._single_uniforms(self._uniform_shape)
         else:
             uniforms = self._batched_uniforms(self._uniform_shape, skip)
-        for k in range(self._n_traffic):
-            if self.controlled:
-                self._controller_commands()
-            self.model.step_many(self.x, self.commands, self.p, self.dt, per_traffic, self.deriv, self.nsub)
-            n_returned = kern.interval_kernel(
-                self.x, self.deriv, self.seg, self.geo, self.ef, self.ei, self.eb, eg.t, tr.f, tr.i, tr.b,
-                self.vf, self.vi, self.vb, self.lane_centers, self.lane_dirs, self.traffic_cfg, uniforms[k],
-                self.terms, self.reward_params, skip_mask)
+        fused = self._fused_dstp and not self.model._threaded(self.x)
+        k = 0
+        while k < self._n_traffic:
+            if fused:  # the same intervals in one compiled call
+                k, n_returned = kern.dstp_intervals_kernel(
+                    self.x, self.commands, self.p, self.dt, self.nsub, per_traffic, self.deriv, self.seg,
+                    self.geo, self.ef, self.ei, self.eb, eg.t, tr.f, tr.i, tr.b, self.vf, self.vi, self.vb,
+                    self.lane_centers, self.lane_dirs, self.traffic_cfg, uniforms, self.terms,
+                    self.reward_params, skip_mask, k)
+            else:
+                if self.controlled:
+                    self._controller_commands()
+                self.model.step_many(self.x, self.commands, self.p, self.dt, per_traffic, self.deriv,
+                                     self.nsub)
+                n_returned = kern.interval_kernel(
+                    self.x, self.deriv, self.seg, self.geo, self.ef, self.ei, self.eb, eg.t, tr.f, tr.i, tr.b,
+                    self.vf, self.vi, self.vb, self.lane_centers, self.lane_dirs, self.traffic_cfg,
+                    uniforms[k], self.terms, self.reward_params, skip_mask)
+                k += 1
             if n_returned:
                 for e in np.flatnonzero(self.returned_now):
                     if skip is None or not skip[e]:
                         self.pass_durations[e].append(float(self.pass_time[e]))
                     self.returned_now[e] = False
-        terminated = done & alive
-        truncated = alive & ~done & (self.t >= self._t_end)
         if self.progress_weight:
-            self._progress_term(alive, terminated, skip)
-        reward = self.terms.sum(axis=1)
-        self.episode_terms += self.terms
+            self._progress_term(alive, done & alive, skip)
+        reward = np.empty(self.E)
+        terminated = np.empty(self.E, dtype=bool)
+        truncated = np.empty(self.E, dtype=bool)
+        kern.step_end_kernel(done, alive, self.t, self._t_end, self.terms, self.episode_terms, reward,
+                             terminated, truncated)
         obs = self.observe()
         if not all_finite(reward, obs, self.x):
             raise NonFiniteStepError(self._non_finite_message(obs, reward))

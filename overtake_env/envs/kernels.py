@@ -20,6 +20,7 @@ import math
 
 from numba import njit
 
+from overtake_env.arrays import row_sum
 from overtake_env.envs.reward import RW, Term
 from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, G
 from overtake_env.traffic.collision import ego_hit
@@ -27,8 +28,9 @@ from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.geometry import frenet_point, lane_of
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
 from overtake_env.vehicle.base import lateral_accel_scalar, sideslip_scalar
+from overtake_env.vehicle.dstp import dstp_repeat
 
-__all__ = ["evaluate_kernel", "interval_kernel", "project_kernel"]
+__all__ = ["dstp_intervals_kernel", "evaluate_kernel", "interval_kernel", "project_kernel", "step_end_kernel"]
 
 @njit(cache=True)
 def project_kernel(x, seg, geo, ef, ei, eg, skip):
@@ -232,3 +234,38 @@ def interval_kernel(x, deriv, seg, geo, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, 
     traffic_step_kernel(tf, ti, tb, eg, lane_centers, lane_dirs, geo[G.LANE_WIDTH], traffic_cfg, uniforms,
                         geo[G.DT_TRAFFIC], skip)
     return evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp, geo, skip)
+
+
+@njit(cache=True)
+def dstp_intervals_kernel(x, commands, p, dt, nsub, per_traffic, deriv, seg, geo, ef, ei, eb, eg, tf, ti, tb,
+                          vf, vi, vb, lane_centers, lane_dirs, traffic_cfg, uniforms, terms, rp, skip, k0):
+    """The traffic intervals ``k0, k0 + 1, ...`` of a policy step with the DSTP, each its vehicle steps
+    (:func:`~overtake_env.vehicle.dstp.dstp_repeat`, ``per_traffic`` intervals of ``dt`` [s] with
+    ``nsub`` RK4 substeps) and then :func:`interval_kernel` on ``uniforms[k]``: the loop of
+    ``OvertakeSim._step`` in one compiled call (the same operations in the same order, so the same
+    numbers), for the commands held over the policy step. It stops after the first interval in which
+    an environment returned home (the caller records the pass's duration) or after the last interval.
+    Returns (the next interval, the number of environments that returned home)."""
+    k = k0
+    n_returned = 0
+    while k < uniforms.shape[0] and n_returned == 0:
+        dstp_repeat(x, commands, p, dt, nsub, deriv, per_traffic)
+        n_returned = interval_kernel(x, deriv, seg, geo, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, lane_centers,
+                                     lane_dirs, traffic_cfg, uniforms[k], terms, rp, skip)
+        k += 1
+    return k, n_returned
+
+
+@njit(cache=True)
+def step_end_kernel(done, alive, t, t_end, terms, episode_terms, reward, terminated, truncated):
+    """The end of a policy step: ``terminated`` = done ∧ alive, ``truncated`` = alive ∧ ¬done ∧ t ≥ t_end
+    (``alive`` (E,): not done at the start of the step; ``t`` [s], ``t_end`` [s]), ``reward`` (E,) the
+    sum of the step's ``terms`` (E, n_terms) in numpy's order (:func:`~overtake_env.arrays.row_sum`),
+    and ``episode_terms`` += ``terms``. The outputs are given (allocated by the caller: an array made
+    here would cost more to hand back to Python than the work)."""
+    for e in range(done.shape[0]):
+        terminated[e] = done[e] and alive[e]
+        truncated[e] = alive[e] and not done[e] and t[e] >= t_end
+        reward[e] = row_sum(terms[e])
+        for j in range(terms.shape[1]):
+            episode_terms[e, j] += terms[e, j]

@@ -6,7 +6,8 @@ One observation row (float32, every entry in [−1, 1], never NaN) is, in order:
   β / ``max_sideslip``; offset from the lane centre / half a lane width; heading error / (π/4);
   steering angle / δ_max; lane / (lanes − 1); d / half the road width;
 - K = ``vehicles_count`` rows of 6 (:data:`VEHICLE_FEATURES`), the K nearest active vehicles within
-  ``longitudinal_range``, nearest first (zeros where fewer): present 1; Δs / ``longitudinal_range``;
+  ``longitudinal_range``, nearest first (zeros where fewer; with ``oncoming_behind`` false, the
+  oncoming vehicles that have passed the ego are not among them): present 1; Δs / ``longitudinal_range``;
   Δd / ``lateral_scale``; Δv along the road / ``relative_speed_scale``; length / 15 m; oncoming 1/0;
 - with ``lane_features``, 3 lanes × 5 (:data:`LANE_FEATURES`): the ego's lane, the one to its left
   and the one to its right (see :func:`lane_features_kernel`).
@@ -31,8 +32,8 @@ from overtake_env.traffic.kernels import insertion_sort
 from overtake_env.vehicle.base import sideslip_scalar
 
 __all__ = ["EGO_FEATURES", "HEADING_SCALE", "LANE_FEATURES", "LANE_SLOTS", "LENGTH_SCALE", "OB",
-           "VEHICLE_FEATURES", "YAW_RATE_SCALE", "decode", "lane_features_kernel", "observation_dim",
-           "observation_vector", "observe_kernel"]
+           "VEHICLE_FEATURES", "YAW_RATE_SCALE", "decode", "hidden", "lane_features_kernel",
+           "observation_dim", "observation_vector", "observe_kernel"]
 
 #: Names of the ego features of the observation, in order.
 EGO_FEATURES = ("speed", "yaw_rate", "sideslip", "lane_offset", "heading_error", "steer", "lane",
@@ -66,6 +67,7 @@ class OB(IntEnum):
     LANE_FEATURES = 7  #: 1: append the lane features
     GAP_SCALE = 8  #: g₀ [m]
     TTC_SCALE = 9  #: [s]
+    ONCOMING_BEHIND = 10  #: 1: oncoming vehicles that have passed the ego are seen; 0: not
 
 
 def observation_dim(cfg: Any) -> int:
@@ -82,7 +84,16 @@ def observation_vector(cfg: Any, max_steer: float) -> np.ndarray:
                      OB.RELATIVE_SPEED_SCALE: "observation.relative_speed_scale",
                      OB.MAX_SIDESLIP: "episode.max_sideslip", OB.MAX_STEER: max_steer,
                      OB.LANE_FEATURES: "observation.lane_features", OB.GAP_SCALE: "observation.gap_scale",
-                     OB.TTC_SCALE: "observation.ttc_scale"}, cfg)
+                     OB.TTC_SCALE: "observation.ttc_scale",
+                     OB.ONCOMING_BEHIND: "observation.oncoming_behind"}, cfg)
+
+
+@njit(cache=True, inline="always")
+def hidden(oc, direction, ds, length, ego_length):
+    """Whether a vehicle at Δs [m] (its centre from the ego's) of ``length`` [m] is left out of the
+    observation: with ``observation.oncoming_behind`` false, an oncoming vehicle (``direction`` < 0)
+    whose front bumper is behind the ego's rear bumper (it has met the ego and moves away)."""
+    return oc[OB.ONCOMING_BEHIND] == 0.0 and direction < 0 and ds + 0.5 * length < -0.5 * ego_length
 
 
 def decode(obs: np.ndarray, cfg: Any) -> tuple[dict[str, float], np.ndarray]:
@@ -115,7 +126,7 @@ def observe_kernel(x, steer_index, ef, ei, eg, tf, ti, tb, oc, geo, lane_centers
     the ego table ``eg``, the traffic tables, the :class:`OB` vector ``oc`` and the road vector
     ``geo`` (:class:`~overtake_env.envs.state.G`); the other rows are left as they are."""
     fs, fd, fhe, lane = ef[EF.FRENET_S], ef[EF.FRENET_D], ef[EF.HEADING_ERROR], ei[EI.LANE]
-    ego_v, ego_psi = eg[EG.SPEED], eg[EG.HEADING]
+    ego_v, ego_psi, ego_L = eg[EG.SPEED], eg[EG.HEADING], eg[EG.LENGTH]
     tr_s, tr_d, tr_speed, tr_len = tf[TF.S], tf[TF.D], tf[TF.SPEED], tf[TF.LENGTH]
     tr_dir, tr_active = ti[TI.DIRECTION], tb[TB.ACTIVE]
     K = int(oc[OB.VEHICLES_COUNT])
@@ -153,7 +164,7 @@ def observe_kernel(x, steer_index, ef, ei, eg, tf, ti, tb, oc, geo, lane_centers
         s_e = fs[e]
         n = 0
         for j in range(N):
-            if not tr_active[e, j]:
+            if not tr_active[e, j] or hidden(oc, tr_dir[e, j], tr_s[e, j] - s_e, tr_len[e, j], ego_L[e]):
                 continue
             dist = abs(tr_s[e, j] - s_e)
             if dist <= obs_range:
@@ -220,7 +231,7 @@ def lane_features_kernel(ef, ei, eg, tf, ti, tb, oc, geo, out, offset, rows):
                 if not tr_active[e, j] or (tr_lane[e, j] != lane_k and tr_target[e, j] != lane_k):
                     continue
                 ds = tr_s[e, j] - fs[e]
-                if abs(ds) > obs_range:
+                if abs(ds) > obs_range or hidden(oc, tr_dir[e, j], ds, tr_len[e, j], ego_L[e]):
                     continue
                 if ds >= 0.0:
                     gap = ds - 0.5 * tr_len[e, j] - half_ego

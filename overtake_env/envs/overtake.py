@@ -111,7 +111,9 @@ class OvertakeEnv(gym.Env):
     | 8 + 6 i + 4 | length (car 4.5 m, truck 12 m) | / 15 m |
     | 8 + 6 i + 5 | oncoming (1) or same direction (0) | |
 
-    Vehicles are the K nearest in |Δs| within ``longitudinal_range``, nearest first.
+    Vehicles are the K nearest in |Δs| within ``longitudinal_range``, nearest first (with
+    ``observation.oncoming_behind: false``, not the oncoming vehicles that have passed the ego: they
+    are left out of these rows and of the lane features).
 
     With ``observation.lane_features: true`` (the default) 15 features follow, 5 for each of the
     ego's lane, the lane to its left and the lane to its right (in that order; all 0 where there is
