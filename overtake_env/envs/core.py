@@ -58,7 +58,7 @@ from overtake_env.traffic import kernels as traffic_kernels
 from overtake_env.traffic.geometry import to_global_point
 from overtake_env.traffic.simulation import _cfg_array, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
-from overtake_env.vehicle.base import lateral_accel, lateral_accel_scalar
+from overtake_env.vehicle.base import lateral_accel, lateral_accel_scalar, speed_scalar
 from overtake_env.vehicle.dstp import dstp_repeat
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES",
@@ -721,8 +721,8 @@ class OvertakeSim:
             collided,
             COLLISION_KINDS[ei[EI.COLLISION_KIND]],
             ef[EF.FRENET_S] - ef[EF.START_S],
-            float(np.hypot(u, v)),
-            lateral_accel_scalar.py_func(float(self.deriv[e, 4]), r, u),
+            speed_scalar(u, v),
+            lateral_accel_scalar(float(self.deriv[e, 4]), r, u),
             *self.commands[e].tolist(),
             list(self.pass_durations[e]),
             dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True)),

@@ -19,7 +19,7 @@ from overtake_env.arrays import broadcast_call
 from overtake_env.vehicle.params import VehicleParams
 
 __all__ = ["PARALLEL_MIN_BATCH", "SIDESLIP_MIN_SPEED", "VehicleModel", "body_signals", "lateral_accel",
-           "lateral_accel_scalar", "sideslip", "sideslip_scalar"]
+           "lateral_accel_scalar", "sideslip", "sideslip_scalar", "speed_scalar"]
 
 #: [m/s] below it the body sideslip is taken over this speed: a car at standstill has no sideslip
 #: (atan2 of two vanishing velocities is any angle, and a stopped car would "lose control").
@@ -32,6 +32,14 @@ def lateral_accel_scalar(v_dot, r, u):
     v̇ [m/s²], the yaw rate r [rad/s] and the longitudinal velocity u [m/s] (the compiled kernels'
     form; :func:`lateral_accel` takes arrays)."""
     return v_dot + r * u
+
+
+@njit(cache=True)
+def speed_scalar(u, v):
+    """Speed V = √(u² + v²) [m/s] from the body velocities u, v [m/s], by the C library's ``hypot``: the
+    same number as ``np.hypot`` (a Python float's ``math.hypot`` differs from it in the last bit now
+    and then), at a tenth of its cost on one pair of Python floats."""
+    return math.hypot(u, v)
 
 
 def lateral_accel(v_dot: Any, r: Any, u: Any) -> Any:
