@@ -217,3 +217,39 @@ def test_lane_features_alongside_is_negative_and_clipped():
     assert -1.0 < right[1] < 0.0
     assert right[2] == 1.0  # (30 - 10) * 2 / max(g, 1) clipped
     assert np.all(out[5:10] == 0.0)  # no lane 2
+
+
+def test_row_sum_adds_in_numpys_order_bit_for_bit():
+    """The step's reward is row_sum of its terms inside a kernel: the same number as terms.sum(axis=1)."""
+    from numba import njit
+
+    from overtake_env.arrays import row_sum
+
+    @njit
+    def sums(a):
+        out = np.empty(a.shape[0])
+        for e in range(a.shape[0]):
+            out[e] = row_sum(a[e])
+        return out
+
+    rng = np.random.default_rng(0)
+    for n in (1, 5, 8, 9, 16, 23, 40, 127):
+        a = rng.standard_normal((2000, n)) * 10.0 ** rng.integers(-8, 4, (2000, n))
+        np.testing.assert_array_equal(sums(a), a.sum(axis=1))
+    naive = a[:, 0].copy()  # a left-to-right sum differs: the test can tell the orders apart
+    for j in range(1, a.shape[1]):
+        naive += a[:, j]
+    assert np.any(naive != a.sum(axis=1))
+
+
+def test_speed_scalar_is_numpys_hypot():
+    import math
+
+    from overtake_env.vehicle.base import speed_scalar
+
+    rng = np.random.default_rng(1)
+    u, v = rng.standard_normal((2, 20000)) * [[30.0], [3.0]]
+    ours = np.array([speed_scalar(a, b) for a, b in zip(u.tolist(), v.tolist(), strict=True)])
+    np.testing.assert_array_equal(ours, np.hypot(u, v))
+    python = np.array([math.hypot(a, b) for a, b in zip(u.tolist(), v.tolist(), strict=True)])
+    assert np.any(python != np.hypot(u, v))  # why math.hypot is not used
