@@ -1,16 +1,18 @@
 # PPO on the rural road with continuous [steer, pedal] actions, from the reward alone, with a reverse
 # curriculum of start states part-way through the pass (episode.start_pass_progress) and then a thinned
 # oncoming flow (traffic.oncoming_respawn_delay): one oncoming vehicle at tau 60, 30, 15, 5 s, then
-# always, then two (the full task's count) at tau 60 ... 1 s, then the full task. docs/learning.md,
-# "Two oncoming vehicles": run as it is with seed 0 it reaches two vehicles at tau 5 s by 4.1e6 steps
-# and there stops pulling out (final model: 0 % success, 0 % collisions on 200 held-out episodes of the
-# full task: a follower). The same seed resumed at 3e6 steps took another path: 77 % success at two
-# vehicles, tau 15 s, and, pushed on with max_failures 0.3, 20.5 % / 14.5 % on the full task at 9e6.
-# Seeds 1-3 stop earlier. The target (>= 90 % on the full task in <= 2e6 steps) is not met.
-# Keys: `python train.py --help`.
+# always, then two (the full task's count) at tau 60 ... 1 s, then the full task. A quarter of the envs
+# replays earlier levels (curriculum.replay) and the oncoming vehicles that have passed the ego are not
+# observed (observation.oncoming_behind: false): with them seen, every run but one stopped pulling out
+# once one oncoming vehicle was always in sight (docs/learning.md, "Replayed levels, and the oncoming
+# vehicle that has passed"). Seed 1 (with max_failures 0.1 to 6e6 steps, then 0.3) reached the full task
+# at 7.2e6 steps; seed 2 stopped at two vehicles, tau 2 s. The target (>= 90 % on the full task in
+# <= 2e6 steps) is not met. Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
 env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
+  observation:
+    oncoming_behind: false        # an oncoming vehicle that has met the ego is not seen (it moves away)
   reward:
     K_speed: 0.3                  # (base 0.1) with 0.1 PPO learnt to crawl at 4 m/s
     K_collision: 100.0            # (base 10)
@@ -21,7 +23,7 @@ env_config:                     # overrides of configs/env/rural.yaml (the train
     progress_pull_out: 1.0        # lateral terms of the potential: pulling out behind a vehicle to pass
     progress_go_back: 1.0         # ... and going back after a pass
     progress_gamma: 0.995         # = algo_kwargs.gamma
-total_timesteps: 6000000        # [env steps], summed over the environments (3x the target budget)
+total_timesteps: 9000000        # [env steps], summed over the environments (4.5x the target budget)
 n_envs: 16
 vec_env: batched
 seed: 0
@@ -52,9 +54,11 @@ curriculum:                     # starts part-way through a pass first, then a t
     - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 1.0}
     - {}
   advance_at: 0.5
-  max_failures: 0.1               # and at most 10 % of a level's episodes failed
+  max_failures: 0.3               # and at most 30 % of a level's episodes failed (0.1 held seed 1 at the first oncoming vehicle for 3.4e6 steps)
   window: 200
   min_steps: 50000
+  replay: 0.25                    # 4 of the 16 envs on an earlier level (drawn uniformly), against forgetting
+  replay_from: 0
 pretrain:
   demo_steps: 0                 # no demonstrations
 policy: MlpPolicy
