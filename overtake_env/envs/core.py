@@ -220,10 +220,10 @@ class OvertakeSim:
         self._no_skip = np.zeros(E, dtype=np.bool_)
         # Config-derived numbers a step reads (read once: a config property costs µs per step).
         self._per_traffic = config.physics_per_traffic
-        #: the DSTP without controllers, in a small batch: a policy step's intervals run in one compiled
-        #: call (it saves the calls' fixed cost: 1.36x on one env, 1.04x on 16; on 256 the fused code
-        #: ran 0.90x as fast as the separate kernels, same process, 2026-12-17)
-        self._fused_dstp = self.model.repeat_fn is dstp_repeat and not self.controlled and n_envs <= 16
+        #: the single env on the DSTP without controllers: a policy step's intervals run in one compiled
+        #: call. It saves the calls' fixed cost (whole env steps 1.38x as fast on one env) but its code
+        #: runs batches slower (0.89x on 16 and 64 envs; same process, alternating, 2026-12-17)
+        self._fused_dstp = self.model.repeat_fn is dstp_repeat and not self.controlled and E == 1
         self._n_traffic = config.physics_per_policy // self._per_traffic
         self._uniform_shape = (self._n_traffic, config.traffic.max_spawns_per_step,
                                traffic_kernels.N_SPAWN_UNIFORMS)
