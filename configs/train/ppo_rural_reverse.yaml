@@ -6,8 +6,10 @@
 # observed (observation.oncoming_behind: false): with them seen, every run but one stopped pulling out
 # once one oncoming vehicle was always in sight (docs/learning.md, "Replayed levels, and the oncoming
 # vehicle that has passed"). Seed 1 (with max_failures 0.1 to 6e6 steps, then 0.3) reached the full task
-# at 7.2e6 steps; seed 2 stopped at two vehicles, tau 2 s. The target (>= 90 % on the full task in
-# <= 2e6 steps) is not met. Keys: `python train.py --help`.
+# at 7.2e6 steps: 60.5 % success / 4 % collisions held out at 9e6; seed 2 stopped at two vehicles, tau 2 s.
+# This file as it is, seeds 0 and 3, 6e6 steps: seed 0 crawled at one vehicle, tau 5 s, seed 3 never
+# pulled out from its own lane (level 4); both 0 % on the full task. The target (>= 90 % on the full task
+# in <= 2e6 steps, 5 seeds) is not met. Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
 env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
