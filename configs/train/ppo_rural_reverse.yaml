@@ -5,11 +5,13 @@
 # replays earlier levels (curriculum.replay) and the oncoming vehicles that have passed the ego are not
 # observed (observation.oncoming_behind: false): with them seen, every run but one stopped pulling out
 # once one oncoming vehicle was always in sight (docs/learning.md, "Replayed levels, and the oncoming
-# vehicle that has passed"). Seed 1 (with max_failures 0.1 to 6e6 steps, then 0.3) reached the full task
-# at 7.2e6 steps: 60.5 % success / 4 % collisions held out at 9e6; seed 2 stopped at two vehicles, tau 2 s.
-# This file as it is, seeds 0 and 3, 6e6 steps: seed 0 crawled at one vehicle, tau 5 s, seed 3 never
-# pulled out from its own lane (level 4); both 0 % on the full task. The target (>= 90 % on the full task
-# in <= 2e6 steps, 5 seeds) is not met. Keys: `python train.py --help`.
+# vehicle that has passed"). With this file as it is (max_failures 0.1), seeds 0-3 all reached one
+# oncoming vehicle at tau 5 s or further within 5e6 steps: seed 1, pushed on from 6e6 steps with max_failures 0.3, reached the full task at
+# 7.2e6 steps and scored 60.5 % success / 4 % collisions held out at 9e6; seed 3 scored 94 % held out on
+# one vehicle always (level 9) and 19 % / 10 % on the full task at 5e6; seed 2 stopped at two vehicles,
+# tau 2 s. max_failures 0.3 from the start left seeds 0 and 3 at 0 % (one crawled, one never pulled out
+# from its own lane). The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met.
+# Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
 env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
@@ -56,7 +58,7 @@ curriculum:                     # starts part-way through a pass first, then a t
     - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 1.0}
     - {}
   advance_at: 0.5
-  max_failures: 0.3               # and at most 30 % of a level's episodes failed (0.1 held seed 1 at the first oncoming vehicle for 3.4e6 steps)
+  max_failures: 0.1               # and at most 10 % of a level's episodes failed (0.3 from the start: seeds 0, 3 at 0 %)
   window: 200
   min_steps: 50000
   replay: 0.25                    # 4 of the 16 envs on an earlier level (drawn uniformly), against forgetting
