@@ -6,7 +6,7 @@
 # observed (observation.oncoming_behind: false): with them seen, every run but one stopped pulling out
 # once one oncoming vehicle was always in sight (docs/learning.md, "Replayed levels, and the oncoming
 # vehicle that has passed"). With this file as it is (max_failures 0.1), seeds 0-3 all reached one
-# oncoming vehicle at tau 5 s or further within 5e6 steps: seed 1, pushed on from 6e6 steps with max_failures 0.3, reached the full task at
+# oncoming vehicle at tau 5 s or further within 5.1e6 steps: seed 1, pushed on from 6e6 steps with max_failures 0.3, reached the full task at
 # 7.2e6 steps and scored 60.5 % success / 4 % collisions held out at 9e6; seed 3 scored 94 % held out on
 # one vehicle always (level 9) and 19 % / 10 % on the full task at 5e6; seed 2 stopped at two vehicles,
 # tau 2 s. max_failures 0.3 from the start left seeds 0 and 3 at 0 % (one crawled, one never pulled out
