@@ -85,7 +85,8 @@ def episode_end(info: Mapping[str, Any]) -> str:
 # ----------------------------------------------------------------------------------------- callbacks
 def LiveStats(total: int, window: int, show_bar: bool) -> Any:
     """Callback: a tqdm bar whose postfix shows the mean return, success and collisions of the last
-    ``window`` training episodes (or a progress line every 5 % without a bar)."""
+    ``window`` training episodes (or a progress line every 5 % without a bar), those of a curriculum's
+    replayed level left out (they would hide how the current level goes)."""
 
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -108,7 +109,7 @@ def LiveStats(total: int, window: int, show_bar: bool) -> Any:
 
         def _on_step(self) -> bool:
             for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
-                if not done:
+                if not done or info.get("curriculum_replay"):
                     continue
                 self.episodes += 1
                 self.returns.append(float(info["episode"]["r"]) if "episode" in info else float("nan"))
