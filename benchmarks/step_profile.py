@@ -58,6 +58,11 @@ def wrap(mod, name):
         calls[name] = calls.get(name, 0) + 1; captured[name] = a; return r
     setattr(mod, name, timed)
     return fn
+# compile first (a fresh tree's numba cache is cold): a kernel compiled after the wrapping below would
+# find a Python function where it calls another kernel
+_warm = gym.make("overtake/Rural-v0") if n_envs == 1 else gym.make_vec("overtake/Rural-v0", num_envs=n_envs)
+_warm.reset(seed=0)
+_warm.step(_warm.action_space.sample())
 orig = {name: wrap(mod, name) for name, mod in mods.items()}
 if n_envs == 1:
     env = gym.make("overtake/Rural-v0")
@@ -125,7 +130,9 @@ print(json.dumps(out))
 def probe(tree: Path, n_envs: int, steps: int) -> dict:
     cmd = [sys.executable, "-c", PROBE, str(n_envs), str(steps), str(tree)]
     out = subprocess.run(cmd, cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)}, capture_output=True,
-                         text=True, check=True)
+                         text=True, check=False)
+    if out.returncode:
+        raise RuntimeError(f"the probe of {tree} with {n_envs} env(s) failed:\n{out.stderr[-3000:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

@@ -253,3 +253,57 @@ def test_speed_scalar_is_numpys_hypot():
     np.testing.assert_array_equal(ours, np.hypot(u, v))
     python = np.array([math.hypot(a, b) for a, b in zip(u.tolist(), v.tolist(), strict=True)])
     assert np.any(python != np.hypot(u, v))  # why math.hypot is not used
+
+
+def test_uniforms_kernel_gathers_each_environments_next_draws_and_asks_for_refills():
+    B, shape = 4, (2, 3, 7)  # block of 4 steps; (n_traffic, spawns, 7) per step
+    rng = np.random.default_rng(2)
+    block = rng.random((3, B, *shape))
+    pos = np.array([0, 2, B], dtype=np.int64)
+    out = np.empty((shape[0], 3, *shape[1:]))
+    skip = np.array([False, False, True])
+    # environment 2's block is used up, but it is skipped: no refill, its pos stays
+    assert kernels.uniforms_kernel(block, pos, skip, out) == -1
+    for e, p in enumerate([0, 2, B - 1]):
+        np.testing.assert_array_equal(out[:, e], block[e, p])
+    np.testing.assert_array_equal(pos, [1, 3, B])
+    # not skipped, it is handed back for a refill before anything is gathered or advanced
+    out[:] = -1.0
+    assert kernels.uniforms_kernel(block, pos, np.zeros(3, dtype=bool), out) == 2
+    assert np.all(out == -1.0)
+    np.testing.assert_array_equal(pos, [1, 3, B])
+
+
+def test_info_kernel_fills_the_info_tables_from_the_state():
+    from overtake_env.envs.state import InfoB, InfoF, InfoI, info_tables
+
+    E = 6
+    rng = np.random.default_rng(3)
+    ef, ei, eb = episode_tables(E)
+    ef[:] = rng.standard_normal(ef.shape) * 50.0
+    ei[EI.OVERTAKES] = [0, 1, 2, 1, 1, 3]
+    ei[EI.RETURNS_HOME] = [0, 1, 1, 0, 1, 1]
+    ei[EI.MANOEUVRES] = [0, 1, 1, 1, 1, 2]
+    ei[EI.LANE] = [0, 1, 0, 1, 0, 0]
+    ei[EI.COLLIDED_WITH] = [-1, -1, -1, -1, 4, -1]
+    eb[EB.OFFROAD] = [False, False, True, False, False, False]
+    eb[EB.LOST_CONTROL] = [False] * 5 + [True]
+    x = rng.standard_normal((E, 8)) * 10.0
+    deriv = rng.standard_normal((E, 8))
+    commands = rng.standard_normal((E, 2))
+    nf, ni, nb = info_tables(E)
+    kernels.info_kernel(0, E, x, deriv, commands, ef, ei, eb, nf, ni, nb)
+    u, v, r = x[:, 3], x[:, 4], x[:, 5]
+    np.testing.assert_array_equal(nf[InfoF.SPEED], np.hypot(u, v))
+    np.testing.assert_array_equal(nf[InfoF.LATERAL_ACCEL], deriv[:, 4] + r * u)  # a_y = v̇ + r u
+    np.testing.assert_array_equal(nf[InfoF.DISTANCE], ef[EF.FRENET_S] - ef[EF.START_S])
+    np.testing.assert_array_equal(nf[InfoF.TIME], ef[EF.T])
+    np.testing.assert_array_equal(nf[InfoF.STEER], commands[:, 0])
+    np.testing.assert_array_equal(ni[InfoI.OVERTAKES], ei[EI.OVERTAKES])
+    # success: a pass and a return, and no collision, off-road or loss of control
+    np.testing.assert_array_equal(nb[InfoB.SUCCESS], [False, True, False, False, False, False])
+    np.testing.assert_array_equal(nb[InfoB.COLLISION], ei[EI.COLLIDED_WITH] >= 0)
+    # a range fills only its environments
+    nf2, ni2, nb2 = info_tables(E)
+    kernels.info_kernel(2, 3, x, deriv, commands, ef, ei, eb, nf2, ni2, nb2)
+    assert np.all(nf2[:, [0, 1, 3, 4, 5]] == 0.0) and nf2[InfoF.SPEED, 2] == nf[InfoF.SPEED, 2]

@@ -48,17 +48,29 @@ from overtake_env.envs.reward import (
     Term,
     progress_potential_kernel,
     reward_vector,
-    success_array,
-    success_scalar,
 )
-from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, G, episode_tables, road_vector, tracker_tables
+from overtake_env.envs.state import (
+    EB,
+    EF,
+    EI,
+    VB,
+    VF,
+    VI,
+    G,
+    InfoB,
+    InfoF,
+    InfoI,
+    episode_tables,
+    info_tables,
+    road_vector,
+    tracker_tables,
+)
 from overtake_env.tables import with_columns
 from overtake_env.traffic import COLLISION_KINDS, EgoState, Road, TrafficState, init_traffic
 from overtake_env.traffic import kernels as traffic_kernels
 from overtake_env.traffic.geometry import to_global_point
 from overtake_env.traffic.simulation import _cfg_array, _init_rows, _lane_counts
 from overtake_env.vehicle import get_model, load_vehicle
-from overtake_env.vehicle.base import lateral_accel, lateral_accel_scalar, speed_scalar
 from overtake_env.vehicle.dstp import dstp_repeat
 
 __all__ = ["EGO_FEATURES", "LANE_FEATURES", "REWARD_TERMS", "TTC_CAP", "VEHICLE_FEATURES",
@@ -77,25 +89,12 @@ INFO_KEYS = ("time", "overtakes", "returns_home", "manoeuvres", "success", "coll
              "offroad", "lost_control", "time_in_oncoming", "time_out_of_home", "distance", "min_ttc",
              "speed", "lane", "s", "d", "lateral_accel", "peak_lateral_accel", "peak_jerk", "pass_durations",
              "steer", "pedal", "episode_rewards")
-#: The info entries that are a column of a state table: key -> (table, column).
-_INFO_COLUMNS: dict[str, tuple[str, int]] = {
-    "time": ("ef", EF.T), "overtakes": ("ei", EI.OVERTAKES), "returns_home": ("ei", EI.RETURNS_HOME),
-    "manoeuvres": ("ei", EI.MANOEUVRES), "offroad": ("eb", EB.OFFROAD),
-    "lost_control": ("eb", EB.LOST_CONTROL), "time_in_oncoming": ("ef", EF.TIME_ONCOMING),
-    "time_out_of_home": ("ef", EF.TIME_OUT_OF_HOME), "min_ttc": ("ef", EF.MIN_TTC), "lane": ("ei", EI.LANE),
-    "s": ("ef", EF.FRENET_S), "d": ("ef", EF.FRENET_D),
-    "peak_lateral_accel": ("ef", EF.PEAK_AY), "peak_jerk": ("ef", EF.PEAK_JERK)}
-_INFO_COLUMNS = {key: (table, int(col)) for key, (table, col) in _INFO_COLUMNS.items()}
-#: (key, table, column) of every info entry in order; table "" for the entries computed
-_INFO_LAYOUT = tuple((key, *_INFO_COLUMNS.get(key, ("", -1))) for key in INFO_KEYS)
-#: The info entries ``info`` computes, in the order it lists them (after the tables' columns).
-_DERIVED_KEYS = ("success", "collision", "collision_kind", "distance", "speed", "lateral_accel", "steer",
-                 "pedal", "pass_durations", "episode_rewards")
-_FLAT_OFFSET = {"ef": 0, "ei": len(EF), "eb": len(EF) + len(EI)}
-#: picks the info entries, in INFO_KEYS order, out of ef + ei + eb + derived (one environment's lists)
-_INFO_PICK = operator.itemgetter(*(
-    _FLAT_OFFSET[_INFO_COLUMNS[key][0]] + _INFO_COLUMNS[key][1] if key in _INFO_COLUMNS
-    else len(EF) + len(EI) + len(EB) + _DERIVED_KEYS.index(key) for key in INFO_KEYS))
+#: Where each info entry comes from: the info tables' columns (``InfoF``, ``InfoI``, ``InfoB``, in
+#: that order), then the entries that are not numbers.
+_INFO_SOURCES = (*(c.name.lower() for c in (*InfoF, *InfoI, *InfoB)), "collision_kind", "pass_durations",
+                 "episode_rewards")
+#: picks the info entries, in INFO_KEYS order, out of one list in _INFO_SOURCES order
+_INFO_PICK = operator.itemgetter(*(_INFO_SOURCES.index(key) for key in INFO_KEYS))
 _KIND_NAMES = np.array(COLLISION_KINDS, dtype=object)
 #: (E,) object array of lists -> (E,) object array of copies of them
 _copy_lists = np.frompyfunc(list, 1, 1)
@@ -216,6 +215,7 @@ class OvertakeSim:
         self.ego = EgoState.make(0.0, 0.0, 0.0, 0.0, self.params.length, self.params.width, n_envs=E)
         self.terms = np.zeros((E, len(REWARD_TERMS)))
         self._obs = np.zeros((E, self.obs_dim))
+        self.nf, self.ni, self.nb = info_tables(E)  # the numbers of the info, filled when it is read
         self._all_rows = np.arange(E)
         self._no_skip = np.zeros(E, dtype=np.bool_)
         # Config-derived numbers a step reads (read once: a config property costs µs per step).
@@ -517,22 +517,18 @@ class OvertakeSim:
     #: Policy steps of traffic random numbers drawn at once per environment of a batch.
     UNIFORM_BLOCK = 64
 
-    def _batched_uniforms(self, shape: tuple[int, ...], skip: np.ndarray | None) -> np.ndarray:
+    def _batched_uniforms(self, shape: tuple[int, ...], skip_mask: np.ndarray) -> np.ndarray:
         """(n_traffic, E, spawns, 7) uniforms for one policy step, each environment from its own
-        generator. Drawn in blocks of ``UNIFORM_BLOCK`` steps: a generator fills an array in order,
-        so a block holds exactly the numbers that step-by-step draws would give."""
-        B = self.UNIFORM_BLOCK
+        generator (none drawn for the environments ``skip_mask`` (E,) skips). Drawn in blocks of
+        ``UNIFORM_BLOCK`` steps: a generator fills an array in order, so a block holds exactly the
+        numbers that step-by-step draws would give. Gathered by
+        :func:`~overtake_env.envs.kernels.uniforms_kernel` into an array reused every step."""
         buf = self._uniform_buffer(shape)
-        take = None if skip is None else ~np.asarray(skip, dtype=bool)
-        refill = self._upos >= B
-        if refill.any():
-            for e in np.flatnonzero(refill if take is None else refill & take):
-                self.rngs[e].random(out=buf[e])
-                self._upos[e] = 0
-        pos = np.minimum(self._upos, B - 1)
-        out = buf[self._all_rows, pos]  # (E, n_traffic, spawns, 7)
-        self._upos += 1 if take is None else take
-        return np.ascontiguousarray(out.swapaxes(0, 1))
+        out = self._ustep
+        while (e := kern.uniforms_kernel(buf, self._upos, skip_mask, out)) >= 0:
+            self.rngs[e].random(out=buf[e])
+            self._upos[e] = 0
+        return out
 
     def _uniform_buffer(self, shape: tuple[int, ...]) -> np.ndarray:
         """The (E, UNIFORM_BLOCK, *shape) block of drawn uniforms, (re)made empty (every position
@@ -541,6 +537,7 @@ class OvertakeSim:
         if buf is None or buf.shape[2:] != shape:
             self._ubuf = buf = np.empty((self.E, self.UNIFORM_BLOCK, *shape))
             self._upos = np.full(self.E, self.UNIFORM_BLOCK, dtype=np.int64)
+            self._ustep = np.empty((shape[0], self.E, *shape[1:]))  # a step's, (n_traffic, E, ...)
         return buf
 
     def _single_uniforms(self, shape: tuple[int, ...]) -> np.ndarray:
@@ -569,7 +566,7 @@ class OvertakeSim:
         if self.E == 1 and skip is None:
             uniforms = self._single_uniforms(self._uniform_shape)
         else:
-            uniforms = self._batched_uniforms(self._uniform_shape, skip)
+            uniforms = self._batched_uniforms(self._uniform_shape, skip_mask)
         fused = self._fused_dstp and not self.model._threaded(self.x)
         k = 0
         while k < self._n_traffic:
@@ -661,40 +658,16 @@ class OvertakeSim:
         return self._obs.astype(np.float32)
 
     # ------------------------------------------------------------------ info
-    def _derived_info(self, r: slice) -> dict[str, np.ndarray]:
-        """The info entries that are not a column of the tables, for the environments ``r``."""
-        x = self.x[r]
-        collided = self.collided_with[r] >= 0
-        return {
-            "success": success_array(self.overtakes[r], self.returns_home[r], collided, self.offroad[r],
-                                     self.lost_control[r]),
-            "collision": collided,
-            "collision_kind": _KIND_NAMES[self.collision_kind[r]],
-            "distance": self.frenet_s[r] - self.start_s[r],
-            "speed": np.hypot(x[:, 3], x[:, 4]),
-            "lateral_accel": lateral_accel(self.deriv[r, 4], x[:, 5], x[:, 3]),
-            "steer": self.commands[r, 0].copy(),
-            "pedal": self.commands[r, 1].copy(),
-        }
-
     def info_arrays(self) -> dict[str, Any]:
         """What evaluation needs about every environment (cumulative over the episode), the entries
         of :meth:`info` as (E,) arrays (copies), ``pass_durations`` an object array of lists and
         ``episode_rewards`` a dict of (E,) arrays, one per reward term."""
-        derived = self._derived_info(slice(None))
-        tables = {"ef": self.ef.copy(), "ei": self.ei.copy(), "eb": self.eb.copy()}  # rows: the columns
-        episode = self.episode_terms.T.copy()
-        out: dict[str, Any] = {}
-        for key, table, col in _INFO_LAYOUT:
-            if table:
-                out[key] = tables[table][col]
-            elif key == "pass_durations":
-                out[key] = _copy_lists(np.fromiter(self.pass_durations, dtype=object, count=self.E))
-            elif key == "episode_rewards":
-                out[key] = dict(zip(REWARD_TERMS, episode, strict=True))
-            else:
-                out[key] = derived[key]
-        return out
+        kern.info_kernel(0, self.E, self.x, self.deriv, self.commands, self.ef, self.ei, self.eb, self.nf,
+                         self.ni, self.nb)
+        values = [*self.nf.copy(), *self.ni.copy(), *self.nb.copy(), _KIND_NAMES[self.ei[EI.COLLISION_KIND]],
+                  _copy_lists(np.fromiter(self.pass_durations, dtype=object, count=self.E)),
+                  dict(zip(REWARD_TERMS, self.episode_terms.T.copy(), strict=True))]
+        return dict(zip(INFO_KEYS, _INFO_PICK(values), strict=True))
 
     def infos(self) -> list[dict[str, Any]]:
         """:meth:`info` of every environment, built from :meth:`info_arrays` in one pass (what a
@@ -712,21 +685,10 @@ class OvertakeSim:
     def info(self, e: int) -> dict[str, Any]:
         """What evaluation needs about environment ``e`` (cumulative over the episode), as Python
         numbers, strings and lists (the single env's ``info``): the entries of :meth:`info_arrays`,
-        from the same formulas applied to environment ``e``'s numbers (a step of the single env reads
-        this: no arrays are built for one environment)."""
-        ef, ei, eb = self.ef[:, e].tolist(), self.ei[:, e].tolist(), self.eb[:, e].tolist()
-        u, v, r = self.x[e, 3:6].tolist()
-        collided = ei[EI.COLLIDED_WITH] >= 0
-        derived = [  # in the order of _DERIVED_KEYS
-            success_scalar(ei[EI.OVERTAKES], ei[EI.RETURNS_HOME], collided, eb[EB.OFFROAD],
-                           eb[EB.LOST_CONTROL]),
-            collided,
-            COLLISION_KINDS[ei[EI.COLLISION_KIND]],
-            ef[EF.FRENET_S] - ef[EF.START_S],
-            speed_scalar(u, v),
-            lateral_accel_scalar(float(self.deriv[e, 4]), r, u),
-            *self.commands[e].tolist(),
-            list(self.pass_durations[e]),
-            dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True)),
-        ]
-        return dict(zip(INFO_KEYS, _INFO_PICK(ef + ei + eb + derived), strict=True))
+        by the same kernel on environment ``e`` alone (a step of the single env reads this)."""
+        kern.info_kernel(e, e + 1, self.x, self.deriv, self.commands, self.ef, self.ei, self.eb, self.nf,
+                         self.ni, self.nb)
+        values = self.nf[:, e].tolist() + self.ni[:, e].tolist() + self.nb[:, e].tolist()
+        values += (COLLISION_KINDS[self.ei.item(EI.COLLISION_KIND, e)], list(self.pass_durations[e]),
+                   dict(zip(REWARD_TERMS, self.episode_terms[e].tolist(), strict=True)))
+        return dict(zip(INFO_KEYS, _INFO_PICK(values), strict=True))

@@ -21,16 +21,17 @@ import math
 from numba import njit
 
 from overtake_env.arrays import row_sum
-from overtake_env.envs.reward import RW, Term
-from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, G
+from overtake_env.envs.reward import RW, Term, success_scalar
+from overtake_env.envs.state import EB, EF, EI, VB, VF, VI, G, InfoB, InfoF, InfoI
 from overtake_env.traffic.collision import ego_hit
 from overtake_env.traffic.columns import EG, TB, TF, TI
 from overtake_env.traffic.geometry import frenet_point, lane_of
 from overtake_env.traffic.kernels import step_kernel as traffic_step_kernel
-from overtake_env.vehicle.base import lateral_accel_scalar, sideslip_scalar
+from overtake_env.vehicle.base import lateral_accel_scalar, sideslip_scalar, speed_scalar
 from overtake_env.vehicle.dstp import dstp_repeat
 
-__all__ = ["dstp_intervals_kernel", "evaluate_kernel", "interval_kernel", "project_kernel", "step_end_kernel"]
+__all__ = ["dstp_intervals_kernel", "evaluate_kernel", "info_kernel", "interval_kernel", "project_kernel",
+           "step_end_kernel", "uniforms_kernel"]
 
 @njit(cache=True)
 def project_kernel(x, seg, geo, ef, ei, eg, skip):
@@ -269,3 +270,60 @@ def step_end_kernel(done, alive, t, t_end, terms, episode_terms, reward, termina
         reward[e] = row_sum(terms[e])
         for j in range(terms.shape[1]):
             episode_terms[e, j] += terms[e, j]
+
+
+@njit(cache=True)
+def uniforms_kernel(block, pos, skip, out):
+    """A policy step's traffic uniforms out of each environment's block of drawn ones:
+    ``out[k, e] = block[e, min(pos[e], B - 1), k]`` for every environment e (``block`` (E, B, n_traffic,
+    spawns, 7), ``pos`` (E,) the next unused step of each block, ``out`` (n_traffic, E, spawns, 7)), and
+    ``pos[e] += 1`` where not ``skip[e]``. Changes nothing and returns an environment not skipped whose
+    block is used up (``pos[e] >= B``: the caller refills it from the environment's generator and sets
+    ``pos[e] = 0``) while there is one; else -1, after the gather."""
+    n_env, n_block = block.shape[0], block.shape[1]
+    for e in range(n_env):
+        if pos[e] >= n_block and not skip[e]:
+            return e
+    for e in range(n_env):
+        src = block[e, min(pos[e], n_block - 1)]
+        for k in range(out.shape[0]):
+            out[k, e] = src[k]
+        if not skip[e]:
+            pos[e] += 1
+    return -1
+
+
+@njit(cache=True)
+def info_kernel(e0, e1, x, deriv, commands, ef, ei, eb, nf, ni, nb):
+    """The numbers of the ``info`` of environments ``e0 .. e1 − 1`` into the info tables ``nf``, ``ni``,
+    ``nb`` (:class:`~overtake_env.envs.state.InfoF`, ``InfoI``, ``InfoB``): the episode tables' columns
+    and what follows from them and the vehicle state ``x`` (its derivative ``deriv``, the ``commands``):
+    the distance s − s₀ [m], the speed V = √(u² + v²) [m/s], a_y = v̇ + r u [m/s²], whether the ego
+    collided, and success."""
+    for e in range(e0, e1):
+        u = x[e, 3]
+        collided = ei[EI.COLLIDED_WITH, e] >= 0
+        offroad = eb[EB.OFFROAD, e]
+        lost = eb[EB.LOST_CONTROL, e]
+        nf[InfoF.TIME, e] = ef[EF.T, e]
+        nf[InfoF.TIME_IN_ONCOMING, e] = ef[EF.TIME_ONCOMING, e]
+        nf[InfoF.TIME_OUT_OF_HOME, e] = ef[EF.TIME_OUT_OF_HOME, e]
+        nf[InfoF.DISTANCE, e] = ef[EF.FRENET_S, e] - ef[EF.START_S, e]
+        nf[InfoF.MIN_TTC, e] = ef[EF.MIN_TTC, e]
+        nf[InfoF.SPEED, e] = speed_scalar(u, x[e, 4])
+        nf[InfoF.S, e] = ef[EF.FRENET_S, e]
+        nf[InfoF.D, e] = ef[EF.FRENET_D, e]
+        nf[InfoF.LATERAL_ACCEL, e] = lateral_accel_scalar(deriv[e, 4], x[e, 5], u)
+        nf[InfoF.PEAK_LATERAL_ACCEL, e] = ef[EF.PEAK_AY, e]
+        nf[InfoF.PEAK_JERK, e] = ef[EF.PEAK_JERK, e]
+        nf[InfoF.STEER, e] = commands[e, 0]
+        nf[InfoF.PEDAL, e] = commands[e, 1]
+        ni[InfoI.OVERTAKES, e] = ei[EI.OVERTAKES, e]
+        ni[InfoI.RETURNS_HOME, e] = ei[EI.RETURNS_HOME, e]
+        ni[InfoI.MANOEUVRES, e] = ei[EI.MANOEUVRES, e]
+        ni[InfoI.LANE, e] = ei[EI.LANE, e]
+        nb[InfoB.SUCCESS, e] = success_scalar(ei[EI.OVERTAKES, e], ei[EI.RETURNS_HOME, e], collided, offroad,
+                                              lost)
+        nb[InfoB.COLLISION, e] = collided
+        nb[InfoB.OFFROAD, e] = offroad
+        nb[InfoB.LOST_CONTROL, e] = lost

@@ -37,7 +37,7 @@ from numba import njit
 from overtake_env.tables import pack
 
 __all__ = ["REWARD_TERMS", "RW", "TTC_CAP", "Term", "is_success", "progress_potential_kernel",
-           "reward_vector", "success_array", "success_scalar"]
+           "reward_vector", "success_scalar"]
 
 #: Names of the reward terms reported in ``info["rewards"]``, in column order.
 REWARD_TERMS = ("overtake", "goback", "collision", "offroad", "lost_control", "speed", "oncoming",
@@ -145,16 +145,12 @@ def progress_potential_kernel(fs, fd, ego_L, tr_s, tr_len, tr_dir, tr_active, ov
         out[e] = phi
 
 
-def success_scalar(overtakes: int, returns_home: int, collided: bool, offroad: bool,
-                   lost_control: bool) -> bool:
-    """A whole, clean manoeuvre so far (see :func:`is_success`), from one environment's numbers."""
+@njit(cache=True, inline="always")
+def success_scalar(overtakes, returns_home, collided, offroad, lost_control):
+    """A whole, clean manoeuvre so far (see :func:`is_success`): at least one completed pass
+    (``overtakes``) and one return (``returns_home``), and neither ``collided``, ``offroad`` nor
+    ``lost_control``; compiled (the info kernel's), callable from Python with numbers."""
     return overtakes >= 1 and returns_home >= 1 and not (collided or offroad or lost_control)
-
-
-def success_array(overtakes: np.ndarray, returns_home: np.ndarray, collided: np.ndarray,
-                  offroad: np.ndarray, lost_control: np.ndarray) -> np.ndarray:
-    """(E,) bool: :func:`success_scalar` of every environment."""
-    return (overtakes >= 1) & (returns_home >= 1) & ~(collided | offroad | lost_control)
 
 
 def is_success(info: Mapping[str, Any]) -> bool:
@@ -164,6 +160,6 @@ def is_success(info: Mapping[str, Any]) -> bool:
     metrics). The one definition every report uses."""
     if "success" in info:
         return bool(info["success"])
-    return success_scalar(int(info.get("overtakes", 0)), int(info.get("returns_home", 0)),
-                          bool(info.get("collision", False)), bool(info.get("offroad", False)),
-                          bool(info.get("lost_control", False)))
+    return bool(success_scalar(int(info.get("overtakes", 0)), int(info.get("returns_home", 0)),
+                               bool(info.get("collision", False)), bool(info.get("offroad", False)),
+                               bool(info.get("lost_control", False))))

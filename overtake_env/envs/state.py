@@ -25,7 +25,8 @@ from overtake_env.tables import new_table, pack
 if TYPE_CHECKING:
     from overtake_env.traffic import Road
 
-__all__ = ["EB", "EF", "EI", "VB", "VF", "VI", "G", "episode_tables", "road_vector", "tracker_tables"]
+__all__ = ["EB", "EF", "EI", "VB", "VF", "VI", "G", "InfoB", "InfoF", "InfoI", "episode_tables",
+           "info_tables", "road_vector", "tracker_tables"]
 
 
 class EF(IntEnum):
@@ -94,6 +95,43 @@ class VB(IntEnum):
     OLD_ACTIVE = 2  #: it was active one traffic interval ago
 
 
+class InfoF(IntEnum):
+    """Float entries of an env's ``info``, each (E,): the key is the lower-case name. Filled by
+    :func:`~overtake_env.envs.kernels.info_kernel` (the info tables ``nf``, ``ni``, ``nb``)."""
+
+    TIME = 0  #: time since the reset [s]
+    TIME_IN_ONCOMING = 1  #: time in an oncoming lane [s]
+    TIME_OUT_OF_HOME = 2  #: time out of the home lane [s]
+    DISTANCE = 3  #: s travelled since the reset [m]
+    MIN_TTC = 4  #: smallest time-to-collision [s] (capped)
+    SPEED = 5  #: V = √(u² + v²) [m/s]
+    S = 6  #: Frenet s of the ego's centre [m]
+    D = 7  #: Frenet d, left positive [m]
+    LATERAL_ACCEL = 8  #: a_y = v̇ + r u [m/s²]
+    PEAK_LATERAL_ACCEL = 9  #: largest |a_y| [m/s²]
+    PEAK_JERK = 10  #: largest |ȧ_y| [m/s³]
+    STEER = 11  #: road-wheel steering command δ [rad]
+    PEDAL = 12  #: pedal command in [−1, 1]
+
+
+class InfoI(IntEnum):
+    """Integer entries of an env's ``info``, each (E,)."""
+
+    OVERTAKES = 0  #: completed passes
+    RETURNS_HOME = 1  #: completed go-backs
+    MANOEUVRES = 2  #: manoeuvres with at least one completed pass
+    LANE = 3  #: the ego's lane
+
+
+class InfoB(IntEnum):
+    """Boolean entries of an env's ``info``, each (E,)."""
+
+    SUCCESS = 0  #: a whole, clean manoeuvre so far (:func:`~overtake_env.envs.reward.is_success`)
+    COLLISION = 1
+    OFFROAD = 2
+    LOST_CONTROL = 3
+
+
 class G(IntEnum):
     """The road and ego constants the kernels read, one float vector (:func:`road_vector`)."""
 
@@ -127,3 +165,10 @@ def tracker_tables(n_envs: int, n_vehicles: int) -> tuple[np.ndarray, np.ndarray
     """(vf, vi, vb) of the overtake tracker for E environments of N vehicles, all zero."""
     shape = (int(n_envs), int(n_vehicles))
     return new_table(VF, shape), new_table(VI, shape, np.int64), new_table(VB, shape, np.bool_)
+
+
+def info_tables(n_envs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(nf, ni, nb): the info tables of E environments (:class:`InfoF`, :class:`InfoI`,
+    :class:`InfoB`), zeros until :func:`~overtake_env.envs.kernels.info_kernel` fills them."""
+    shape = (int(n_envs),)
+    return new_table(InfoF, shape), new_table(InfoI, shape, np.int64), new_table(InfoB, shape, np.bool_)
