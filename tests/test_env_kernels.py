@@ -258,20 +258,22 @@ def test_speed_scalar_is_numpys_hypot():
 def test_uniforms_kernel_gathers_each_environments_next_draws_and_asks_for_refills():
     B, shape = 4, (2, 3, 7)  # block of 4 steps; (n_traffic, spawns, 7) per step
     rng = np.random.default_rng(2)
-    block = rng.random((3, B, *shape))
-    pos = np.array([0, 2, B], dtype=np.int64)
-    out = np.empty((shape[0], 3, *shape[1:]))
-    skip = np.array([False, False, True])
-    # environment 2's block is used up, but it is skipped: no refill, its pos stays
-    assert kernels.uniforms_kernel(block, pos, skip, out) == -1
-    for e, p in enumerate([0, 2, B - 1]):
+    block = rng.random((4, B, *shape))
+    pos = np.array([0, 2, B, B], dtype=np.int64)
+    out = np.empty((shape[0], 4, *shape[1:]))
+    refill = np.full(4, -1, dtype=np.int64)
+    skip = np.array([False, False, True, True])
+    # environments 2 and 3 have used up their blocks, but they are skipped: no refill, their pos stays
+    assert kernels.uniforms_kernel(block, pos, skip, out, refill) == 0
+    for e, p in enumerate([0, 2, B - 1, B - 1]):
         np.testing.assert_array_equal(out[:, e], block[e, p])
-    np.testing.assert_array_equal(pos, [1, 3, B])
-    # not skipped, it is handed back for a refill before anything is gathered or advanced
+    np.testing.assert_array_equal(pos, [1, 3, B, B])
+    # not skipped, both are handed back for a refill before anything is gathered or advanced
     out[:] = -1.0
-    assert kernels.uniforms_kernel(block, pos, np.zeros(3, dtype=bool), out) == 2
+    assert kernels.uniforms_kernel(block, pos, np.zeros(4, dtype=bool), out, refill) == 2
+    np.testing.assert_array_equal(refill[:2], [2, 3])
     assert np.all(out == -1.0)
-    np.testing.assert_array_equal(pos, [1, 3, B])
+    np.testing.assert_array_equal(pos, [1, 3, B, B])
 
 
 def test_info_kernel_fills_the_info_tables_from_the_state():

@@ -216,6 +216,7 @@ class OvertakeSim:
         self.terms = np.zeros((E, len(REWARD_TERMS)))
         self._obs = np.zeros((E, self.obs_dim))
         self.nf, self.ni, self.nb = info_tables(E)  # the numbers of the info, filled when it is read
+        self._poses: dict[tuple[float, float], tuple[float, float, float]] = {}  # see _start_pose
         self._all_rows = np.arange(E)
         self._no_skip = np.zeros(E, dtype=np.bool_)
         # Config-derived numbers a step reads (read once: a config property costs µs per step).
@@ -281,9 +282,7 @@ class OvertakeSim:
                     progress[k] = rng.uniform(prog_lo, prog_hi)
             rng.random(out=uniforms[k])
         if len(idx):
-            # (n, 3): X, Y, θ; one projection per distinct start lane (at most two), not per env
-            lanes, which = np.unique(d0, return_inverse=True)
-            pose = np.array([to_global_point(s0, float(d), self.seg) for d in lanes])[which]
+            pose = np.array([self._start_pose(s0, d) for d in d0.tolist()])  # (n, 3): X, Y, θ
             rows = self.model.initial_state(self.params, speeds, np.ascontiguousarray(pose[:, 2]))
             rows[:, 0] = pose[:, 0]
             rows[:, 1] = pose[:, 1]
@@ -327,6 +326,14 @@ class OvertakeSim:
         if not all_finite(self.potential, obs, self.x):  # a start state the model cannot integrate
             raise NonFiniteStepError(self._non_finite_message(obs, np.zeros(E)))
         return obs
+
+    def _start_pose(self, s: float, d: float) -> tuple[float, float, float]:
+        """(X, Y, θ) of the road point (s, d) where episodes start, computed once per point (every
+        reset starts at the same s, in the home or the passing lane)."""
+        key = (s, d)
+        if key not in self._poses:
+            self._poses[key] = to_global_point(s, d, self.seg)
+        return self._poses[key]
 
     #: Free bumper-to-bumper distance [m] in its lane that a start moved by start_pass_progress needs.
     START_CLEARANCE = 10.0
@@ -524,10 +531,13 @@ class OvertakeSim:
         numbers that step-by-step draws would give. Gathered by
         :func:`~overtake_env.envs.kernels.uniforms_kernel` into an array reused every step."""
         buf = self._uniform_buffer(shape)
-        out = self._ustep
-        while (e := kern.uniforms_kernel(buf, self._upos, skip_mask, out)) >= 0:
-            self.rngs[e].random(out=buf[e])
-            self._upos[e] = 0
+        out, refill = self._ustep, self._urefill
+        n = kern.uniforms_kernel(buf, self._upos, skip_mask, out, refill)
+        if n:
+            for e in refill[:n].tolist():
+                self.rngs[e].random(out=buf[e])
+                self._upos[e] = 0
+            kern.uniforms_kernel(buf, self._upos, skip_mask, out, refill)
         return out
 
     def _uniform_buffer(self, shape: tuple[int, ...]) -> np.ndarray:
@@ -538,6 +548,7 @@ class OvertakeSim:
             self._ubuf = buf = np.empty((self.E, self.UNIFORM_BLOCK, *shape))
             self._upos = np.full(self.E, self.UNIFORM_BLOCK, dtype=np.int64)
             self._ustep = np.empty((shape[0], self.E, *shape[1:]))  # a step's, (n_traffic, E, ...)
+            self._urefill = np.empty(self.E, dtype=np.int64)  # the environments whose block is used up
         return buf
 
     def _single_uniforms(self, shape: tuple[int, ...]) -> np.ndarray:

@@ -273,24 +273,29 @@ def step_end_kernel(done, alive, t, t_end, terms, episode_terms, reward, termina
 
 
 @njit(cache=True)
-def uniforms_kernel(block, pos, skip, out):
+def uniforms_kernel(block, pos, skip, out, refill):
     """A policy step's traffic uniforms out of each environment's block of drawn ones:
     ``out[k, e] = block[e, min(pos[e], B - 1), k]`` for every environment e (``block`` (E, B, n_traffic,
     spawns, 7), ``pos`` (E,) the next unused step of each block, ``out`` (n_traffic, E, spawns, 7)), and
-    ``pos[e] += 1`` where not ``skip[e]``. Changes nothing and returns an environment not skipped whose
-    block is used up (``pos[e] >= B``: the caller refills it from the environment's generator and sets
-    ``pos[e] = 0``) while there is one; else -1, after the gather."""
+    ``pos[e] += 1`` where not ``skip[e]``. While an environment not skipped has used up its block
+    (``pos[e] >= B``), it changes nothing: it writes those environments into ``refill`` (E,) and returns
+    their number (the caller refills each block from the environment's generator, sets ``pos[e] = 0``
+    and calls again); else it gathers and returns 0."""
     n_env, n_block = block.shape[0], block.shape[1]
+    n_refill = 0
     for e in range(n_env):
         if pos[e] >= n_block and not skip[e]:
-            return e
+            refill[n_refill] = e
+            n_refill += 1
+    if n_refill:
+        return n_refill
     for e in range(n_env):
         src = block[e, min(pos[e], n_block - 1)]
         for k in range(out.shape[0]):
             out[k, e] = src[k]
         if not skip[e]:
             pos[e] += 1
-    return -1
+    return 0
 
 
 @njit(cache=True)
