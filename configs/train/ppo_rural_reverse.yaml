@@ -5,12 +5,12 @@
 # replays earlier levels (curriculum.replay) and the oncoming vehicles that have passed the ego are not
 # observed (observation.oncoming_behind: false): with them seen, every run but one stopped pulling out
 # once one oncoming vehicle was always in sight (docs/learning.md, "Replayed levels, and the oncoming
-# vehicle that has passed"). With this file as it is (max_failures 0.1), seeds 0-3 all reached one
-# oncoming vehicle at tau 5 s or further within 5.1e6 steps: seed 1, pushed on from 6e6 steps with max_failures 0.3, reached the full task at
-# 7.2e6 steps and scored 60.5 % success / 4 % collisions held out at 9e6; seed 3 scored 94 % held out on
-# one vehicle always (level 9) and 19 % / 10 % on the full task at 5e6; seed 2 stopped at two vehicles,
-# tau 2 s. max_failures 0.3 from the start left seeds 0 and 3 at 0 % (one crawled, one never pulled out
-# from its own lane). The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met.
+# vehicle that has passed"). Five seeds (0-4) of this file, held out on the full task (200 episodes):
+# at 9e6 steps 31 % success [3, 66.5] / 28 % collisions [8, 59.5]; at 12e6 54 % [0, 91.5] / 13 %
+# [0, 45.5] (seed 3: 91.5 % / 3.5 %; seed 2 stops pulling out at two vehicles, tau 15 s). The runs were
+# resumed at 5-6e6 and 9e6 steps (docs/learning.md, "Five seeds to 12e6 steps"). max_failures 0.3 from
+# the start left seeds 0 and 3 at 0 %. The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds)
+# is not met.
 # Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
@@ -27,7 +27,7 @@ env_config:                     # overrides of configs/env/rural.yaml (the train
     progress_pull_out: 1.0        # lateral terms of the potential: pulling out behind a vehicle to pass
     progress_go_back: 1.0         # ... and going back after a pass
     progress_gamma: 0.995         # = algo_kwargs.gamma
-total_timesteps: 9000000        # [env steps], summed over the environments (4.5x the target budget)
+total_timesteps: 12000000       # [env steps], summed over the environments (6x the target budget)
 n_envs: 16
 vec_env: batched
 seed: 0
