@@ -7,7 +7,8 @@
 # once one oncoming vehicle was always in sight (docs/learning.md, "Replayed levels, and the oncoming
 # vehicle that has passed"). Five seeds (0-4) of this file, held out on the full task (200 episodes):
 # at 9e6 steps 31 % success [3, 66.5] / 28 % collisions [8, 59.5]; at 12e6 54 % [0, 91.5] / 13 %
-# [0, 45.5] (seed 3: 91.5 % / 3.5 %; seed 2 stops pulling out at two vehicles, tau 15 s). The runs were
+# [0, 45.5] (seed 3: 91.5 % / 3.5 %; seed 2 stops pulling out at two vehicles, tau 15 s); at 15e6
+# 56.5 % / 12.2 % (no better on the mean). The runs were
 # resumed at 5-6e6 and 9e6 steps (docs/learning.md, "Five seeds to 12e6 steps"). max_failures 0.3 from
 # the start left seeds 0 and 3 at 0 %. The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds)
 # is not met.
