@@ -10,6 +10,11 @@ between the two trees so that the machine's load falls on both alike. Also timed
 only: the manoeuvre actions (``action.type: manoeuvre``, random FOLLOW / PASS), which the older
 revision may not have. Prints a table of medians and the ratio, and writes JSON
 (``benchmarks/results/revision.json``).
+
+The batched speed targets of issue 13 were written as multiples of the figures that a60d307 measured
+(``benchmarks/env.py``, 20 traffic vehicles per environment) on a faster machine:
+``--rev a60d307 --vehicles 20`` measures this checkout against that code on this machine, so the
+target can be read as a ratio (150 000 / 95 986 = 1.56x at 256 envs, 100 000 / 52 916 = 1.89x at 16).
 """
 
 from __future__ import annotations
@@ -32,8 +37,11 @@ import numpy as np
 import gymnasium as gym
 import overtake_env
 envs, steps, action_type, tree = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], sys.argv[4]
+vehicles = int(sys.argv[5])
 assert overtake_env.__file__.startswith(tree), (overtake_env.__file__, tree)  # the tree under test
 config = {} if action_type == "continuous" else {"action": {"type": action_type}}
+if vehicles > 0:
+    config["traffic_vehicles"] = vehicles
 env = gym.make_vec("overtake/Rural-v0", num_envs=envs, config=config)
 env.reset(seed=0)
 rng = np.random.default_rng(0)
@@ -52,9 +60,10 @@ print(json.dumps({"steps_per_s": steps * envs / dt}))
 """
 
 
-def probe(tree: Path, envs: int, steps: int, action_type: str) -> float:
-    """Env steps per second (summed over the ``envs`` environments) of the tree at ``tree``."""
-    cmd = [sys.executable, "-c", PROBE, str(envs), str(steps), action_type, str(tree)]
+def probe(tree: Path, envs: int, steps: int, action_type: str, vehicles: int = 0) -> float:
+    """Env steps per second (summed over the ``envs`` environments) of the tree at ``tree``, with
+    ``vehicles`` traffic vehicles per environment (0: the scenario's own traffic)."""
+    cmd = [sys.executable, "-c", PROBE, str(envs), str(steps), action_type, str(tree), str(vehicles)]
     out = subprocess.run(cmd, cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)}, capture_output=True,
                          text=True, check=True)
     return float(json.loads(out.stdout.strip().splitlines()[-1])["steps_per_s"])
@@ -67,10 +76,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--envs", type=int, default=256, help="environments in the batch (default 256)")
     parser.add_argument("--steps", type=int, default=200, help="timed steps per repeat (default 200)")
     parser.add_argument("--repeats", type=int, default=5, help="alternating repeats (default 5)")
+    parser.add_argument("--vehicles", type=int, default=0,
+                        help="traffic vehicles per environment (traffic_vehicles; default 0: the rural "
+                             "scenario's own traffic; benchmarks/env.py's batched section uses 20)")
     parser.add_argument("--out", default=str(RESULTS / "revision.json"), help="JSON output path")
     args = parser.parse_args(argv)
     if min(args.envs, args.steps, args.repeats) < 1:
         parser.error("--envs, --steps and --repeats must be >= 1")
+    if args.vehicles < 0:
+        parser.error(f"--vehicles must be >= 0 (0: the scenario's own traffic), got {args.vehicles}")
     sha = subprocess.run(["git", "rev-parse", args.rev], cwd=ROOT, capture_output=True, text=True,
                          check=True).stdout.strip()
     head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True,
@@ -82,11 +96,12 @@ def main(argv: list[str] | None = None) -> int:
                        capture_output=True)
         try:
             for tree, kind in ((other, "continuous"), (ROOT, "continuous"), (ROOT, "manoeuvre")):
-                probe(tree, 8, 5, kind)  # not timed: numba compiles (and caches) each tree's kernels
+                # not timed: numba compiles (and caches) each tree's kernels
+                probe(tree, 8, 5, kind, args.vehicles)
             for i in range(args.repeats):
-                times["other"].append(probe(other, args.envs, args.steps, "continuous"))
-                times["this"].append(probe(ROOT, args.envs, args.steps, "continuous"))
-                times["this_manoeuvre"].append(probe(ROOT, args.envs, args.steps, "manoeuvre"))
+                times["other"].append(probe(other, args.envs, args.steps, "continuous", args.vehicles))
+                times["this"].append(probe(ROOT, args.envs, args.steps, "continuous", args.vehicles))
+                times["this_manoeuvre"].append(probe(ROOT, args.envs, args.steps, "manoeuvre", args.vehicles))
                 print(f"[revision] repeat {i + 1}/{args.repeats}: " + ", ".join(
                     f"{k} {v[-1]:.0f}" for k, v in times.items()), flush=True)
         finally:
@@ -97,15 +112,17 @@ def main(argv: list[str] | None = None) -> int:
             (f"this checkout ({head[:8]}), continuous", med["this"], med["this"] / med["other"]),
             (f"this checkout ({head[:8]}), manoeuvre", med["this_manoeuvre"],
              med["this_manoeuvre"] / med["other"])]
-    print(f"\novertake/Rural-v0, gym.make_vec num_envs={args.envs}, {args.steps} steps x {args.repeats} "
-          "alternating repeats, medians\n")
+    traffic = f"{args.vehicles} traffic vehicles" if args.vehicles else "the scenario's traffic"
+    print(f"\novertake/Rural-v0, gym.make_vec num_envs={args.envs}, {traffic}, {args.steps} steps x "
+          f"{args.repeats} alternating repeats, medians\n")
     print("| tree, actions | env steps/s | vs the other revision |\n|---|---|---|")
     for name, value, ratio in rows:
         print(f"| {name} | {value:,.0f} | {ratio:.2f}x |")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"rev": args.rev, "rev_sha": sha, "head": head, "envs": args.envs,
-                               "steps": args.steps, "repeats": args.repeats, "samples": times,
+                               "vehicles": args.vehicles, "steps": args.steps, "repeats": args.repeats,
+                               "samples": times,
                                "medians": med}, indent=2))
     print(f"\n[revision] JSON: {out}")
     return 0

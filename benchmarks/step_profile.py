@@ -36,7 +36,8 @@ import numpy as np
 import gymnasium as gym
 import overtake_env
 from overtake_env.envs import core, kernels
-n_envs, steps, tree = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+n_envs, steps, tree, vehicles = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], int(sys.argv[4])
+cfg = {"traffic_vehicles": vehicles} if vehicles > 0 else {}
 assert overtake_env.__file__.startswith(tree), (overtake_env.__file__, tree)
 mods = {"interval_kernel": kernels}
 if hasattr(kernels, "dstp_intervals_kernel"):  # a policy step's vehicle steps and intervals in one call
@@ -60,15 +61,16 @@ def wrap(mod, name):
     return fn
 # compile first (a fresh tree's numba cache is cold): a kernel compiled after the wrapping below would
 # find a Python function where it calls another kernel
-_warm = gym.make("overtake/Rural-v0") if n_envs == 1 else gym.make_vec("overtake/Rural-v0", num_envs=n_envs)
+_warm = (gym.make("overtake/Rural-v0", config=cfg) if n_envs == 1
+         else gym.make_vec("overtake/Rural-v0", num_envs=n_envs, config=cfg))
 _warm.reset(seed=0)
 _warm.step(_warm.action_space.sample())
 orig = {name: wrap(mod, name) for name, mod in mods.items()}
 if n_envs == 1:
-    env = gym.make("overtake/Rural-v0")
+    env = gym.make("overtake/Rural-v0", config=cfg)
     sim = env.unwrapped.sim
 else:
-    env = gym.make_vec("overtake/Rural-v0", num_envs=n_envs)
+    env = gym.make_vec("overtake/Rural-v0", num_envs=n_envs, config=cfg)
     sim = env.sim
 model = sim.model
 step_many = model.step_many
@@ -127,8 +129,8 @@ print(json.dumps(out))
 """
 
 
-def probe(tree: Path, n_envs: int, steps: int) -> dict:
-    cmd = [sys.executable, "-c", PROBE, str(n_envs), str(steps), str(tree)]
+def probe(tree: Path, n_envs: int, steps: int, vehicles: int = 0) -> dict:
+    cmd = [sys.executable, "-c", PROBE, str(n_envs), str(steps), str(tree), str(vehicles)]
     out = subprocess.run(cmd, cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)}, capture_output=True,
                          text=True, check=False)
     if out.returncode:
@@ -155,10 +157,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="batch sizes (default 1 16 256)")
     ap.add_argument("--steps", type=int, default=400, help="timed steps per run (default 400)")
     ap.add_argument("--repeats", type=int, default=3, help="alternating runs per tree and size (default 3)")
+    ap.add_argument("--vehicles", type=int, default=0,
+                    help="traffic vehicles per environment (traffic_vehicles; default 0: the rural "
+                         "scenario's own traffic; benchmarks/env.py's batched section uses 20)")
     ap.add_argument("--out", default=str(RESULTS / "step_profile.json"), help="JSON output path")
     args = ap.parse_args(argv)
     if min([args.steps, args.repeats, *args.envs]) < 1:
         ap.error("--envs, --steps and --repeats must be >= 1")
+    if args.vehicles < 0:
+        ap.error(f"--vehicles must be >= 0 (0: the scenario's own traffic), got {args.vehicles}")
     trees = {"this": ROOT}
     with tempfile.TemporaryDirectory() as tmp:
         if args.rev:
@@ -170,19 +177,20 @@ def main(argv: list[str] | None = None) -> int:
             trees = {args.rev: other, "this": ROOT}
         try:
             for tree in trees.values():
-                probe(tree, 2, 60)  # not timed: numba compiles and caches the tree's kernels
+                probe(tree, 2, 60, args.vehicles)  # not timed: numba compiles and caches the tree's kernels
             runs: dict[tuple[str, int], list[dict]] = {}
             for rep in range(args.repeats):
                 for n in args.envs:
                     for name, tree in trees.items():
-                        runs.setdefault((name, n), []).append(probe(tree, n, args.steps))
+                        runs.setdefault((name, n), []).append(probe(tree, n, args.steps, args.vehicles))
                 print(f"[step_profile] repeat {rep + 1}/{args.repeats} done", flush=True)
         finally:
             if args.rev:
                 subprocess.run(["git", "worktree", "remove", "--force", str(trees[args.rev])], cwd=ROOT,
                                check=False, capture_output=True)
     med = {key: _median(v) for key, v in runs.items()}
-    print("\novertake/Rural-v0, random continuous actions, medians of "
+    traffic = f"{args.vehicles} traffic vehicles" if args.vehicles else "the scenario's traffic"
+    print(f"\novertake/Rural-v0, {traffic}, random continuous actions, medians of "
           f"{args.repeats} alternating runs of {args.steps} steps\n")
     print("| tree | N | µs per env-step | µs per step | of which: vehicle model | interval_kernel | "
           "both fused (dstp_intervals_kernel) | observation | Python and the rest | "
@@ -207,7 +215,8 @@ def main(argv: list[str] | None = None) -> int:
                   "on one core")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"rev": args.rev, "envs": args.envs, "steps": args.steps,
+    out.write_text(json.dumps({"rev": args.rev, "envs": args.envs, "vehicles": args.vehicles,
+                               "steps": args.steps,
                                "repeats": args.repeats,
                                "medians": {f"{k[0]} N={k[1]}": v for k, v in med.items()}}, indent=2))
     print(f"\n[step_profile] JSON: {out}")
