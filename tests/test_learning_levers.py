@@ -381,6 +381,31 @@ def test_reconfigure_applies_each_level_over_the_base_config_not_over_the_last_l
     venv.reset()
 
 
+def test_a_level_sets_the_episode_duration_and_its_time_out_is_bootstrapped():
+    """``episode.duration`` in a curriculum level (``ppo_rural_reverse``: 20 and 30 s before the 60 s
+    full task): the episodes of that level end by time-out after duration x policy_frequency steps,
+    flagged ``TimeLimit.truncated`` with the ``terminal_observation`` SB3 bootstraps from; ``{}``
+    goes back to the full task's duration."""
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    venv = OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=2, seed=0,
+                             config={"traffic.oncoming_density": 0.0, "traffic.density": 0.0})
+    venv.reconfigure({"episode.duration": 1.5})
+    venv.reset()
+    hold = np.zeros((2, 2), dtype=np.float32)
+    hold[:, 1] = 0.2  # keep driving in lane: nothing ends the episode but the clock
+    for step in range(1, 16):
+        _, _, done, infos = venv.step(hold)
+        if step < 15:
+            assert not done.any(), step
+    assert done.all()
+    assert all(info["TimeLimit.truncated"] for info in infos)
+    assert all(info["terminal_observation"].shape == venv.observation_space.shape for info in infos)
+    venv.reconfigure({})
+    assert venv.config.episode.duration == 60.0
+    venv.close()
+
+
 def test_steering_noise_floor_is_restored_before_every_rollout(tmp_path):
     """``policy_kwargs.min_action_log_std``: a log std pushed below the floor (here set by hand, as PPO's
     updates do on the continuous task) is raised back to it at the next rollout; dimensions above their

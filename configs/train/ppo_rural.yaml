@@ -4,7 +4,8 @@
 # to overtake within 2e6 steps (docs/learning.md: it learns to drive, to pass from a flying start, not to
 # change lanes at speed); ppo_rural_meta.yaml learns the task from the reward alone on manoeuvre decisions,
 # ppo_rural_bc.yaml on these actions from a clone of the baseline; ppo_rural_reverse.yaml (starts part-way
-# through the pass) learns to change lanes and pass on an empty oncoming lane, not yet the full task.
+# through the pass, then a thinned oncoming flow) learns the full task on these actions from scratch, with
+# 3x this budget: 50 % success / 6 % collisions on the mean of five seeds at 6e6 steps (best seed 87.5 %).
 # Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0

@@ -5,13 +5,13 @@
 # replays earlier levels (curriculum.replay) and the oncoming vehicles that have passed the ego are not
 # observed (observation.oncoming_behind: false): with them seen, every run but one stopped pulling out
 # once one oncoming vehicle was always in sight (docs/learning.md, "Replayed levels, and the oncoming
-# vehicle that has passed"). Five seeds (0-4) of this file, held out on the full task (200 episodes):
-# at 9e6 steps 31 % success [3, 66.5] / 28 % collisions [8, 59.5]; at 12e6 54 % [0, 91.5] / 13 %
-# [0, 45.5] (seed 3: 91.5 % / 3.5 %; seed 2 stops pulling out at two vehicles, tau 15 s); at 15e6
-# 56.5 % / 12.2 % (no better on the mean). The runs were
-# resumed at 5-6e6 and 9e6 steps (docs/learning.md, "Five seeds to 12e6 steps"). max_failures 0.3 from
-# the start left seeds 0 and 3 at 0 %. The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds)
-# is not met.
+# vehicle that has passed"). The levels before the full task run 20 s (empty road) and 30 s (oncoming
+# traffic) episodes instead of 60 s: a level's 200-episode window fills two to three times as fast.
+# Five seeds (0-4) of this file, held out on the full task (200 episodes, 60 s): at 6e6 steps 50.4 %
+# success [0, 87.5] / 5.8 % collisions [0, 9]; three seeds reach the full task at 2.5-3.5e6 steps, seed 3
+# stops pulling out at two vehicles, tau 5 s. With 60 s levels the same seeds scored 9.6 % / 50.7 % at
+# 6e6 and 54 % / 12.9 % at 12e6 (docs/learning.md, "Shorter episodes on the curriculum's levels").
+# The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met.
 # Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
@@ -28,7 +28,7 @@ env_config:                     # overrides of configs/env/rural.yaml (the train
     progress_pull_out: 1.0        # lateral terms of the potential: pulling out behind a vehicle to pass
     progress_go_back: 1.0         # ... and going back after a pass
     progress_gamma: 0.995         # = algo_kwargs.gamma
-total_timesteps: 12000000       # [env steps], summed over the environments (6x the target budget)
+total_timesteps: 6000000        # [env steps], summed over the environments (3x the target budget)
 n_envs: 16
 vec_env: batched
 seed: 0
@@ -41,22 +41,25 @@ normalize_observation: true     # and of the observations (heading error and yaw
 normalize_epsilon: 0.01         # a feature that never varied (no oncoming traffic yet) is amplified at most x10, not x1e4
 curriculum:                     # starts part-way through a pass first, then a thinned oncoming flow
   levels:                       # (oncoming 0.9 veh/km = 1 vehicle, 3.0 = 2: densities are counts)
-    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.6, 0.9]}
-    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.2, 0.9]}
-    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0]}
-    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 0.5}
-    - {traffic.oncoming_density: 0.0}
-    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 60.0}
-    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 30.0}
-    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 15.0}
-    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 5.0}
-    - {traffic.oncoming_density: 0.9}
-    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 60.0}
-    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 30.0}
-    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 15.0}
-    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 5.0}
-    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 2.0}
-    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 1.0}
+    # episode.duration: 20 s on the empty road and 30 s with oncoming traffic (the full task: 60 s).
+    # With 60 s everywhere a level's 200-episode window took 1.2e5 steps at least, and the runs
+    # reached the full task after 6-12e6 steps (seed 2 never); with these, after 2.5-3.5e6.
+    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.6, 0.9], episode.duration: 20.0}
+    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.2, 0.9], episode.duration: 20.0}
+    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.duration: 20.0}
+    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 0.5, episode.duration: 20.0}
+    - {traffic.oncoming_density: 0.0, episode.duration: 20.0}
+    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 60.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 30.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 15.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 0.9, traffic.oncoming_respawn_delay: 5.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 0.9, episode.duration: 30.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 60.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 30.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 15.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 5.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 2.0, episode.duration: 30.0}
+    - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 1.0, episode.duration: 30.0}
     - {}
   advance_at: 0.5
   max_failures: 0.1               # and at most 10 % of a level's episodes failed (0.3 from the start: seeds 0, 3 at 0 %)

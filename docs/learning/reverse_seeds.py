@@ -8,7 +8,11 @@ Each ``--seed`` lists a seed's run directories in the order they were resumed (e
 the full task, 40 episodes on seeds 1 000 000.., every 2.5·10⁵ steps) and the curriculum level at
 each validation go to ``reverse_seeds.csv`` beside this file; the figure ``reverse_seeds.png`` shows
 success, collisions and the level against env steps, one line per seed. ``--heldout`` (JSON: seed ->
-[[steps, success, collisions], ...]) adds the 200-episode held-out results as markers.
+[[steps, success, collisions], ...]) adds the 200-episode held-out results as markers; ``--compare``
+(another joined CSV) draws that config's seeds underneath in grey, ``--title`` names the config.
+
+    python docs/learning/reverse_seeds.py --seed 0=RUN ... --out docs/learning/short_episodes.csv \
+        --compare docs/learning/reverse_seeds.csv --title "..."
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 FIELDS = ("seed", "steps", "success", "collision", "offroad", "return", "passes_per_km", "level")
+TITLE = "PPO, continuous [steer, pedal], from scratch: configs/train/ppo_rural_reverse.yaml"
 
 
 def join(seed: int, runs: list[Path]) -> list[dict[str, float]]:
@@ -42,7 +47,15 @@ def join(seed: int, runs: list[Path]) -> list[dict[str, float]]:
     return out
 
 
-def plot(rows: list[dict[str, float]], heldout: dict[str, list[list[float]]], path: Path) -> None:
+def read_csv(path: Path) -> list[dict[str, float]]:
+    """Rows of a joined CSV (:data:`FIELDS`) as floats."""
+    with open(path) as f:
+        return [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def plot(rows: list[dict[str, float]], heldout: dict[str, list[list[float]]], path: Path,
+         title: str = TITLE, compare: list[dict[str, float]] | None = None,
+         compare_label: str = "") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -51,6 +64,12 @@ def plot(rows: list[dict[str, float]], heldout: dict[str, list[list[float]]], pa
     seeds = sorted({int(r["seed"]) for r in rows})
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.4), sharex=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for k, seed in enumerate(sorted({int(r["seed"]) for r in compare or []})):
+        mine = [r for r in compare or [] if int(r["seed"]) == seed]
+        steps = [r["steps"] / 1e6 for r in mine]
+        for ax, key in zip(axes, ("success", "collision", "level"), strict=True):
+            ax.plot(steps, [r[key] for r in mine], color="0.65", lw=0.9, ls="--",
+                    label=compare_label if k == 0 else None)
     for seed, colour in zip(seeds, colours, strict=False):
         mine = [r for r in rows if int(r["seed"]) == seed]
         steps = [r["steps"] / 1e6 for r in mine]
@@ -68,8 +87,7 @@ def plot(rows: list[dict[str, float]], heldout: dict[str, list[list[float]]], pa
     axes[0].set_ylim(-0.02, 1.02)
     axes[1].set_ylim(-0.02, 1.02)
     axes[0].legend(fontsize=8)
-    fig.suptitle("PPO, continuous [steer, pedal], from scratch: configs/train/ppo_rural_reverse.yaml, "
-                 "one line per training seed", fontsize=10)
+    fig.suptitle(f"{title}, one line per training seed", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -82,10 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--from-csv", type=Path, default=None, help="redraw the figure from a joined CSV")
     parser.add_argument("--heldout", type=Path, default=None, help="JSON of held-out results per seed")
     parser.add_argument("--out", type=Path, default=HERE / "reverse_seeds.csv", help="joined CSV")
+    parser.add_argument("--title", default=TITLE, help="the figure's title (the config)")
+    parser.add_argument("--compare", type=Path, default=None,
+                        help="a joined CSV of another config, drawn underneath in grey")
+    parser.add_argument("--compare-label", default="", help="legend entry of --compare")
     args = parser.parse_args(argv)
     if args.from_csv:
-        with open(args.from_csv) as f:
-            rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+        rows = read_csv(args.from_csv)
     else:
         if not args.seed:
             parser.error("give --seed SEED=RUN[,RUN...] at least once, or --from-csv")
@@ -100,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.out}")
     heldout = json.loads(args.heldout.read_text()) if args.heldout else {}
     png = args.out.with_suffix(".png") if not args.from_csv else args.from_csv.with_suffix(".png")
-    plot(rows, heldout, png)
+    compare = read_csv(args.compare) if args.compare else None
+    plot(rows, heldout, png, args.title, compare, args.compare_label or str(args.compare))
     print(f"wrote {png}")
     return 0
 
