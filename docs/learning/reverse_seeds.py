@@ -80,8 +80,8 @@ def plot(rows: list[dict[str, float]], heldout: dict[str, list[list[float]]], pa
             axes[1].plot(steps_h / 1e6, collision, "o", color=colour, ms=7, mec="k")
     titles = ("success on the full task (lines: validation, 40 episodes; dots: held out, 200)",
               "collisions on the full task", "curriculum level (16: the full task)")
-    for ax, title in zip(axes, titles, strict=True):
-        ax.set_title(title, fontsize=9)
+    for ax, panel in zip(axes, titles, strict=True):
+        ax.set_title(panel, fontsize=9)
         ax.set_xlabel("env steps [10⁶]")
         ax.grid(alpha=0.3)
     axes[0].set_ylim(-0.02, 1.02)
