@@ -26,7 +26,7 @@ from pathlib import Path
 import gymnasium as gym
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import RESULTS, median_time, table, write_json
+from common import BATCHED_VEHICLES, RESULTS, median_time, table, write_json
 
 import overtake_env  # noqa: F401  (registers the ids)
 
@@ -99,7 +99,7 @@ def batched_rows(sizes: list[int], steps: int, repeats: int) -> list[dict]:
     import numpy as np
 
     rows = []
-    cfg = {"traffic_vehicles": 20}
+    cfg = {"traffic_vehicles": BATCHED_VEHICLES}
 
     def rate(step_fn, reset_fn, n: int, n_steps: int) -> float:
         rng = np.random.default_rng(0)
@@ -149,7 +149,7 @@ def ppo_rows(timesteps: int) -> list[dict]:
     from overtake_env.envs.sb3 import OvertakeSB3VecEnv
 
     torch.set_num_threads(1)
-    cfg = {"traffic_vehicles": 20}
+    cfg = {"traffic_vehicles": BATCHED_VEHICLES}
     setups = [
         ("overtake_env batched (SB3 adapter)", 256,
          lambda: OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=256, config=cfg, seed=0), timesteps),

@@ -28,8 +28,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+from common import RESULTS, add_vehicles_argument
+
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 
 PROBE = r"""
 import json, sys, time
@@ -76,15 +77,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--envs", type=int, default=256, help="environments in the batch (default 256)")
     parser.add_argument("--steps", type=int, default=200, help="timed steps per repeat (default 200)")
     parser.add_argument("--repeats", type=int, default=5, help="alternating repeats (default 5)")
-    parser.add_argument("--vehicles", type=int, default=0,
-                        help="traffic vehicles per environment (traffic_vehicles; default 0: the rural "
-                             "scenario's own traffic; benchmarks/env.py's batched section uses 20)")
+    add_vehicles_argument(parser)
     parser.add_argument("--out", default=str(RESULTS / "revision.json"), help="JSON output path")
     args = parser.parse_args(argv)
     if min(args.envs, args.steps, args.repeats) < 1:
         parser.error("--envs, --steps and --repeats must be >= 1")
-    if args.vehicles < 0:
-        parser.error(f"--vehicles must be >= 0 (0: the scenario's own traffic), got {args.vehicles}")
     sha = subprocess.run(["git", "rev-parse", args.rev], cwd=ROOT, capture_output=True, text=True,
                          check=True).stdout.strip()
     head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True,

@@ -27,8 +27,9 @@ import sys
 import tempfile
 from pathlib import Path
 
+from common import RESULTS, add_vehicles_argument
+
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 
 PROBE = r"""
 import json, sys, time
@@ -157,15 +158,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="batch sizes (default 1 16 256)")
     ap.add_argument("--steps", type=int, default=400, help="timed steps per run (default 400)")
     ap.add_argument("--repeats", type=int, default=3, help="alternating runs per tree and size (default 3)")
-    ap.add_argument("--vehicles", type=int, default=0,
-                    help="traffic vehicles per environment (traffic_vehicles; default 0: the rural "
-                         "scenario's own traffic; benchmarks/env.py's batched section uses 20)")
+    add_vehicles_argument(ap)
     ap.add_argument("--out", default=str(RESULTS / "step_profile.json"), help="JSON output path")
     args = ap.parse_args(argv)
     if min([args.steps, args.repeats, *args.envs]) < 1:
         ap.error("--envs, --steps and --repeats must be >= 1")
-    if args.vehicles < 0:
-        ap.error(f"--vehicles must be >= 0 (0: the scenario's own traffic), got {args.vehicles}")
     trees = {"this": ROOT}
     with tempfile.TemporaryDirectory() as tmp:
         if args.rev:
