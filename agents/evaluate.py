@@ -67,7 +67,7 @@ import gymnasium as gym
 import numpy as np
 
 import overtake_env
-from overtake_env.cli import startup_done
+from overtake_env.cli import count, startup_done
 from overtake_env.config import ConfigError, apply_overrides, parse_overrides
 from overtake_env.envs.reward import REWARD_TERMS, is_success
 from overtake_env.paths import check_writable_dir
@@ -654,21 +654,6 @@ def format_table(results: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def _count(low: int) -> Any:
-    """argparse type: an integer ≥ ``low``."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
-        return value
-
-    return parse
-
-
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     startup_done()
     parser = argparse.ArgumentParser(
@@ -688,11 +673,11 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--vehicle-model", choices=("dstp", "full"), default="dstp",
                         help="'full': also replay every agent on the full 10-DOF model, report full − dstp")
     parser.add_argument("--video", default=None, metavar="DIR", help="write MP4s of the first episodes")
-    parser.add_argument("--video-episodes", type=_count(0), default=2, help="videos per agent (default 2)")
+    parser.add_argument("--video-episodes", type=count(0), default=2, help="videos per agent (default 2)")
     parser.add_argument("--batch", type=int, default=20,
                         help="episodes simulated side by side (default 20; results depend on it only "
                              "through a model's batched inference)")
-    parser.add_argument("--plots", type=_count(0), default=2, help="trajectory plots per agent (default 2)")
+    parser.add_argument("--plots", type=count(0), default=2, help="trajectory plots per agent (default 2)")
     parser.add_argument("--out", default="runs/eval", help="output folder (default runs/eval)")
     parser.add_argument("--trust-model", action="store_true", help=TRUST_HELP + " (default: a model "
                         "is loaded without unpickling, its spaces, policy and schedules rebuilt from its "

@@ -12,25 +12,17 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from overtake_env.cli import count
+
 RESULTS = Path(__file__).resolve().parent / "results"
 #: traffic vehicles per env of ``env.py``'s batched and PPO sections (issue 13's batched figures)
 BATCHED_VEHICLES = 20
 
 
-def _vehicles(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number of vehicles, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0 (0: the scenario's own traffic), got {value}")
-    return value
-
-
 def add_vehicles_argument(parser: argparse.ArgumentParser) -> None:
     """``--vehicles``: traffic vehicles per environment (``traffic_vehicles``; 0, the default, keeps
     the scenario's own traffic)."""
-    parser.add_argument("--vehicles", type=_vehicles, default=0,
+    parser.add_argument("--vehicles", type=count(0), default=0,
                         help="traffic vehicles per environment (traffic_vehicles; default 0: the rural "
                              f"scenario's own traffic; benchmarks/env.py's batched section uses "
                              f"{BATCHED_VEHICLES})")

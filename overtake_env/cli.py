@@ -9,18 +9,37 @@ nothing heavy: each command imports its module when it runs.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import importlib.util
 import signal
 import sys
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["agents_module", "evaluate", "exit_on_startup_interrupt", "startup_done", "sweep", "train"]
+__all__ = ["agents_module", "count", "evaluate", "exit_on_startup_interrupt", "startup_done", "sweep",
+           "train"]
 
 
 _PROG = ["overtake_env"]
+
+
+def count(low: int) -> Callable[[str], int]:
+    """argparse type: a whole number ≥ ``low`` (a clear message otherwise: ``expected an integer >= 1,
+    got 0``)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {value}")
+        return value
+
+    return parse
 
 
 def _startup_interrupt(signum: int, frame: object) -> None:

@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from overtake_env.cli import count
 from overtake_env.config import ConfigError
 from overtake_env.paths import check_writable_dir
 
@@ -495,7 +496,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="vehicle name under configs/vehicles/ or a YAML path (default: %(default)s)")
     parser.add_argument("--out", default="runs/validation",
                         help="output directory (default: %(default)s)")
-    parser.add_argument("--dpi", type=_positive_int, default=80, help="PNG resolution (default: %(default)s)")
+    parser.add_argument("--dpi", type=count(1), default=80, help="PNG resolution (default: %(default)s)")
     parser.add_argument("--no-progress", action="store_true", help="do not show the progress bar")
     args = parser.parse_args(argv)
     try:
@@ -518,16 +519,6 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{summary['elapsed_s']:.0f} s)")
     return 0
 
-
-def _positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
-    return value
 
 
 if __name__ == "__main__":
