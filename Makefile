@@ -7,7 +7,7 @@ setup:
 	@bash scripts/setup.sh
 
 run: setup  ## the main job: train the default agent from the reward alone, evaluate it beside the baseline and random
-	$(PY) train.py --config configs/train/ppo_rural_meta.yaml --name ppo_rural_meta_default
+	$(PY) train.py --config configs/train/ppo_rural_meta.yaml --name ppo_rural_meta_default --overwrite
 	$(PY) -m agents.evaluate --agent runs/ppo_rural_meta_default/model.zip --agent baseline --agent random \
 		--set action.type=manoeuvre --set simulation.policy_frequency=2 --episodes 100 --out runs/ppo_rural_meta_default/eval
 	@echo "Outputs: runs/ppo_rural_meta_default/ (config.yaml, model.zip, best_model.zip, learning_curve.png, diagnostics.png, logs/ for tensorboard --logdir runs, metrics.json)"

@@ -357,7 +357,7 @@ def run_cell(cell: Cell, *, train_data: Mapping[str, Any], train_source: str, sw
 
         t0 = time.perf_counter()
         run_dir = train(dict(train_data), source=train_source, overrides=list(cell.overrides), out=cell_dir,
-                        run_name="train", verbose=0)
+                        run_name="train", verbose=0, overwrite=True)  # a retried cell starts afresh
         train_wall = time.perf_counter() - t0
         train_metrics = json.loads((run_dir / "metrics.json").read_text())
         model = run_dir / ("best_model.zip" if cfg.eval_model == "best" else "model.zip")

@@ -35,6 +35,7 @@ import contextlib
 import json
 import math
 import os
+import shutil
 import signal
 import threading
 import time
@@ -47,7 +48,7 @@ import numpy as np
 import yaml
 
 from overtake_env.envs.reward import REWARD_TERMS, is_success
-from overtake_env.paths import check_writable_dir
+from overtake_env.paths import OutputDirError, check_writable_dir
 
 from .base import normalize
 from .factory import (
@@ -63,8 +64,8 @@ from .factory import (
 from .safe_load import UntrustedFileError, inspect_model_file, load_sb3_model
 
 __all__ = ["Checkpoints", "EpisodeDiagnostics", "LiveStats", "StopRequest", "TrainingInterrupted",
-           "Validation", "curriculum_callback", "interrupt_message", "load_vecnormalize", "main",
-           "plot_diagnostics", "plot_learning_curve", "resume_vecnormalize_file", "save_checkpoint",
+           "Validation", "claim_run_dir", "curriculum_callback", "interrupt_message", "load_vecnormalize",
+           "main", "plot_diagnostics", "plot_learning_curve", "resume_vecnormalize_file", "save_checkpoint",
            "save_obs_normalization", "save_vecnormalize", "stop_on_sigint", "train"]
 
 #: How an episode ended, in the order of the diagnostics' ``episodes/end_*`` columns.
@@ -810,9 +811,26 @@ def plot_diagnostics(run_dir: Path, title: str = "") -> Path | None:
 
 
 # ------------------------------------------------------------------------------------------ train
+def claim_run_dir(run_dir: Path, *, overwrite: bool) -> None:
+    """Check that a new run may write into ``run_dir``: a folder that does not exist, or holds no run
+    (no ``config.yaml``, which every run writes first), or ``overwrite`` is set. Nothing is changed.
+
+    :raises OutputDirError: ``run_dir`` holds a run and ``overwrite`` is false; the message names the
+        folder, what is in it and the two ways out (``--overwrite``, another ``--name``).
+    """
+    if overwrite or not (run_dir / "config.yaml").is_file():
+        return
+    held = ", ".join(name for name in ("config.yaml", "model.zip", "best_model.zip", "checkpoints")
+                     if (run_dir / name).exists())
+    raise OutputDirError(f"{run_dir} already holds a run ({held}); pass --overwrite to replace it, "
+                         "or choose another --name", source="--name",
+                         expected="a run directory that does not hold a run yet")
+
+
 def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] | None = None,
           out: str | os.PathLike[str] = "runs", run_name: str | None = None,
-          resume: str | os.PathLike[str] | None = None, verbose: int = 0, trust_model: bool = False) -> Path:
+          resume: str | os.PathLike[str] | None = None, verbose: int = 0, trust_model: bool = False,
+          overwrite: bool = False) -> Path:
     """Train from a config mapping; returns the run directory (see the module docstring).
 
     :param cfg_data: the raw train config mapping (from YAML).
@@ -827,6 +845,10 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     :param verbose: SB3 verbosity.
     :param trust_model: load ``resume`` and a VecNormalize ``.pkl`` with SB3's unpickling (runs code
         stored in the files: only for files you made).
+    :param overwrite: a new run (no ``resume``) may replace a run directory that already holds a run:
+        the old one is deleted once the config is valid. Without it such a directory is an error
+        (:func:`claim_run_dir`), raised before anything is built.
+    :raises OutputDirError: the run directory already holds a run and ``overwrite`` is false.
     :raises UntrustedFileError: ``resume`` (or its statistics) cannot be loaded safely; before anything
         is built or written.
     """
@@ -845,6 +867,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         stem = Path(source.split(" ")[0]).stem if source != "<dict>" else "run"
         run_dir = Path(out) / (run_name or f"{stem}_{cfg.algo}_{time.strftime('%Y%m%d-%H%M%S')}")
         check_writable_dir(out, flag="--out")  # before anything is built
+        claim_run_dir(run_dir, overwrite=overwrite)
 
     import torch
     from stable_baselines3.common.callbacks import CallbackList
@@ -852,6 +875,8 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
+    if resume is None and overwrite and (run_dir / "config.yaml").exists():
+        shutil.rmtree(run_dir)  # the old run's files (checkpoints, best model) must not mix with the new
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "config.yaml").write_text(
         f"# resolved train config (source: {source}{' + ' + ' '.join(overrides) if overrides else ''})\n"
@@ -1003,7 +1028,6 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     from overtake_env.config import ConfigError, find_config, read_layered
 
     startup_done()
-    from overtake_env.paths import OutputDirError
 
     from .factory import fields_doc, load_train_config
     from .safe_load import TRUST_HELP
@@ -1024,7 +1048,11 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                         help="override a config key (dotted, e.g. env_config.reward.K_goback=2); repeatable")
     parser.add_argument("--out", default=str(_default_out()), help="parent folder of run directories")
-    parser.add_argument("--name", default=None, help="run directory name (default: <config>_<algo>_<time>)")
+    parser.add_argument("--name", default=None,
+                        help="run directory name (default: <config>_<algo>_<time>); one that already holds a "
+                             "run is an error unless --overwrite")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="let a new run replace the run already in <out>/<name> (its files are deleted)")
     parser.add_argument("--resume", default=None, metavar="ZIP",
                         help="continue from a checkpoint; the run's config.yaml is used unless --config is "
                              "given, and the step count carries on (total_timesteps is the overall budget)")
@@ -1047,11 +1075,12 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
         load_train_config(source, args.overrides)  # fail early, with the file named
         data, _ = read_layered("train", source)
         train({**data, "extends": None}, source=source, overrides=args.overrides, out=args.out,
-              run_name=args.name, resume=args.resume, verbose=args.verbose, trust_model=args.trust_model)
+              run_name=args.name, resume=args.resume, verbose=args.verbose, trust_model=args.trust_model,
+              overwrite=args.overwrite)
     except UntrustedFileError as err:  # --resume of a file that cannot be loaded safely
         print(f"{parser.prog}: cannot resume: {err}", file=sys.stderr)
         return 2
-    except OutputDirError as err:  # an unwritable --out, before anything is built
+    except OutputDirError as err:  # an unwritable --out or a --name in use, before anything is built
         print(f"{parser.prog}: {err}", file=sys.stderr)
         return 2
     except ConfigError as err:

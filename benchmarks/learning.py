@@ -59,7 +59,7 @@ def _train_job(config: str, seed: int, out: str, overrides: list[str]) -> dict[s
     t0 = time.perf_counter()
     run = train({**data, "extends": None}, source=source,
                 overrides=[*overrides, f"seed={seed}", "progress_bar=false"], out=out,
-                run_name=f"{config}_seed{seed}")
+                run_name=f"{config}_seed{seed}", overwrite=True)  # a rerun replaces its runs
     metrics = json.loads((run / "metrics.json").read_text())
     return {"config": config, "seed": seed, "run": str(run), "wall_s": time.perf_counter() - t0,
             "metrics": metrics}

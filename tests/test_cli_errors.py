@@ -156,19 +156,50 @@ def test_corrupt_model_zip_is_one_line_and_exit_2(command: str, damage: object, 
     assert f"{model}: not a zip file (expected an SB3 model .zip)" in line, line
 
 
-@pytest.fixture(scope="module")
-def tiny_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The model.zip of a PPO run of 64 steps (one env, 5 s episodes), with its config.yaml."""
-    out = tmp_path_factory.mktemp("tiny")
-    config = out / "tiny.yaml"
+def tiny_config(folder: Path) -> Path:
+    """A train config of a PPO run of 64 steps (one env, 5 s episodes), written into ``folder``."""
+    config = folder / "tiny.yaml"
     config.write_text(yaml.safe_dump({
         "algo": "ppo", "env_id": "overtake/Rural-v0", "n_envs": 1, "vec_env": "dummy",
         "total_timesteps": 64, "eval_freq": 0, "checkpoint_freq": 0, "progress_bar": False,
         "env_config": {"episode": {"duration": 5.0}}, "policy_kwargs": {"net_arch": [16]},
         "algo_kwargs": {"n_steps": 64, "batch_size": 32, "n_epochs": 1}}))
-    proc = run(["train.py", "--config", str(config), "--out", str(out), "--name", "run"])
+    return config
+
+
+@pytest.fixture(scope="module")
+def tiny_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The model.zip of a run of :func:`tiny_config`, with its config.yaml."""
+    out = tmp_path_factory.mktemp("tiny")
+    proc = run(["train.py", "--config", str(tiny_config(out)), "--out", str(out), "--name", "run"])
     assert proc.returncode == 0, proc.stderr
     return out / "run" / "model.zip"
+
+
+def test_a_run_directory_in_use_is_refused_unless_overwrite(tmp_path: Path) -> None:
+    """``--name`` of a folder that already holds a run: one line naming it and ``--overwrite``, exit 2,
+    the old run untouched; with ``--overwrite`` the new run replaces it, the old files gone."""
+    config = tiny_config(tmp_path)
+    train = ["train.py", "--config", str(config), "--out", str(tmp_path / "runs"), "--name", "run"]
+    first = run(train)
+    assert first.returncode == 0, first.stderr
+    run_dir = tmp_path / "runs" / "run"
+    model = (run_dir / "model.zip").read_bytes()
+    (run_dir / "checkpoints").mkdir(exist_ok=True)
+    (run_dir / "checkpoints" / "ppo_999_steps.zip").write_bytes(b"from the old run")
+
+    refused = run(train)
+    assert refused.returncode == 2, refused.stderr
+    line = one_line(refused.stderr)
+    assert f"{run_dir} already holds a run (config.yaml, model.zip, checkpoints)" in line, line
+    assert "--overwrite" in line and "[train]" not in refused.stdout, line
+    assert (run_dir / "model.zip").read_bytes() == model
+    assert (run_dir / "checkpoints" / "ppo_999_steps.zip").exists()
+
+    replaced = run([*train, "--overwrite"])
+    assert replaced.returncode == 0, replaced.stderr
+    assert (run_dir / "model.zip").is_file() and (run_dir / "config.yaml").is_file()
+    assert not (run_dir / "checkpoints" / "ppo_999_steps.zip").exists()  # nothing of the old run is left
 
 
 @pytest.mark.slow
