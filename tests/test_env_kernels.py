@@ -8,7 +8,7 @@ import pytest
 from overtake_env.config import config_to_dict
 from overtake_env.envs import kernels
 from overtake_env.envs.observation import OB, lane_features_kernel
-from overtake_env.envs.reward import REWARD_TERMS, RW
+from overtake_env.envs.reward import REWARD_TERMS, RW, Term
 from overtake_env.envs.state import EB, EF, EI, VB, VF, G, episode_tables, tracker_tables
 from overtake_env.traffic import (
     EgoState,
@@ -163,6 +163,56 @@ def test_collision_against_polygon_clipping_and_in_the_env_kernel():
         assert eb[EB.DONE, 0] == (j_ref[0] >= 0)
         hits += j_ref[0] >= 0
     assert 50 < hits < 290  # both outcomes well represented
+
+
+def _headway_term(vehicles: list[dict], K: float = 2.0, threshold: float = 1.0, ego_v: float = 20.0) -> float:
+    """The headway term of one evaluation interval (dt 0.1 s) of an ego at s = 100 m, d = −1.75 m
+    (4.5 m × 1.8 m, heading along the road at ``ego_v``) among ``vehicles`` (keys s, d, direction;
+    4 m × 1.8 m cars at 20 m/s)."""
+    tr = TrafficState.empty(1, len(vehicles))
+    for j, veh in enumerate(vehicles):
+        tr.s[0, j], tr.d[0, j], tr.direction[0, j] = veh["s"], veh["d"], veh["direction"]
+        tr.speed[0, j], tr.length[0, j], tr.width[0, j], tr.active[0, j] = 20.0, 4.0, 1.8, True
+        tr.lane[0, j] = tr.target_lane[0, j] = 0 if veh["direction"] > 0 else 1
+    ego = EgoState.make(100.0, -1.75, ego_v, 0.0, 4.5, 1.8)
+    ef, ei, eb = episode_tables(1)
+    ef[EF.FRENET_S], ef[EF.FRENET_D] = 100.0, -1.75
+    vf, vi, vb = tracker_tables(1, len(vehicles))
+    vf[VF.OLD_S] = tr.s
+    vb[VB.OLD_ACTIVE] = tr.active
+    x = np.zeros((1, 7))
+    x[0, 3] = ego_v
+    rp = np.zeros(len(RW))
+    rp[RW.ACCEL_THRESHOLD], rp[RW.JERK_THRESHOLD] = 3.0, 5.0
+    rp[RW.MAX_SIDESLIP] = rp[RW.MAX_HEADING_ERROR] = 10.0
+    rp[RW.SPEED_LIMIT], rp[RW.TTC_CAP], rp[RW.RECYCLE_JUMP] = 25.0, 100.0, 30.0
+    rp[RW.START_DISTANCE], rp[RW.OVERTAKE_MARGIN] = 120.0, 5.0
+    rp[RW.K_HEADWAY], rp[RW.HEADWAY_THRESHOLD] = K, threshold
+    terms = np.zeros((1, len(REWARD_TERMS)))
+    kernels.evaluate_kernel(x, np.zeros((1, 7)), ef, ei, eb, ego.t, tr.f, tr.i, tr.b, vf, vi, vb, terms, rp,
+                            _geo(dt=0.1), np.zeros(1, dtype=np.bool_))
+    assert not eb[EB.DONE, 0]  # no collision in these scenes
+    assert np.count_nonzero(terms[0, [t for t in Term if t != Term.HEADWAY]]) == 0
+    return float(terms[0, Term.HEADWAY])
+
+
+def test_headway_term_costs_following_closer_than_the_threshold():
+    """−K_headway · clip(1 − h / h_min, 0, 1) · dt, h = bumper gap / speed to the nearest same-direction
+    vehicle ahead in the ego's path: a car 10 m ahead (bumper to bumper) at 20 m/s is h = 0.5 s, half
+    the 1 s threshold: −2 · 0.5 · 0.1. Not behind the ego, not oncoming, not in the next lane, not at
+    h ≥ h_min, not at standstill, and exactly 0 with K_headway = 0."""
+    ahead = {"s": 100.0 + 10.0 + 0.5 * (4.5 + 4.0), "d": -1.75, "direction": 1}
+    assert _headway_term([ahead]) == pytest.approx(-2.0 * 0.5 * 0.1, rel=1e-12)
+    far = {**ahead, "s": 100.0 + 30.0 + 4.25}  # h = 1.5 s
+    assert _headway_term([far]) == 0.0
+    assert _headway_term([far, ahead]) == pytest.approx(-0.1, rel=1e-12)  # the nearest one counts
+    assert _headway_term([{**ahead, "s": 100.0 - 14.25}]) == 0.0  # behind the ego
+    assert _headway_term([{**ahead, "direction": -1}]) == 0.0  # oncoming: TTC's business, not headway's
+    assert _headway_term([{**ahead, "d": 1.75}]) == 0.0  # in the next lane, no lateral overlap
+    assert _headway_term([{**ahead, "d": -1.75 + 1.7}]) < 0.0  # half in the lane: still in the path
+    assert _headway_term([ahead], threshold=0.25) == 0.0  # h = 0.5 s above a 0.25 s threshold
+    assert _headway_term([ahead], ego_v=0.0) == 0.0  # standstill: no headway
+    assert _headway_term([ahead], K=0.0) == 0.0
 
 
 def _geo(dt: float = 0.1, half_width: float = 4.0, lanes_forward: int = 1, home_lane: int = 0,

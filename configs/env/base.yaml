@@ -72,3 +72,5 @@ reward:
   progress_pull_out: 0.0          # [passes] Φ's pulling-out term: y (way into the next lane) x closeness
   progress_go_back: 0.0           # [passes] Φ's going-back term: 1 - y while a pass has not gone back
   progress_gamma: 0.995           # γ of the shaping per policy step (= the agent's discount)
+  K_headway: 0.0                  # − per second × clip(1 − h / h_min, 0, 1), h the time headway ahead (0: off)
+  headway_threshold: 1.0          # [s] h_min: following closer than this costs

@@ -178,6 +178,11 @@ class RewardConfig(ConfigMapping):
     progress_gamma: float = spec(lo=0.0, hi=1.0,
                                  doc="γ of the shaping, per policy step: the agent's discount, so that "
                                      "the optimal policy is unchanged")
+    K_headway: float = spec(lo=0.0, hi=1e6,
+                            doc="− per second × clip(1 − h / headway_threshold, 0, 1), h the time headway "
+                                "to the vehicle ahead in the ego's path (0: off)")
+    headway_threshold: float = spec(lo=0.0, lo_open=True, hi=10.0, unit="s",
+                                    doc="h_min of the headway term: following closer than this costs")
 
 
 @dataclass(frozen=True, kw_only=True)

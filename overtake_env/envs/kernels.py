@@ -75,7 +75,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
 
     Collisions (oriented rectangles; kind rear-end, head-on or side), road departure, loss of
     control, the per-second reward terms, time-to-collision and the overtake and go-back events of
-    ``overtaking-task.md``; termination latches in ``done``. ``terms`` (E, 8) accumulates the reward
+    ``overtaking-task.md``; termination latches in ``done``. ``terms`` (E, 10) accumulates the reward
     terms of the policy step; ``returned_now`` / ``pass_time`` flag a return home and its duration.
     Returns the number of environments that returned home in this interval. The environments
     where ``skip`` (E,) is True are left as they are.
@@ -160,6 +160,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
             peak_jerk[e] = max(peak_jerk[e], abs(jerk))
         # ---- time to collision, and overtake events, per vehicle
         ttc_min = rp[RW.TTC_CAP]
+        headway_min = rp[RW.TTC_CAP]  # h [s] to the nearest same-direction vehicle ahead in the ego's path
         n_passed = 0
         for j in range(N):
             active = tr_active[e, j]
@@ -172,6 +173,8 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
                     closing = -dv if ds > 0 else dv
                     if closing > 0.1 and gap > 0:
                         ttc_min = min(ttc_min, gap / closing)
+                    if ds > 0 and tr_dir[e, j] > 0 and gap > 0 and v_along > 0.1:
+                        headway_min = min(headway_min, gap / v_along)
             recycled = abs(tr_s[e, j] - old_s[e, j]) > rp[RW.RECYCLE_JUMP] or active != old_active[e, j]
             same_dir = tr_dir[e, j] > 0 and active and not recycled
             in_its_lane = lane_e == tr_lane[e, j]
@@ -195,6 +198,9 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
             follow[e, j] = 0 < ds < rp[RW.START_DISTANCE] and in_its_lane and same_dir
         if live:
             min_ttc[e] = min(min_ttc[e], ttc_min)
+            if rp[RW.K_HEADWAY] > 0.0:
+                closeness = max(1.0 - headway_min / rp[RW.HEADWAY_THRESHOLD], 0.0)
+                terms[e, Term.HEADWAY] -= rp[RW.K_HEADWAY] * closeness * dt
         if n_passed > 0 and passes_excursion[e] == 0:
             manoeuvres[e] += 1  # the first completed pass of a manoeuvre
         overtakes[e] += n_passed

@@ -17,6 +17,10 @@ comfort        −K_comfort per second · (excess |a_y| / a_th + excess |jerk| /
 progress       optional potential-based shaping (Ng, Harada and Russell 1999), 0 unless K_progress > 0:
                F = γ Φ(s') − Φ(s) per policy step with Φ(terminal) = 0, so it leaves the optimal
                policy unchanged (see :func:`progress_potential_kernel` for Φ)
+headway        optional, 0 unless K_headway > 0: −K_headway per second · clip(1 − h / h_min, 0, 1),
+               h = g / u_s the time headway to the nearest same-direction vehicle ahead that overlaps
+               the ego laterally (bumper gap g [m], the ego's speed along the road u_s [m/s]),
+               h_min = ``headway_threshold`` [s]: a cost of following closer than h_min
 =============  ======================================================================================
 
 The overtake and go-back events are tracked in :func:`overtake_env.envs.kernels.evaluate_kernel`
@@ -41,7 +45,7 @@ __all__ = ["REWARD_TERMS", "RW", "TTC_CAP", "Term", "is_success", "progress_pote
 
 #: Names of the reward terms reported in ``info["rewards"]``, in column order.
 REWARD_TERMS = ("overtake", "goback", "collision", "offroad", "lost_control", "speed", "oncoming",
-                "comfort", "progress")
+                "comfort", "progress", "headway")
 #: Time-to-collision reported when nothing is closing in [s].
 TTC_CAP = 100.0
 #: [m] a vehicle whose s jumps by more than this in one traffic step was recycled.
@@ -49,7 +53,7 @@ RECYCLE_JUMP = 30.0
 
 
 class Term(enum.IntEnum):
-    """Columns of the (E, 9) reward-term array (order of :data:`REWARD_TERMS`)."""
+    """Columns of the (E, 10) reward-term array (order of :data:`REWARD_TERMS`)."""
 
     OVERTAKE = 0
     GOBACK = 1
@@ -60,6 +64,7 @@ class Term(enum.IntEnum):
     ONCOMING = 6
     COMFORT = 7
     PROGRESS = 8
+    HEADWAY = 9
 
 
 class RW(enum.IntEnum):
@@ -82,6 +87,8 @@ class RW(enum.IntEnum):
     SPEED_LIMIT = 14         # v_lim [m/s]
     TTC_CAP = 15             # [s]
     RECYCLE_JUMP = 16        # [m]
+    K_HEADWAY = 17
+    HEADWAY_THRESHOLD = 18   # h_min [s]
 
 
 #: Where each :class:`RW` entry comes from: a path into the env config, or a module constant.
@@ -96,6 +103,7 @@ _RW_SOURCE: dict[RW, str | float] = {
     RW.START_DISTANCE: "reward.overtake_start_distance",
     RW.MAX_SIDESLIP: "episode.max_sideslip", RW.MAX_HEADING_ERROR: "episode.max_heading_error",
     RW.SPEED_LIMIT: "road.speed_limit", RW.TTC_CAP: TTC_CAP, RW.RECYCLE_JUMP: RECYCLE_JUMP,
+    RW.K_HEADWAY: "reward.K_headway", RW.HEADWAY_THRESHOLD: "reward.headway_threshold",
 }
 
 
