@@ -1,7 +1,7 @@
 """How closely agents follow the vehicle ahead, beside how their episodes end: one table and a JSON.
 
-    python docs/learning/following.py --agent runs/a/model.zip --agent baseline [--episodes 10]
-        [--seed 3000000] [--eval-dir A=runs/a/eval ...] [--out docs/learning/following.json]
+    python docs/learning/following.py --agent [A=]runs/a/model.zip --agent baseline [--episodes 10]
+        [--seed 3000000] [--eval-dir A=runs/a/eval ...] [--out docs/learning/following.json] [--merge]
 
 For each agent, single-env episodes on its own run's env (the full task) from ``--seed``: at every
 step with a same-direction vehicle ahead of the ego in the ego's path (lateral overlap, as the
@@ -9,7 +9,8 @@ headway term of ``envs/reward.py`` sees it) within 60 m, the bumper gap g [m] an
 h = g / V [s] (V the ego's speed). Printed: percentiles of g and h and the share of those steps with
 h < 0.5 s (tailgating: the baseline follows at a median of 1.4 s). ``--eval-dir NAME=DIR`` adds the
 collision kinds of an ``agents.evaluate`` output (its ``*/episodes.csv``: rear-end, head-on and side
-collisions, and how many collisions came before any completed pass).
+collisions, and how many collisions came before any completed pass). ``--merge`` keeps what ``--out``
+already holds (the same agent or name measured again is replaced).
 """
 
 from __future__ import annotations
@@ -83,12 +84,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog=__doc__.split("\n\n", 2)[2])
-    parser.add_argument("--agent", action="append", default=[], help="a model .zip or 'baseline'; repeatable")
+    parser.add_argument("--agent", action="append", default=[], metavar="[NAME=]AGENT",
+                        help="a model .zip or 'baseline', optionally named; repeatable")
     parser.add_argument("--episodes", type=int, default=10, help="episodes per agent (default 10)")
     parser.add_argument("--seed", type=int, default=3_000_000, help="first episode seed (default 3000000)")
     parser.add_argument("--eval-dir", action="append", default=[], metavar="NAME=DIR",
                         help="collision kinds of an agents.evaluate output; repeatable")
     parser.add_argument("--out", default=str(HERE / "following.json"), help="JSON output")
+    parser.add_argument("--merge", action="store_true",
+                        help="add to what --out holds instead of replacing it")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes {args.episodes}: expected at least 1")
@@ -96,10 +100,14 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     out: dict[str, Any] = {"following": [], "collisions": {}}
-    for spec in args.agent:
-        row = following(spec, args.episodes, args.seed)
-        out["following"].append(row)
-        print(f"{spec}: {row['following_steps']} steps following; gap p5/p25/p50 {row['gap_p5_p25_p50']} m, "
+    if args.merge and Path(args.out).is_file():
+        out = json.loads(Path(args.out).read_text())
+    for item in args.agent:
+        name, _, spec = item.rpartition("=")
+        row = {"name": name or spec, **following(spec, args.episodes, args.seed)}
+        out["following"] = [r for r in out["following"] if r["name"] != row["name"]] + [row]
+        print(f"{row['name']}: {row['following_steps']} steps following; "
+              f"gap p5/p25/p50 {row['gap_p5_p25_p50']} m, "
               f"headway {row['headway_p5_p25_p50']} s, h < 0.5 s in {row['share_headway_below_0.5s']:.1%}")
     for item in args.eval_dir:
         name, _, folder = item.partition("=")
