@@ -11,7 +11,10 @@
 # success [0, 87.5] / 5.8 % collisions [0, 9]; three seeds reach the full task at 2.5-3.5e6 steps, seed 3
 # stops pulling out at two vehicles, tau 5 s. With 60 s levels the same seeds scored 9.6 % / 50.7 % at
 # 6e6 and 54 % / 12.9 % at 12e6 (docs/learning.md, "Shorter episodes on the curriculum's levels").
-# The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met.
+# The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met. Measured and not taken
+# (docs/learning.md, "A decaying learning rate, and a cost of following too closely"): lr_schedule
+# linear 60.7 % [0, 91] / 7.1 %; with env_config.reward.K_headway 0.5 as well 31.9 % / 12.0 % (three
+# seeds stop pulling out; the two that pass: 88.5 % / 1.5 % and 71 % / 3.5 %).
 # Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0

@@ -69,7 +69,7 @@ def following(spec: str, episodes: int, seed: int) -> dict[str, Any]:
 
 def collision_kinds(folder: Path) -> dict[str, Any]:
     """Rates of the collision kinds in an ``agents.evaluate`` output, and collisions before a pass."""
-    files = sorted(folder.glob("*/episodes.csv"))
+    files = sorted(folder.glob("*/episodes.csv")) or sorted(folder.glob("*/*/episodes.csv"))
     if not files:
         raise SystemExit(f"--eval-dir {folder}: no */episodes.csv (an agents.evaluate output folder)")
     rows = list(csv.DictReader(files[0].open()))
