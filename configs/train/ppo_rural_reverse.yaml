@@ -14,7 +14,8 @@
 # The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met. Measured and not taken
 # (docs/learning.md, "A decaying learning rate, and a cost of following too closely"): lr_schedule
 # linear 60.7 % [0, 91] / 7.1 %; with env_config.reward.K_headway 0.5 as well 31.9 % / 12.0 % (three
-# seeds stop pulling out; the two that pass: 88.5 % / 1.5 % and 71 % / 3.5 %).
+# seeds stop pulling out; the two that pass: 88.5 % / 1.5 % and 71 % / 3.5 %); K_headway 0.5 with the
+# constant rate 31.2 % / 3.7 %.
 # Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
