@@ -81,12 +81,14 @@ def collision_kinds(folder: Path) -> dict[str, Any]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from overtake_env.cli import count
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter,
                                      epilog=__doc__.split("\n\n", 2)[2])
     parser.add_argument("--agent", action="append", default=[], metavar="[NAME=]AGENT",
                         help="a model .zip or 'baseline', optionally named; repeatable")
-    parser.add_argument("--episodes", type=int, default=10, help="episodes per agent (default 10)")
+    parser.add_argument("--episodes", type=count(1), default=10, help="episodes per agent (default 10)")
     parser.add_argument("--seed", type=int, default=3_000_000, help="first episode seed (default 3000000)")
     parser.add_argument("--eval-dir", action="append", default=[], metavar="NAME=DIR",
                         help="collision kinds of an agents.evaluate output; repeatable")
@@ -94,8 +96,6 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--merge", action="store_true",
                         help="add to what --out holds instead of replacing it")
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes {args.episodes}: expected at least 1")
     import torch
 
     torch.set_num_threads(1)

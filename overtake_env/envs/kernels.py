@@ -102,6 +102,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
     home_lane = int(geo[G.HOME_LANE])
     E = x.shape[0]
     N = tr_s.shape[1]
+    priced_headway = rp[RW.K_HEADWAY] > 0.0  # the headway term's per-vehicle work only when it is paid
     n_returned = 0
     for e in range(E):
         if skip[e]:
@@ -173,7 +174,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
                     closing = -dv if ds > 0 else dv
                     if closing > 0.1 and gap > 0:
                         ttc_min = min(ttc_min, gap / closing)
-                    if ds > 0 and tr_dir[e, j] > 0 and gap > 0 and v_along > 0.1:
+                    if priced_headway and ds > 0 and tr_dir[e, j] > 0 and gap > 0 and v_along > 0.1:
                         headway_min = min(headway_min, gap / v_along)
             recycled = abs(tr_s[e, j] - old_s[e, j]) > rp[RW.RECYCLE_JUMP] or active != old_active[e, j]
             same_dir = tr_dir[e, j] > 0 and active and not recycled
@@ -198,7 +199,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
             follow[e, j] = 0 < ds < rp[RW.START_DISTANCE] and in_its_lane and same_dir
         if live:
             min_ttc[e] = min(min_ttc[e], ttc_min)
-            if rp[RW.K_HEADWAY] > 0.0:
+            if priced_headway:
                 closeness = max(1.0 - headway_min / rp[RW.HEADWAY_THRESHOLD], 0.0)
                 terms[e, Term.HEADWAY] -= rp[RW.K_HEADWAY] * closeness * dt
         if n_passed > 0 and passes_excursion[e] == 0:
