@@ -381,6 +381,37 @@ def test_reconfigure_applies_each_level_over_the_base_config_not_over_the_last_l
     venv.reset()
 
 
+def test_a_level_s_reward_weight_is_paid_on_that_level_only():
+    """A reward key in a curriculum level (``ppo_rural_reverse``: ``reward.K_headway`` 0.5 on the
+    full task only) reaches the reward: following a truck 10 m ahead at 20 m/s (h = 0.5 s, half
+    the 1 s threshold) costs K_headway x 0.5 x dt on that level, nothing on a level without it."""
+    from overtake_env.envs.sb3 import OvertakeSB3VecEnv
+
+    venv = OvertakeSB3VecEnv("overtake/Rural-v0", n_envs=1, seed=0,
+                             config={"traffic.oncoming_density": 0.0, "episode.initial_speed": [20.0, 20.0]})
+    paid = {}
+    for level in ({"reward.K_headway": 0.5}, {}):
+        venv.reconfigure(level)
+        venv.reset()
+        sim = venv.sim
+        tr = sim.traffic
+        tr.active[0, :] = False
+        tr.spawn_end[0, :] = 0
+        front_gap = 0.5 * (sim.ego.length[0] + 12.0) + 10.0  # centre distance of a 10 m bumper gap
+        for name, value in {**TRUCK_AHEAD, "s": sim.frenet_s[0] + front_gap, "speed": 20.0,
+                            "desired_speed": 20.0}.items():
+            getattr(tr, name)[0, 0] = value
+        tr.active[0, 0] = True
+        tr.lane_change_time[0, 0] = -1.0
+        hold = np.zeros((1, 2), dtype=np.float32)
+        _, _, _, infos = venv.step(hold)
+        paid[level.get("reward.K_headway", 0.0)] = infos[0]["rewards"]["headway"]
+    dt = 1.0 / venv.config.simulation.policy_frequency
+    assert paid[0.5] == pytest.approx(-0.5 * 0.5 * dt, rel=0.05)  # h measured as the step ends
+    assert paid[0.0] == 0.0
+    venv.close()
+
+
 def test_a_level_sets_the_episode_duration_and_its_time_out_is_bootstrapped():
     """``episode.duration`` in a curriculum level (``ppo_rural_reverse``: 20 and 30 s before the 60 s
     full task): the episodes of that level end by time-out after duration x policy_frequency steps,

@@ -7,15 +7,18 @@
 # once one oncoming vehicle was always in sight (docs/learning.md, "Replayed levels, and the oncoming
 # vehicle that has passed"). The levels before the full task run 20 s (empty road) and 30 s (oncoming
 # traffic) episodes instead of 60 s: a level's 200-episode window fills two to three times as fast.
-# Five seeds (0-4) of this file, held out on the full task (200 episodes, 60 s): at 6e6 steps 50.4 %
-# success [0, 87.5] / 5.8 % collisions [0, 9]; three seeds reach the full task at 2.5-3.5e6 steps, seed 3
-# stops pulling out at two vehicles, tau 5 s. With 60 s levels the same seeds scored 9.6 % / 50.7 % at
-# 6e6 and 54 % / 12.9 % at 12e6 (docs/learning.md, "Shorter episodes on the curriculum's levels").
-# The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met. Measured and not taken
-# (docs/learning.md, "A decaying learning rate, and a cost of following too closely"): lr_schedule
-# linear 60.7 % [0, 91] / 7.1 %; with env_config.reward.K_headway 0.5 as well 31.9 % / 12.0 % (three
-# seeds stop pulling out; the two that pass: 88.5 % / 1.5 % and 71 % / 3.5 %); K_headway 0.5 with the
-# constant rate 31.2 % / 3.7 %.
+# The full task (the last level) adds a cost of following closer than 1 s (reward.K_headway 0.5), and
+# the learning rate decays linearly to 0 (lr_schedule): every level before the full task trains as
+# without the cost (bit for bit), so the cost cannot stop a run from learning to pull out, and on the
+# full task it removes the tailgating behind most rear-ends. Five seeds (0-4), held out on the full task
+# (200 episodes, 60 s) at 6e6 steps, resumed at the last checkpoint before the full task: 59.4 %
+# success [0, 81.5] / 1.2 % collisions [0, 2]; the four seeds that reach the full task 59.5-81.5 % /
+# 0.5-2 %, seed 4 stops pulling out at one oncoming vehicle (level 8). Without the cost 60.7 % / 7.1 %;
+# with the constant rate and no cost 50.4 % / 5.8 %; with the cost from the first level three seeds stop
+# pulling out (31.9 % / 12.0 %) (docs/learning.md, "The headway cost on the full task only").
+# With 60 s levels the same seeds scored 9.6 % / 50.7 % at 6e6 and 54 % / 12.9 % at 12e6 (docs/learning.md,
+# "Shorter episodes on the curriculum's levels").
+# The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met.
 # Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0
@@ -64,7 +67,7 @@ curriculum:                     # starts part-way through a pass first, then a t
     - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 5.0, episode.duration: 30.0}
     - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 2.0, episode.duration: 30.0}
     - {traffic.oncoming_density: 3.0, traffic.oncoming_respawn_delay: 1.0, episode.duration: 30.0}
-    - {}
+    - {reward.K_headway: 0.5}     # the full task, with a cost of following closer than headway_threshold (1 s)
   advance_at: 0.5
   max_failures: 0.1               # and at most 10 % of a level's episodes failed (0.3 from the start: seeds 0, 3 at 0 %)
   window: 200
@@ -89,7 +92,7 @@ algo_kwargs:
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
-lr_schedule: constant
+lr_schedule: linear            # 3e-4 decaying to 0 at total_timesteps
 device: cpu
 progress_bar: true
 stats_window: 100
