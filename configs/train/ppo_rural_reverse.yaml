@@ -10,12 +10,13 @@
 # The full task (the last level) adds a cost of following closer than 1 s (reward.K_headway 0.5), and
 # the learning rate decays linearly to 0 (lr_schedule): every level before the full task trains as
 # without the cost (bit for bit), so the cost cannot stop a run from learning to pull out, and on the
-# full task it removes the tailgating behind most rear-ends. Five seeds (0-4), held out on the full task
-# (200 episodes, 60 s) at 6e6 steps, resumed at the last checkpoint before the full task: 59.4 %
-# success [0, 81.5] / 1.2 % collisions [0, 2]; the four seeds that reach the full task 59.5-81.5 % /
-# 0.5-2 %, seed 4 stops pulling out at one oncoming vehicle (level 8). Without the cost 60.7 % / 7.1 %;
-# with the constant rate and no cost 50.4 % / 5.8 %; with the cost from the first level three seeds stop
-# pulling out (31.9 % / 12.0 %) (docs/learning.md, "The headway cost on the full task only").
+# full task it removes the tailgating behind most rear-ends. Five seeds (0-4) run straight, held out on
+# the full task (200 episodes, 60 s) at 6e6 steps: 59.8 % success [0, 84.5] / 3.1 % collisions [0, 7.5];
+# the four seeds that reach the full task 61-84.5 % / 2-7.5 %, seed 4 stops pulling out at one oncoming
+# vehicle (level 8). Resumed at the last checkpoint before the full task: 59.4 % / 1.2 %. Without the
+# cost 60.7 % / 7.1 %; with the constant rate and no cost (the config before) 50.4 % / 5.8 %; with the
+# cost from the first level three seeds stop pulling out (31.9 % / 12.0 %) (docs/learning.md, "The
+# headway cost on the full task only").
 # With 60 s levels the same seeds scored 9.6 % / 50.7 % at 6e6 and 54 % / 12.9 % at 12e6 (docs/learning.md,
 # "Shorter episodes on the curriculum's levels").
 # The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met.
