@@ -18,7 +18,11 @@ from overtake_env.traffic import TRUCK
 
 def isolate(env, **state):
     """Only traffic vehicle 0 active, with ``state`` (s relative to the ego)."""
-    sim = env.unwrapped.sim
+    return isolate_sim(env.unwrapped.sim, **state)
+
+
+def isolate_sim(sim, **state):
+    """:func:`isolate` on the simulation itself (e.g. an SB3 vector env's ``sim``)."""
     tr = sim.traffic
     tr.active[0, :] = False
     tr.spawn_end[0, :] = 0
@@ -393,16 +397,8 @@ def test_a_level_s_reward_weight_is_paid_on_that_level_only():
     for level in ({"reward.K_headway": 0.5}, {}):
         venv.reconfigure(level)
         venv.reset()
-        sim = venv.sim
-        tr = sim.traffic
-        tr.active[0, :] = False
-        tr.spawn_end[0, :] = 0
-        front_gap = 0.5 * (sim.ego.length[0] + 12.0) + 10.0  # centre distance of a 10 m bumper gap
-        for name, value in {**TRUCK_AHEAD, "s": sim.frenet_s[0] + front_gap, "speed": 20.0,
-                            "desired_speed": 20.0}.items():
-            getattr(tr, name)[0, 0] = value
-        tr.active[0, 0] = True
-        tr.lane_change_time[0, 0] = -1.0
+        front_gap = 0.5 * (venv.sim.ego.length[0] + 12.0) + 10.0  # centre distance of a 10 m bumper gap
+        isolate_sim(venv.sim, **{**TRUCK_AHEAD, "s": front_gap, "speed": 20.0, "desired_speed": 20.0})
         hold = np.zeros((1, 2), dtype=np.float32)
         _, _, _, infos = venv.step(hold)
         paid[level.get("reward.K_headway", 0.0)] = infos[0]["rewards"]["headway"]
