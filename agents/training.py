@@ -830,7 +830,7 @@ def claim_run_dir(run_dir: Path, *, overwrite: bool) -> None:
 def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] | None = None,
           out: str | os.PathLike[str] = "runs", run_name: str | None = None,
           resume: str | os.PathLike[str] | None = None, verbose: int = 0, trust_model: bool = False,
-          overwrite: bool = False) -> Path:
+          overwrite: bool = False, branch: str | os.PathLike[str] | None = None) -> Path:
     """Train from a config mapping; returns the run directory (see the module docstring).
 
     :param cfg_data: the raw train config mapping (from YAML).
@@ -848,13 +848,44 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     :param overwrite: a new run (no ``resume``) may replace a run directory that already holds a run:
         the old one is deleted once the config is valid. Without it such a directory is an error
         (:func:`claim_run_dir`), raised before anything is built.
+    :param branch: a checkpoint or model ``.zip`` of another run to start a *new* run from (in
+        ``out/run_name``, claimed as a new run): loaded as ``resume`` is (weights, step count, its
+        VecNormalize state), and the curriculum continues on the level the source run was on at that step
+        (its ``curriculum.json`` up to the step is copied). The source run is not touched. This is how
+        one start is trained on under several configs, e.g. the full task with other reward weights.
     :raises OutputDirError: the run directory already holds a run and ``overwrite`` is false.
     :raises UntrustedFileError: ``resume`` (or its statistics) cannot be loaded safely; before anything
         is built or written.
     """
+    from overtake_env.config import ConfigError
+
     cfg = resolve_train_config(cfg_data, overrides, source=source)  # raises before anything is built
     vecnormalize_state = None
-    if resume is not None:
+    branch_run: Path | None = None  # the run a branch starts from
+    if resume is not None and branch is not None:
+        raise ConfigError("--resume and --branch exclude each other", key="branch", value=str(branch),
+                          expected="either --resume (continue a run) or --branch (a new run from a "
+                                   "checkpoint)")
+    if branch is not None:
+        branch = Path(branch)
+        if not branch.is_file():
+            raise ConfigError("no such checkpoint", key="branch", value=str(branch),
+                              expected="a .zip checkpoint or model of an existing run")
+        source_cfg = find_run_config(branch)
+        branch_run = source_cfg.parent if source_cfg is not None else branch.parent
+        stem = Path(source.split(" ")[0]).stem if source != "<dict>" else "run"
+        run_dir = Path(out) / (run_name or f"{stem}_{cfg.algo}_{time.strftime('%Y%m%d-%H%M%S')}")
+        if run_dir.resolve() == branch_run.resolve():
+            raise OutputDirError(f"--branch starts a new run, not in {branch_run}, the run it branches "
+                                 "from (continue that run with --resume)", source="--name",
+                                 expected="a run directory other than the source run's")
+        check_writable_dir(out, flag="--out")
+        if not trust_model:
+            inspect_model_file(branch, ALGORITHMS[cfg.algo], run_config=cfg, source=source)
+        if cfg.normalize_observation or cfg.normalize_reward:
+            vecnormalize_state = resume_vecnormalize_file(branch, branch_run, trust=trust_model)
+        claim_run_dir(run_dir, overwrite=overwrite)
+    elif resume is not None:
         resume = Path(resume)
         run_cfg = find_run_config(resume)
         run_dir = run_cfg.parent if run_cfg else Path(out) / resume.stem
@@ -875,9 +906,12 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
+    start = resume if resume is not None else branch  # the checkpoint this run starts from, if any
     if resume is None and overwrite and (run_dir / "config.yaml").exists():
         shutil.rmtree(run_dir)  # the old run's files (checkpoints, best model) must not mix with the new
     run_dir.mkdir(parents=True, exist_ok=True)
+    if branch_run is not None and (branch_run / "curriculum.json").is_file():
+        shutil.copyfile(branch_run / "curriculum.json", run_dir / "curriculum.json")  # read up to the step
     (run_dir / "config.yaml").write_text(
         f"# resolved train config (source: {source}{' + ' + ' '.join(overrides) if overrides else ''})\n"
         + yaml.safe_dump(train_config_to_dict(cfg), sort_keys=False))
@@ -904,10 +938,11 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
             rms = env.obs_rms
             env.obs_rms = FrozenStatistics(rms.mean, rms.var, rms.count)
         normalizer = env
-    if resume is not None:
-        model = load_sb3_model(resume, ALGORITHMS[cfg.algo], run_config=cfg, env=env, device=cfg.device,
+    if start is not None:
+        model = load_sb3_model(start, ALGORITHMS[cfg.algo], run_config=cfg, env=env, device=cfg.device,
                                trust=trust_model, source=source)
-        print(f"[train] resumed {resume} at step {model.num_timesteps}", flush=True)
+        print(f"[train] {'resumed' if resume is not None else 'branched from'} {start} at step "
+              f"{model.num_timesteps}", flush=True)
     else:
         model = make_model(cfg, env, verbose=verbose)
     model.set_logger(configure(str(run_dir / "logs"), ["csv", "tensorboard"]))
@@ -915,7 +950,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     live = LiveStats(cfg.total_timesteps, cfg.stats_window, cfg.progress_bar)
     callbacks: list[Any] = [live, EpisodeDiagnostics()]
     pretrained: dict[str, Any] | None = None
-    if cfg.pretrain.demo_steps and resume is None:
+    if cfg.pretrain.demo_steps and start is None:
         from .pretrain import pretrain
 
         print(f"[train] behaviour cloning: {cfg.pretrain.demo_steps} steps of the rule-based baseline "
@@ -940,12 +975,10 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     curriculum = None
     if cfg.curriculum.levels:  # a resumed run continues on the level it was on
         if adapter is None:
-            from overtake_env.config import ConfigError
-
             raise ConfigError("a curriculum needs the batched env", key="vec_env", value=cfg.vec_env,
                               expected="batched")
         curriculum = curriculum_callback(cfg, adapter, run_dir,
-                                         int(model.num_timesteps) if resume is not None else None)
+                                         int(model.num_timesteps) if start is not None else None)
         callbacks.append(curriculum)
     validation = None
     if cfg.eval_freq:
@@ -958,7 +991,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     stop = StopRequest()
     callbacks.insert(0, stop)
     start_steps = int(model.num_timesteps)
-    remaining = max(cfg.total_timesteps - start_steps, 0) if resume is not None else cfg.total_timesteps
+    remaining = max(cfg.total_timesteps - start_steps, 0) if start is not None else cfg.total_timesteps
     if adapter is not None:
         adapter.env_time, adapter.env_steps = 0.0, 0
     with stop_on_sigint(stop):
@@ -966,7 +999,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
               f"-> {run_dir}", flush=True)
         t0 = time.perf_counter()
         model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
-                    reset_num_timesteps=resume is None, tb_log_name="tb", progress_bar=False)
+                    reset_num_timesteps=start is None, tb_log_name="tb", progress_bar=False)
     if stop.requested:  # SIGINT: the training stopped at an env step; keep what it learnt
         checkpoint = save_checkpoint(model, normalizer, run_dir, cfg.algo)
         model.logger.close()
@@ -981,10 +1014,11 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     save_checkpoint(model, normalizer, run_dir, cfg.algo)
 
     final_eval = validation.evaluate() if validation is not None else None
-    trained = int(model.num_timesteps) - (start_steps if resume is not None else 0)
+    trained = int(model.num_timesteps) - (start_steps if start is not None else 0)
     metrics: dict[str, Any] = {
         "algo": cfg.algo, "env_id": cfg.env_id, "num_timesteps": int(model.num_timesteps),
-        "resumed_from": str(resume) if resume is not None else None, "trained_steps": trained,
+        "resumed_from": str(resume) if resume is not None else None,
+        "branched_from": str(branch) if branch is not None else None, "trained_steps": trained,
         "wall_time_s": wall, "steps_per_s": trained / wall if wall > 0 else float("nan"),
         "env_time_s": adapter.env_time if adapter is not None else None,
         "env_share": adapter.env_time / wall if adapter is not None and wall > 0 else None,
@@ -1041,7 +1075,9 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
                "  %(prog)s --config my_config.yaml --set total_timesteps=10000 "
                "--set env_config.reward.K_overtake=2\n"
                "  %(prog)s --resume runs/<run>/checkpoints/ppo_25000_steps.zip "
-               "--set total_timesteps=100000")
+               "--set total_timesteps=100000\n"
+               "  %(prog)s --branch runs/<run>/checkpoints/ppo_2500000_steps.zip --name <new run> "
+               "--set env_config.reward.K_goback=2")
     parser.add_argument("--config", default=None,
                         help="train config: a YAML path or a name under configs/train/ "
                              "(default: ppo_rural_meta)")
@@ -1056,19 +1092,29 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--resume", default=None, metavar="ZIP",
                         help="continue from a checkpoint; the run's config.yaml is used unless --config is "
                              "given, and the step count carries on (total_timesteps is the overall budget)")
+    parser.add_argument("--branch", default=None, metavar="ZIP",
+                        help="start a new run (--name) from a checkpoint of another run: its weights, step "
+                             "count, VecNormalize state and curriculum level carry over, the source run is "
+                             "not touched; its config.yaml is used unless --config is given (e.g. the same "
+                             "start trained on under other reward weights)")
     parser.add_argument("--trust-model", action="store_true",
-                        help="--resume: " + TRUST_HELP + " (default: the checkpoint is loaded without "
-                             "unpickling, its spaces, policy and schedules rebuilt from the config, its "
-                             "VecNormalize state from the .npz the training wrote)")
+                        help="--resume, --branch: " + TRUST_HELP + " (default: the checkpoint is loaded "
+                             "without unpickling, its spaces, policy and schedules rebuilt from the config, "
+                             "its VecNormalize state from the .npz the training wrote)")
     parser.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (0, 1, 2)")
     args = parser.parse_args(argv)
     try:
+        if args.resume is not None and args.branch is not None:
+            raise ConfigError("--resume and --branch exclude each other", key="branch", value=args.branch,
+                              expected="either --resume (continue a run) or --branch (a new run from a "
+                                       "checkpoint)")
         if args.resume is None:  # an unwritable --out fails first, before the config is even read
             check_writable_dir(args.out, flag="--out")
-        if args.config is None and args.resume is not None:
-            run_cfg = find_run_config(args.resume)
+        start = args.resume if args.resume is not None else args.branch
+        if args.config is None and start is not None:
+            run_cfg = find_run_config(start)
             if run_cfg is None:
-                raise ConfigError("no config.yaml beside the checkpoint; pass --config", source=args.resume)
+                raise ConfigError("no config.yaml beside the checkpoint; pass --config", source=start)
             source = str(run_cfg)
         else:
             source = str(find_config("train", args.config or "ppo_rural_meta"))
@@ -1076,9 +1122,10 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
         data, _ = read_layered("train", source)
         train({**data, "extends": None}, source=source, overrides=args.overrides, out=args.out,
               run_name=args.name, resume=args.resume, verbose=args.verbose, trust_model=args.trust_model,
-              overwrite=args.overwrite)
-    except UntrustedFileError as err:  # --resume of a file that cannot be loaded safely
-        print(f"{parser.prog}: cannot resume: {err}", file=sys.stderr)
+              overwrite=args.overwrite, branch=args.branch)
+    except UntrustedFileError as err:  # --resume / --branch of a file that cannot be loaded safely
+        print(f"{parser.prog}: cannot {'resume' if args.branch is None else 'branch'}: {err}",
+              file=sys.stderr)
         return 2
     except OutputDirError as err:  # an unwritable --out or a --name in use, before anything is built
         print(f"{parser.prog}: {err}", file=sys.stderr)
