@@ -14,7 +14,10 @@ rewards, the reward terms, terminated / truncated flags and the info values that
   20-step integration of each.
 
 ``--check FILE`` recomputes and compares with a file written before: exit 1 and the names of the
-fingerprints that changed, if any did.
+fingerprints that changed, if any did. A new info key (e.g. a new reward term, 0 unless its weight is
+set) changes every hash by its mere presence; ``--check FILE --exclude-key NAME`` leaves the keys
+``NAME`` and ``_NAME`` of every info dict out of the hashes, which shows that everything else is
+unchanged, bit for bit.
 """
 
 from __future__ import annotations
@@ -35,6 +38,10 @@ SCENARIOS = ("overtake/Rural-v0", "overtake/Highway-v0")
 ACTION_TYPES = ("continuous", "lateral", "discrete", "manoeuvre")
 
 
+#: info keys left out of the hashes (``--exclude-key``), with their gymnasium ``_key`` masks.
+EXCLUDED: set[str] = set()
+
+
 class _Hash:
     def __init__(self) -> None:
         self.h = hashlib.sha256()
@@ -45,6 +52,8 @@ class _Hash:
 
     def add_info(self, info: dict[str, Any]) -> None:
         for key in sorted(info):
+            if key in EXCLUDED or (key.startswith("_") and key[1:] in EXCLUDED):
+                continue
             value = info[key]
             if isinstance(value, dict):
                 self.add_info(value)
@@ -148,7 +157,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="policy steps per rollout (default 800: every kind includes episode ends)")
     ap.add_argument("--out", default=str(RESULTS / "fingerprint.json"), help="JSON written")
     ap.add_argument("--check", metavar="FILE", help="compare with the fingerprints of FILE instead")
+    ap.add_argument("--exclude-key", action="append", default=[], metavar="NAME",
+                    help="with --check: leave the info key NAME (and _NAME) out of the hashes, e.g. a reward "
+                         "term added since FILE was written; repeatable")
     args = ap.parse_args(argv)
+    if args.exclude_key and not args.check:
+        ap.error("--exclude-key only applies to --check (a written fingerprint hashes every key)")
+    EXCLUDED.update(args.exclude_key)
     if args.check:
         ref = json.loads(Path(args.check).read_text())
         got = fingerprints(int(ref["steps"]))

@@ -165,14 +165,17 @@ def test_collision_against_polygon_clipping_and_in_the_env_kernel():
     assert 50 < hits < 290  # both outcomes well represented
 
 
-def _headway_term(vehicles: list[dict], K: float = 2.0, threshold: float = 1.0, ego_v: float = 20.0) -> float:
-    """The headway term of one evaluation interval (dt 0.1 s) of an ego at s = 100 m, d = −1.75 m
-    (4.5 m × 1.8 m, heading along the road at ``ego_v``) among ``vehicles`` (keys s, d, direction;
-    4 m × 1.8 m cars at 20 m/s)."""
+def _headway_term(vehicles: list[dict], K: float = 2.0, threshold: float = 1.0, ego_v: float = 20.0,
+                  term: Term = Term.HEADWAY) -> float:
+    """The headway term (or, with ``term=Term.TTC``, the ttc term) of one evaluation interval (dt 0.1 s)
+    of an ego at s = 100 m, d = −1.75 m (4.5 m × 1.8 m, heading along the road at ``ego_v``) among
+    ``vehicles`` (keys s, d, direction, optional speed [m/s], default 20; 4 m × 1.8 m cars); the other
+    term's weight is 0."""
     tr = TrafficState.empty(1, len(vehicles))
     for j, veh in enumerate(vehicles):
         tr.s[0, j], tr.d[0, j], tr.direction[0, j] = veh["s"], veh["d"], veh["direction"]
-        tr.speed[0, j], tr.length[0, j], tr.width[0, j], tr.active[0, j] = 20.0, 4.0, 1.8, True
+        tr.speed[0, j] = veh.get("speed", 20.0)
+        tr.length[0, j], tr.width[0, j], tr.active[0, j] = 4.0, 1.8, True
         tr.lane[0, j] = tr.target_lane[0, j] = 0 if veh["direction"] > 0 else 1
     ego = EgoState.make(100.0, -1.75, ego_v, 0.0, 4.5, 1.8)
     ef, ei, eb = episode_tables(1)
@@ -187,13 +190,16 @@ def _headway_term(vehicles: list[dict], K: float = 2.0, threshold: float = 1.0, 
     rp[RW.MAX_SIDESLIP] = rp[RW.MAX_HEADING_ERROR] = 10.0
     rp[RW.SPEED_LIMIT], rp[RW.TTC_CAP], rp[RW.RECYCLE_JUMP] = 25.0, 100.0, 30.0
     rp[RW.START_DISTANCE], rp[RW.OVERTAKE_MARGIN] = 120.0, 5.0
-    rp[RW.K_HEADWAY], rp[RW.HEADWAY_THRESHOLD] = K, threshold
+    if term == Term.HEADWAY:
+        rp[RW.K_HEADWAY], rp[RW.HEADWAY_THRESHOLD], rp[RW.TTC_THRESHOLD] = K, threshold, 3.0
+    else:
+        rp[RW.K_TTC], rp[RW.TTC_THRESHOLD], rp[RW.HEADWAY_THRESHOLD] = K, threshold, 1.0
     terms = np.zeros((1, len(REWARD_TERMS)))
     kernels.evaluate_kernel(x, np.zeros((1, 7)), ef, ei, eb, ego.t, tr.f, tr.i, tr.b, vf, vi, vb, terms, rp,
                             _geo(dt=0.1), np.zeros(1, dtype=np.bool_))
     assert not eb[EB.DONE, 0]  # no collision in these scenes
-    assert np.count_nonzero(terms[0, [t for t in Term if t != Term.HEADWAY]]) == 0
-    return float(terms[0, Term.HEADWAY])
+    assert np.count_nonzero(terms[0, [t for t in Term if t != term]]) == 0
+    return float(terms[0, term])
 
 
 def test_headway_term_costs_following_closer_than_the_threshold():
@@ -213,6 +219,31 @@ def test_headway_term_costs_following_closer_than_the_threshold():
     assert _headway_term([ahead], threshold=0.25) == 0.0  # h = 0.5 s above a 0.25 s threshold
     assert _headway_term([ahead], ego_v=0.0) == 0.0  # standstill: no headway
     assert _headway_term([ahead], K=0.0) == 0.0
+
+
+def test_ttc_term_costs_a_time_to_collision_below_the_threshold():
+    """−K_ttc · clip(1 − TTC / TTC_min, 0, 1) · dt, TTC = bumper gap / closing speed to the nearest
+    vehicle closing in on the ego's path: an oncoming car 40 m ahead in the ego's lane, both at 20 m/s,
+    is TTC = 1 s, a third of the 3 s threshold: −2 · (2/3) · 0.1. A slower car ahead and a faster one
+    behind in the same lane count too; not a vehicle in the next lane, not one that is not closing,
+    not at TTC ≥ TTC_min, and exactly 0 with K_ttc = 0."""
+    def ttc(vehicles: list[dict], **kw: float) -> float:
+        return _headway_term(vehicles, **{"K": 2.0, "threshold": 3.0, **kw}, term=Term.TTC)
+
+    oncoming = {"s": 100.0 + 40.0 + 0.5 * (4.5 + 4.0), "d": -1.75, "direction": -1}
+    assert ttc([oncoming]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)
+    slower = {"s": 100.0 + 10.0 + 4.25, "d": -1.75, "direction": 1, "speed": 10.0}  # TTC 1 s
+    assert ttc([slower]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)
+    faster_behind = {"s": 100.0 - 10.0 - 4.25, "d": -1.75, "direction": 1, "speed": 30.0}  # TTC 1 s
+    assert ttc([faster_behind]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)
+    far = {**oncoming, "s": 100.0 + 200.0 + 4.25}  # TTC 5 s
+    assert ttc([far]) == 0.0
+    assert ttc([far, oncoming]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)  # the nearest
+    assert ttc([{**oncoming, "d": 1.75}]) == 0.0  # in the oncoming lane, the ego in its own: no overlap
+    assert ttc([{**slower, "speed": 20.0}]) == 0.0  # as fast as the ego: not closing
+    assert ttc([oncoming], threshold=0.5) == 0.0  # TTC 1 s above a 0.5 s threshold
+    assert ttc([oncoming], K=0.0) == 0.0
+    assert _headway_term([oncoming]) == 0.0  # and the headway term does not see an oncoming car
 
 
 def _geo(dt: float = 0.1, half_width: float = 4.0, lanes_forward: int = 1, home_lane: int = 0,

@@ -27,7 +27,8 @@ def test_rescored_returns_equal_the_env_paid_with_those_weights(follow):
     bench = load_benchmark()
     weights = {"K_overtake": 5.0, "K_goback": 3.0, "K_collision": 100.0, "K_offroad": 100.0,
                "K_lost_control": 100.0, "K_speed": 0.3, "K_oncoming": 0.2, "K_comfort": 0.05,
-               "K_progress": 0.0, "K_headway": 0.4}  # the baseline follows closer than 1 s at times
+               "K_progress": 0.0, "K_headway": 0.4,  # the baseline follows closer than 1 s at times
+               "K_ttc": 0.3}  # and closes to under 3 s of TTC on some vehicles
     env_config = {"episode": {"duration": 20.0}, "traffic": {"oncoming_density": 0.0}}
     run = bench.drive(env_config, follow, episodes=2, seed=11)
     gamma = 0.99

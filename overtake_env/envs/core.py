@@ -108,7 +108,7 @@ class StepResult:
     reward: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
-    #: (E, 10) reward terms of the step, columns in the order of ``REWARD_TERMS`` (a view: copy to keep)
+    #: (E, 11) reward terms of the step, columns in the order of ``REWARD_TERMS`` (a view: copy to keep)
     terms: np.ndarray
 
 

@@ -75,7 +75,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
 
     Collisions (oriented rectangles; kind rear-end, head-on or side), road departure, loss of
     control, the per-second reward terms, time-to-collision and the overtake and go-back events of
-    ``overtaking-task.md``; termination latches in ``done``. ``terms`` (E, 10) accumulates the reward
+    ``overtaking-task.md``; termination latches in ``done``. ``terms`` (E, 11) accumulates the reward
     terms of the policy step; ``returned_now`` / ``pass_time`` flag a return home and its duration.
     Returns the number of environments that returned home in this interval. The environments
     where ``skip`` (E,) is True are left as they are.
@@ -103,6 +103,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
     E = x.shape[0]
     N = tr_s.shape[1]
     priced_headway = rp[RW.K_HEADWAY] > 0.0  # the headway term's per-vehicle work only when it is paid
+    priced_ttc = rp[RW.K_TTC] > 0.0
     n_returned = 0
     for e in range(E):
         if skip[e]:
@@ -202,6 +203,8 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
             if priced_headway:
                 closeness = max(1.0 - headway_min / rp[RW.HEADWAY_THRESHOLD], 0.0)
                 terms[e, Term.HEADWAY] -= rp[RW.K_HEADWAY] * closeness * dt
+            if priced_ttc:
+                terms[e, Term.TTC] -= rp[RW.K_TTC] * max(1.0 - ttc_min / rp[RW.TTC_THRESHOLD], 0.0) * dt
         if n_passed > 0 and passes_excursion[e] == 0:
             manoeuvres[e] += 1  # the first completed pass of a manoeuvre
         overtakes[e] += n_passed

@@ -87,7 +87,7 @@ def render_frame(sim: OvertakeSim, rewards: Mapping[str, float], renderer: Rende
 
 def render_frames(sim: OvertakeSim, terms: np.ndarray, renderers: dict[int, Renderer], envs: Any,
                   fps: int, view: View | None = None) -> tuple[np.ndarray, ...]:
-    """Frames of the environments ``envs`` of ``sim`` with the reward terms ``terms`` (E, 10) of their
+    """Frames of the environments ``envs`` of ``sim`` with the reward terms ``terms`` (E, 11) of their
     last step; ``renderers`` (env -> Renderer) is filled on first use and reused."""
     from overtake_env.envs.reward import REWARD_TERMS
 

@@ -21,6 +21,11 @@ headway        optional, 0 unless K_headway > 0: −K_headway per second · clip
                h = g / u_s the time headway to the nearest same-direction vehicle ahead that overlaps
                the ego laterally (bumper gap g [m], the ego's speed along the road u_s [m/s]),
                h_min = ``headway_threshold`` [s]: a cost of following closer than h_min
+ttc            optional, 0 unless K_ttc > 0: −K_ttc per second · clip(1 − TTC / TTC_min, 0, 1), TTC
+               the time to collision [s] with the nearest vehicle that overlaps the ego laterally and
+               closes in on it (ahead or behind, either direction: the one ``min_ttc`` reports; bumper
+               gap / closing speed), TTC_min = ``ttc_threshold`` [s]: a cost of near misses, above all
+               with an oncoming vehicle while the ego is in its lane (gap acceptance)
 =============  ======================================================================================
 
 The overtake and go-back events are tracked in :func:`overtake_env.envs.kernels.evaluate_kernel`
@@ -45,7 +50,7 @@ __all__ = ["REWARD_TERMS", "RW", "TTC_CAP", "Term", "is_success", "progress_pote
 
 #: Names of the reward terms reported in ``info["rewards"]``, in column order.
 REWARD_TERMS = ("overtake", "goback", "collision", "offroad", "lost_control", "speed", "oncoming",
-                "comfort", "progress", "headway")
+                "comfort", "progress", "headway", "ttc")
 #: Time-to-collision reported when nothing is closing in [s].
 TTC_CAP = 100.0
 #: [m] a vehicle whose s jumps by more than this in one traffic step was recycled.
@@ -53,7 +58,7 @@ RECYCLE_JUMP = 30.0
 
 
 class Term(enum.IntEnum):
-    """Columns of the (E, 10) reward-term array (order of :data:`REWARD_TERMS`)."""
+    """Columns of the (E, 11) reward-term array (order of :data:`REWARD_TERMS`)."""
 
     OVERTAKE = 0
     GOBACK = 1
@@ -65,6 +70,7 @@ class Term(enum.IntEnum):
     COMFORT = 7
     PROGRESS = 8
     HEADWAY = 9
+    TTC = 10
 
 
 class RW(enum.IntEnum):
@@ -89,6 +95,8 @@ class RW(enum.IntEnum):
     RECYCLE_JUMP = 16        # [m]
     K_HEADWAY = 17
     HEADWAY_THRESHOLD = 18   # h_min [s]
+    K_TTC = 19
+    TTC_THRESHOLD = 20       # TTC_min [s]
 
 
 #: Where each :class:`RW` entry comes from: a path into the env config, or a module constant.
@@ -104,6 +112,7 @@ _RW_SOURCE: dict[RW, str | float] = {
     RW.MAX_SIDESLIP: "episode.max_sideslip", RW.MAX_HEADING_ERROR: "episode.max_heading_error",
     RW.SPEED_LIMIT: "road.speed_limit", RW.TTC_CAP: TTC_CAP, RW.RECYCLE_JUMP: RECYCLE_JUMP,
     RW.K_HEADWAY: "reward.K_headway", RW.HEADWAY_THRESHOLD: "reward.headway_threshold",
+    RW.K_TTC: "reward.K_ttc", RW.TTC_THRESHOLD: "reward.ttc_threshold",
 }
 
 
