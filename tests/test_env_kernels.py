@@ -223,24 +223,26 @@ def test_headway_term_costs_following_closer_than_the_threshold():
 
 def test_ttc_term_costs_a_time_to_collision_below_the_threshold():
     """−K_ttc · clip(1 − TTC / TTC_min, 0, 1) · dt, TTC = bumper gap / closing speed to the nearest
-    vehicle closing in on the ego's path: an oncoming car 40 m ahead in the ego's lane, both at 20 m/s,
-    is TTC = 1 s, a third of the 3 s threshold: −2 · (2/3) · 0.1. A slower car ahead and a faster one
-    behind in the same lane count too; not a vehicle in the next lane, not one that is not closing,
-    not at TTC ≥ TTC_min, and exactly 0 with K_ttc = 0."""
+    oncoming vehicle in the ego's path: an oncoming car 40 m ahead in the ego's lane, both at 20 m/s,
+    is TTC = 1 s, a third of the 3 s threshold: −2 · (2/3) · 0.1. Not a same-direction vehicle (the
+    headway term's), not an oncoming one in the next lane, not at TTC ≥ TTC_min, and exactly 0 with
+    K_ttc = 0."""
     def ttc(vehicles: list[dict], **kw: float) -> float:
         return _headway_term(vehicles, **{"K": 2.0, "threshold": 3.0, **kw}, term=Term.TTC)
 
     oncoming = {"s": 100.0 + 40.0 + 0.5 * (4.5 + 4.0), "d": -1.75, "direction": -1}
     assert ttc([oncoming]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)
-    slower = {"s": 100.0 + 10.0 + 4.25, "d": -1.75, "direction": 1, "speed": 10.0}  # TTC 1 s
-    assert ttc([slower]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)
+    slower = {"s": 100.0 + 10.0 + 4.25, "d": -1.75, "direction": 1, "speed": 10.0}  # TTC 1 s, same way
+    assert ttc([slower]) == 0.0
     faster_behind = {"s": 100.0 - 10.0 - 4.25, "d": -1.75, "direction": 1, "speed": 30.0}  # TTC 1 s
-    assert ttc([faster_behind]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)
+    assert ttc([faster_behind]) == 0.0
+    assert ttc([slower, oncoming]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)
+    assert ttc([{**oncoming, "speed": 0.0}]) == pytest.approx(-2.0 * (1.0 - 2.0 / 3.0) * 0.1, rel=1e-12)
     far = {**oncoming, "s": 100.0 + 200.0 + 4.25}  # TTC 5 s
     assert ttc([far]) == 0.0
     assert ttc([far, oncoming]) == pytest.approx(-2.0 * (2.0 / 3.0) * 0.1, rel=1e-12)  # the nearest
     assert ttc([{**oncoming, "d": 1.75}]) == 0.0  # in the oncoming lane, the ego in its own: no overlap
-    assert ttc([{**slower, "speed": 20.0}]) == 0.0  # as fast as the ego: not closing
+    assert ttc([{**oncoming, "s": 100.0 - 40.0 - 4.25}]) == 0.0  # met and behind: moving away
     assert ttc([oncoming], threshold=0.5) == 0.0  # TTC 1 s above a 0.5 s threshold
     assert ttc([oncoming], K=0.0) == 0.0
     assert _headway_term([oncoming]) == 0.0  # and the headway term does not see an oncoming car

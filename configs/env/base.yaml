@@ -74,5 +74,5 @@ reward:
   progress_gamma: 0.995           # γ of the shaping per policy step (= the agent's discount)
   K_headway: 0.0                  # − per second × clip(1 − h / h_min, 0, 1), h the time headway ahead (0: off)
   headway_threshold: 1.0          # [s] h_min: following closer than this costs
-  K_ttc: 0.0                      # − per second × clip(1 − TTC / TTC_min, 0, 1), TTC to the nearest closing vehicle (0: off)
+  K_ttc: 0.0                      # − per second × clip(1 − TTC / TTC_min, 0, 1), TTC to the nearest oncoming vehicle (0: off)
   ttc_threshold: 3.0              # [s] TTC_min: a time to collision below this costs

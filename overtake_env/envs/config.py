@@ -185,8 +185,7 @@ class RewardConfig(ConfigMapping):
                                     doc="h_min of the headway term: following closer than this costs")
     K_ttc: float = spec(lo=0.0, hi=1e6,
                         doc="− per second × clip(1 − TTC / ttc_threshold, 0, 1), TTC the time to collision "
-                            "with the nearest vehicle closing in on the ego's path, ahead or behind, "
-                            "oncoming ones included (0: off)")
+                            "with the nearest oncoming vehicle in the ego's path (0: off)")
     ttc_threshold: float = spec(lo=0.0, lo_open=True, hi=20.0, unit="s",
                                 doc="TTC_min of the ttc term: a time to collision below this costs")
 

@@ -163,6 +163,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
         # ---- time to collision, and overtake events, per vehicle
         ttc_min = rp[RW.TTC_CAP]
         headway_min = rp[RW.TTC_CAP]  # h [s] to the nearest same-direction vehicle ahead in the ego's path
+        ttc_oncoming = rp[RW.TTC_CAP]  # TTC [s] to the nearest oncoming vehicle in the ego's path
         n_passed = 0
         for j in range(N):
             active = tr_active[e, j]
@@ -175,6 +176,8 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
                     closing = -dv if ds > 0 else dv
                     if closing > 0.1 and gap > 0:
                         ttc_min = min(ttc_min, gap / closing)
+                        if priced_ttc and tr_dir[e, j] < 0:
+                            ttc_oncoming = min(ttc_oncoming, gap / closing)
                     if priced_headway and ds > 0 and tr_dir[e, j] > 0 and gap > 0 and v_along > 0.1:
                         headway_min = min(headway_min, gap / v_along)
             recycled = abs(tr_s[e, j] - old_s[e, j]) > rp[RW.RECYCLE_JUMP] or active != old_active[e, j]
@@ -204,7 +207,7 @@ def evaluate_kernel(x, deriv, ef, ei, eb, eg, tf, ti, tb, vf, vi, vb, terms, rp,
                 closeness = max(1.0 - headway_min / rp[RW.HEADWAY_THRESHOLD], 0.0)
                 terms[e, Term.HEADWAY] -= rp[RW.K_HEADWAY] * closeness * dt
             if priced_ttc:
-                terms[e, Term.TTC] -= rp[RW.K_TTC] * max(1.0 - ttc_min / rp[RW.TTC_THRESHOLD], 0.0) * dt
+                terms[e, Term.TTC] -= rp[RW.K_TTC] * max(1.0 - ttc_oncoming / rp[RW.TTC_THRESHOLD], 0.0) * dt
         if n_passed > 0 and passes_excursion[e] == 0:
             manoeuvres[e] += 1  # the first completed pass of a manoeuvre
         overtakes[e] += n_passed

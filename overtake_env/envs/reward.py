@@ -22,10 +22,10 @@ headway        optional, 0 unless K_headway > 0: −K_headway per second · clip
                the ego laterally (bumper gap g [m], the ego's speed along the road u_s [m/s]),
                h_min = ``headway_threshold`` [s]: a cost of following closer than h_min
 ttc            optional, 0 unless K_ttc > 0: −K_ttc per second · clip(1 − TTC / TTC_min, 0, 1), TTC
-               the time to collision [s] with the nearest vehicle that overlaps the ego laterally and
-               closes in on it (ahead or behind, either direction: the one ``min_ttc`` reports; bumper
-               gap / closing speed), TTC_min = ``ttc_threshold`` [s]: a cost of near misses, above all
-               with an oncoming vehicle while the ego is in its lane (gap acceptance)
+               the time to collision [s] with the nearest *oncoming* vehicle that overlaps the ego
+               laterally and closes in on it (bumper gap / closing speed), TTC_min = ``ttc_threshold``
+               [s]: a cost of near misses with oncoming traffic while the ego is in its lane (gap
+               acceptance); same-direction vehicles are the headway term's
 =============  ======================================================================================
 
 The overtake and go-back events are tracked in :func:`overtake_env.envs.kernels.evaluate_kernel`
