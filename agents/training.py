@@ -827,6 +827,45 @@ def claim_run_dir(run_dir: Path, *, overwrite: bool) -> None:
                          expected="a run directory that does not hold a run yet")
 
 
+#: SB3 constructor arguments a loaded model takes from its config, not from the file (schedules are
+#: rebuilt from the config by :func:`agents.safe_load.load_sb3_model`).
+_REBUILT_FROM_CONFIG = frozenset({"learning_rate", "clip_range", "clip_range_vf", "policy_kwargs"})
+
+
+def _stored_data(model_zip: Path) -> dict[str, Any]:
+    """The plain JSON entries of a SB3 ``.zip``'s ``data`` (read as text: nothing is unpickled)."""
+    import zipfile
+
+    with zipfile.ZipFile(model_zip) as z:
+        data = json.loads(z.read("data"))
+    return {k: v for k, v in data.items() if not isinstance(v, dict)}
+
+
+def stored_num_timesteps(model_zip: Path) -> int:
+    """The step count a checkpoint or model was saved at [env steps]."""
+    return int(_stored_data(model_zip).get("num_timesteps", 0))
+
+
+def check_stored_algo_kwargs(model_zip: Path, cfg: TrainConfig, flag: str) -> None:
+    """Refuse a config whose ``algo_kwargs`` differ from the ones the model file was trained with:
+    SB3's load keeps the file's values (``ent_coef``, ``n_epochs``, ``batch_size``, ``gamma``, ...), so a
+    changed value would be recorded in ``config.yaml`` but not trained with. Schedules (learning rate,
+    clip range) are rebuilt from the config and may change.
+
+    :raises ConfigError: naming the key, the config's value and the file's, before anything is built.
+    """
+    from overtake_env.config import ConfigError
+
+    stored = _stored_data(model_zip)
+    for key, value in cfg.algo_kwargs.items():
+        if key in _REBUILT_FROM_CONFIG or key not in stored:
+            continue
+        if stored[key] != value:
+            raise ConfigError(f"{flag} keeps the hyperparameters of {model_zip.name} (SB3 loads them from "
+                              "the file); start a new run to change it", key=f"algo_kwargs.{key}",
+                              value=value, expected=f"{stored[key]!r}, the file's")
+
+
 def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] | None = None,
           out: str | os.PathLike[str] = "runs", run_name: str | None = None,
           resume: str | os.PathLike[str] | None = None, verbose: int = 0, trust_model: bool = False,
@@ -837,25 +876,31 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     :param source: where it came from (named in errors).
     :param overrides: ``key.sub=value`` strings applied over ``cfg_data``.
     :param out: parent folder of the run directory.
-    :param run_name: name of the run directory (default ``<config>_<algo>_<YYYYmmdd-HHMMSS>``).
+    :param run_name: name of the run directory (default ``<config>_<algo>_<YYYYmmdd-HHMMSS>``; with
+        ``branch``, ``<source run>_<checkpoint file stem>``).
     :param resume: a checkpoint or model ``.zip`` to continue; its step count carries on. It is loaded
         without running code stored in it (:func:`agents.safe_load.load_sb3_model`: spaces, policy and
         schedules rebuilt from the config, as for a new model), its VecNormalize state from the
         ``.npz`` of :func:`resume_vecnormalize_file`.
     :param verbose: SB3 verbosity.
-    :param trust_model: load ``resume`` and a VecNormalize ``.pkl`` with SB3's unpickling (runs code
-        stored in the files: only for files you made).
+    :param trust_model: load ``resume`` or ``branch`` and a VecNormalize ``.pkl`` with SB3's unpickling
+        (runs code stored in the files: only for files you made).
     :param overwrite: a new run (no ``resume``) may replace a run directory that already holds a run:
         the old one is deleted once the config is valid. Without it such a directory is an error
         (:func:`claim_run_dir`), raised before anything is built.
     :param branch: a checkpoint or model ``.zip`` of another run to start a *new* run from (in
         ``out/run_name``, claimed as a new run): loaded as ``resume`` is (weights, step count, its
-        VecNormalize state), and the curriculum continues on the level the source run was on at that step
-        (its ``curriculum.json`` up to the step is copied). The source run is not touched. This is how
-        one start is trained on under several configs, e.g. the full task with other reward weights.
+        VecNormalize state, which must be the checkpoint's own), and the curriculum continues on the level
+        the source run was on at that step (the source's ``curriculum.json`` up to the step). The source
+        run is not touched, and the new run may neither be, hold nor lie in it. This is how one start is
+        trained on under several configs, e.g. the full task with other reward weights; ``algo_kwargs``
+        other than the schedules must be the file's (:func:`check_stored_algo_kwargs`).
     :raises OutputDirError: the run directory already holds a run and ``overwrite`` is false.
-    :raises UntrustedFileError: ``resume`` (or its statistics) cannot be loaded safely; before anything
-        is built or written.
+    :raises UntrustedFileError: ``resume`` or ``branch`` (or its statistics) cannot be loaded safely;
+        before anything is built or written.
+    :raises ConfigError: ``resume`` and ``branch`` both given; ``branch`` missing, without VecNormalize
+        statistics of its own (when the config normalises), or either with other ``algo_kwargs`` than
+        the file was trained with; before anything is built or written.
     """
     from overtake_env.config import ConfigError
 
@@ -866,24 +911,39 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         raise ConfigError("--resume and --branch exclude each other", key="branch", value=str(branch),
                           expected="either --resume (continue a run) or --branch (a new run from a "
                                    "checkpoint)")
+    branch_history: list[tuple[int, int]] | None = None  # the source's curriculum up to the branch step
     if branch is not None:
         branch = Path(branch)
         if not branch.is_file():
             raise ConfigError("no such checkpoint", key="branch", value=str(branch),
                               expected="a .zip checkpoint or model of an existing run")
         source_cfg = find_run_config(branch)
-        branch_run = source_cfg.parent if source_cfg is not None else branch.parent
-        stem = Path(source.split(" ")[0]).stem if source != "<dict>" else "run"
-        run_dir = Path(out) / (run_name or f"{stem}_{cfg.algo}_{time.strftime('%Y%m%d-%H%M%S')}")
-        if run_dir.resolve() == branch_run.resolve():
-            raise OutputDirError(f"--branch starts a new run, not in {branch_run}, the run it branches "
-                                 "from (continue that run with --resume)", source="--name",
-                                 expected="a run directory other than the source run's")
+        branch_run = (source_cfg.parent if source_cfg is not None
+                      else branch.parent.parent if branch.parent.name == "checkpoints" else branch.parent)
+        run_dir = Path(out) / (run_name or f"{branch_run.name}_{branch.stem}")
+        target, origin = run_dir.resolve(), branch_run.resolve()
+        if target == origin or target in origin.parents:  # --overwrite would delete the source
+            raise OutputDirError(f"--branch starts a new run, not in {branch_run}, the run it branches from, "
+                                 "nor in a folder that holds it (continue that run with --resume)",
+                                 source="--name", expected="a run directory that neither is nor holds the "
+                                                           "source run")
         check_writable_dir(out, flag="--out")
         if not trust_model:
             inspect_model_file(branch, ALGORITHMS[cfg.algo], run_config=cfg, source=source)
+        check_stored_algo_kwargs(branch, cfg, flag="--branch")
         if cfg.normalize_observation or cfg.normalize_reward:
             vecnormalize_state = resume_vecnormalize_file(branch, branch_run, trust=trust_model)
+            own = (vecnormalize_state is not None
+                   and (vecnormalize_state.parent == branch.parent or branch.name == "model.zip"))
+            if not own:
+                raise ConfigError("the checkpoint has no VecNormalize state of its own (the run's final "
+                                  "statistics belong to its model.zip, not to this file)", key="branch",
+                                  value=str(branch), expected="a checkpoints/<algo>_<N>_steps.zip with its "
+                                  "<algo>_vecnormalize_<N>_steps.npz, or the run's model.zip")
+        if cfg.curriculum.levels and (branch_run / "curriculum.json").is_file():
+            steps = stored_num_timesteps(branch)
+            saved = json.loads((branch_run / "curriculum.json").read_text())["history"]
+            branch_history = [(int(t), int(lv)) for t, lv in saved if int(t) <= steps] or [(0, 0)]
         claim_run_dir(run_dir, overwrite=overwrite)
     elif resume is not None:
         resume = Path(resume)
@@ -892,6 +952,7 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
         check_writable_dir(run_dir, flag="--resume (its run directory)" if run_cfg else "--out")
         if not trust_model:  # refuse an unsafe file before anything is built or written
             inspect_model_file(resume, ALGORITHMS[cfg.algo], run_config=cfg, source=source)
+        check_stored_algo_kwargs(resume, cfg, flag="--resume")
         if cfg.normalize_observation or cfg.normalize_reward:
             vecnormalize_state = resume_vecnormalize_file(resume, run_dir, trust=trust_model)
     else:
@@ -910,8 +971,11 @@ def train(cfg_data: Mapping[str, Any], *, source: str, overrides: Sequence[str] 
     if resume is None and overwrite and (run_dir / "config.yaml").exists():
         shutil.rmtree(run_dir)  # the old run's files (checkpoints, best model) must not mix with the new
     run_dir.mkdir(parents=True, exist_ok=True)
-    if branch_run is not None and (branch_run / "curriculum.json").is_file():
-        shutil.copyfile(branch_run / "curriculum.json", run_dir / "curriculum.json")  # read up to the step
+    if branch is not None:  # the source's curriculum up to the branch step, which the callback continues
+        (run_dir / "curriculum.json").unlink(missing_ok=True)
+        if branch_history is not None:
+            (run_dir / "curriculum.json").write_text(json.dumps({"history": branch_history,
+                                                                 "levels": list(cfg.curriculum.levels)}))
     (run_dir / "config.yaml").write_text(
         f"# resolved train config (source: {source}{' + ' + ' '.join(overrides) if overrides else ''})\n"
         + yaml.safe_dump(train_config_to_dict(cfg), sort_keys=False))
@@ -1054,7 +1118,8 @@ def _default_out() -> Path:
 
 def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
     """The command line of ``overtake-train`` (``python train.py`` in a checkout): train from a
-    config file or resume from a checkpoint; returns the exit status (2: bad config, unsafe resume)."""
+    config file, resume from a checkpoint or branch a new run from one; returns the exit status (2: bad
+    config, unsafe or mismatched checkpoint)."""
     import argparse
     import sys
 
@@ -1085,8 +1150,9 @@ def main(argv: Sequence[str] | None = None, prog: str | None = None) -> int:
                         help="override a config key (dotted, e.g. env_config.reward.K_goback=2); repeatable")
     parser.add_argument("--out", default=str(_default_out()), help="parent folder of run directories")
     parser.add_argument("--name", default=None,
-                        help="run directory name (default: <config>_<algo>_<time>); one that already holds a "
-                             "run is an error unless --overwrite")
+                        help="run directory name (default: <config>_<algo>_<time>; with --branch, <source "
+                             "run>_<checkpoint>); one that already holds a run is an error unless "
+                             "--overwrite")
     parser.add_argument("--overwrite", action="store_true",
                         help="let a new run replace the run already in <out>/<name> (its files are deleted)")
     parser.add_argument("--resume", default=None, metavar="ZIP",

@@ -38,13 +38,13 @@ SCENARIOS = ("overtake/Rural-v0", "overtake/Highway-v0")
 ACTION_TYPES = ("continuous", "lateral", "discrete", "manoeuvre")
 
 
-#: info keys left out of the hashes (``--exclude-key``), with their gymnasium ``_key`` masks.
-EXCLUDED: set[str] = set()
-
-
 class _Hash:
-    def __init__(self) -> None:
+    """SHA-256 over arrays and info dicts; ``exclude``: info keys (at any depth of the dict, with their
+    gymnasium ``_key`` masks) left out."""
+
+    def __init__(self, exclude: frozenset[str] = frozenset()) -> None:
         self.h = hashlib.sha256()
+        self.exclude = exclude
 
     def add(self, *arrays: Any) -> None:
         for a in arrays:
@@ -52,7 +52,7 @@ class _Hash:
 
     def add_info(self, info: dict[str, Any]) -> None:
         for key in sorted(info):
-            if key in EXCLUDED or (key.startswith("_") and key[1:] in EXCLUDED):
+            if key in self.exclude or (key.startswith("_") and key[1:] in self.exclude):
                 continue
             value = info[key]
             if isinstance(value, dict):
@@ -75,13 +75,13 @@ def _actions(space: Any, rng: np.random.Generator, n: int, batch: int | None = N
     return rng.uniform(-1.0, 1.0, size=(*shape, *space.shape)).astype(np.float32)
 
 
-def single_rollout(env_id: str, action_type: str, steps: int) -> str:
+def single_rollout(env_id: str, action_type: str, steps: int, exclude: frozenset[str] = frozenset()) -> str:
     """Hash of ``steps`` steps of the single env from seed 0, resetting (unseeded) at episode ends."""
     import gymnasium as gym
 
     env = gym.make(env_id, config={"action": {"type": action_type}})
     rng = np.random.default_rng(1)
-    h = _Hash()
+    h = _Hash(exclude)
     obs, info = env.reset(seed=0)
     h.add(obs)
     h.add_info(info)
@@ -96,13 +96,14 @@ def single_rollout(env_id: str, action_type: str, steps: int) -> str:
     return h.hex()
 
 
-def vector_rollout(env_id: str, action_type: str, steps: int, n_envs: int = 8) -> str:
+def vector_rollout(env_id: str, action_type: str, steps: int, n_envs: int = 8,
+                   exclude: frozenset[str] = frozenset()) -> str:
     """Hash of ``steps`` steps of the batched env (NEXT_STEP autoresets) from seed 0."""
     import gymnasium as gym
 
     env = gym.make_vec(env_id, num_envs=n_envs, config={"action": {"type": action_type}})
     rng = np.random.default_rng(2)
-    h = _Hash()
+    h = _Hash(exclude)
     obs, info = env.reset(seed=0)
     h.add(obs)
     for a in _actions(env.single_action_space, rng, steps, n_envs):
@@ -140,14 +141,15 @@ def model_fingerprints() -> dict[str, str]:
     return out
 
 
-def fingerprints(steps: int) -> dict[str, str]:
+def fingerprints(steps: int, exclude: frozenset[str] = frozenset()) -> dict[str, str]:
     import overtake_env  # noqa: F401  (registers the ids)
 
     out = model_fingerprints()
     for env_id in SCENARIOS:
         for action_type in ACTION_TYPES:
-            out[f"{env_id}/{action_type}/single"] = single_rollout(env_id, action_type, steps)
-            out[f"{env_id}/{action_type}/vector"] = vector_rollout(env_id, action_type, steps)
+            name = f"{env_id}/{action_type}"
+            out[f"{name}/single"] = single_rollout(env_id, action_type, steps, exclude=exclude)
+            out[f"{name}/vector"] = vector_rollout(env_id, action_type, steps, exclude=exclude)
     return out
 
 
@@ -158,15 +160,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(RESULTS / "fingerprint.json"), help="JSON written")
     ap.add_argument("--check", metavar="FILE", help="compare with the fingerprints of FILE instead")
     ap.add_argument("--exclude-key", action="append", default=[], metavar="NAME",
-                    help="with --check: leave the info key NAME (and _NAME) out of the hashes, e.g. a reward "
-                         "term added since FILE was written; repeatable")
+                    help="with --check: leave the info key NAME (and _NAME) out of the hashes, at every "
+                         "depth of the info dict (e.g. a reward term added since FILE was written: `ttc` "
+                         "drops info['rewards']['ttc']; `collision` would drop info['collision'] too); "
+                         "repeatable")
     args = ap.parse_args(argv)
     if args.exclude_key and not args.check:
         ap.error("--exclude-key only applies to --check (a written fingerprint hashes every key)")
-    EXCLUDED.update(args.exclude_key)
     if args.check:
         ref = json.loads(Path(args.check).read_text())
-        got = fingerprints(int(ref["steps"]))
+        got = fingerprints(int(ref["steps"]), exclude=frozenset(args.exclude_key))
         changed = [k for k, v in ref["fingerprints"].items() if got.get(k) != v]
         for k in sorted(ref["fingerprints"]):
             print(f"{'CHANGED' if k in changed else 'same   '}  {k}: {got.get(k)}")

@@ -67,6 +67,7 @@ def test_a_branch_is_a_new_run_that_trains_as_a_resumed_copy_and_leaves_the_sour
     assert metrics["branched_from"] == str(source / CHECKPOINT) and metrics["resumed_from"] is None
     assert metrics["num_timesteps"] == 96 and metrics["trained_steps"] == 64
     start = [h for h in history if h[0] <= 32]  # the level the source was on at the checkpoint
+    assert start[-1][1] > 0, history  # past level 0: a level is carried over
     assert metrics["curriculum"][:len(start)] == start
     assert metrics["curriculum"] == json.loads((copy / "metrics.json").read_text())["curriculum"]
     a, b = weights(branched / "model.zip"), weights(copy / "model.zip")
@@ -87,6 +88,53 @@ def test_a_branch_into_its_source_run_or_with_resume_is_refused_before_anything_
         training.train(TINY, source="<test>", out=source.parent, branch=source / "checkpoints/nope.zip")
     assert err.value.key == "branch"
     assert digest(source) == before
+
+
+def test_a_branch_from_a_folder_without_config_lands_beside_it_on_its_level(source, tmp_path):
+    """A source of checkpoints alone (no config.yaml: e.g. copied from elsewhere) is the folder above
+    ``checkpoints/``: its curriculum.json gives the level, and a branch named like it is refused."""
+    bare = tmp_path / "bare"
+    (bare / "checkpoints").mkdir(parents=True)
+    for name in ("curriculum.json", CHECKPOINT, "checkpoints/ppo_vecnormalize_32_steps.npz"):
+        shutil.copyfile(source / name, bare / name)
+    before = digest(bare)
+    with pytest.raises(OutputDirError, match="--branch starts a new run"):
+        training.train(TINY, source="<test>", out=tmp_path, run_name="bare", branch=bare / CHECKPOINT)
+    run = training.train(TINY, source="<test>", out=tmp_path, branch=bare / CHECKPOINT)
+    assert run.name == "bare_ppo_32_steps" and digest(bare) == before
+    start = [h for h in json.loads((source / "curriculum.json").read_text())["history"] if h[0] <= 32]
+    assert json.loads((run / "metrics.json").read_text())["curriculum"][:len(start)] == start
+
+
+def test_a_branch_that_would_not_train_as_configured_is_refused(source, tmp_path):
+    """Hyperparameters SB3 loads from the file (here n_epochs) cannot change on a branch (or resume):
+    the config would record a value the run does not train with. Statistics that are not the
+    checkpoint's own (best_model.zip has none beside it) are refused too. Nothing is written."""
+    changed = {**TINY, "algo_kwargs": {**TINY["algo_kwargs"], "n_epochs": 3}}
+    with pytest.raises(ConfigError, match="keeps the hyperparameters") as err:
+        training.train(changed, source="<test>", out=tmp_path, run_name="b", branch=source / CHECKPOINT)
+    assert err.value.key == "algo_kwargs.n_epochs" and err.value.value == 3
+    shutil.copyfile(source / CHECKPOINT, tmp_path / "lonely.zip")
+    with pytest.raises(ConfigError, match="no VecNormalize state of its own"):
+        training.train(TINY, source="<test>", out=tmp_path, run_name="c", branch=tmp_path / "lonely.zip")
+    assert not (tmp_path / "b").exists() and not (tmp_path / "c").exists()
+    around = tmp_path / "around"  # --overwrite onto a run that holds the source inside it
+    shutil.copytree(source, around / "inner")
+    (around / "config.yaml").write_text("# a run\n")
+    with pytest.raises(OutputDirError, match="nor in a folder that holds it"):
+        training.train(TINY, source="<test>", out=tmp_path, run_name="around", overwrite=True,
+                       branch=around / "inner" / CHECKPOINT)
+    assert (around / "inner" / CHECKPOINT).is_file()
+
+
+def test_the_command_line_branches_with_the_source_config(source, tmp_path, capsys):
+    """``train.py --branch ZIP --name NEW`` reads the source run's config.yaml when --config is not
+    given, and says where it branched from."""
+    code = training.main(["--branch", str(source / CHECKPOINT), "--name", "cli", "--out", str(tmp_path),
+                          "--set", "total_timesteps=64"])
+    assert code == 0, capsys.readouterr().err
+    assert f"[train] branched from {source / CHECKPOINT} at step 32" in capsys.readouterr().out
+    assert json.loads((tmp_path / "cli" / "metrics.json").read_text())["num_timesteps"] == 64
 
 
 def test_the_command_line_names_the_clash(source, capsys):

@@ -24,8 +24,10 @@ headway        optional, 0 unless K_headway > 0: −K_headway per second · clip
 ttc            optional, 0 unless K_ttc > 0: −K_ttc per second · clip(1 − TTC / TTC_min, 0, 1), TTC
                the time to collision [s] with the nearest *oncoming* vehicle that overlaps the ego
                laterally and closes in on it (bumper gap / closing speed), TTC_min = ``ttc_threshold``
-               [s]: a cost of near misses with oncoming traffic while the ego is in its lane (gap
-               acceptance); same-direction vehicles are the headway term's
+               [s]: a cost of near misses with oncoming traffic while the ego overlaps an oncoming
+               vehicle laterally, i.e. drives in its lane (gap acceptance); same-direction vehicles
+               are the headway term's. ``ttc_threshold`` ≤ 20 s stays below :data:`TTC_CAP`, so
+               "nothing closing" costs nothing
 =============  ======================================================================================
 
 The overtake and go-back events are tracked in :func:`overtake_env.envs.kernels.evaluate_kernel`
