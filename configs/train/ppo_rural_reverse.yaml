@@ -19,6 +19,9 @@
 # headway cost on the full task only").
 # With 60 s levels the same seeds scored 9.6 % / 50.7 % at 6e6 and 54 % / 12.9 % at 12e6 (docs/learning.md,
 # "Shorter episodes on the curriculum's levels").
+# Other weights on the full task, branched from the same checkpoints (train.py --branch; K_goback 2 / 3,
+# K_overtake 2, K_collision 300, K_ttc 1): one success-against-collisions trade-off, none better on both
+# (docs/learning.md, "Reward weights on the full task from one start").
 # The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met.
 # Keys: `python train.py --help`.
 algo: ppo
