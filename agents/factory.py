@@ -112,6 +112,13 @@ class CurriculumConfig:
                                doc="back to the previous level when, after min_steps on a level and a full "
                                    "window, the success rate is below this (a policy that stopped passing "
                                    "relearns it where it last could; 0: never)")
+    restart_after: int = spec(lo=0, hi=1e10,
+                              doc="[env steps] on one level without moving on, after which the policy, "
+                                  "its optimiser and the VecNormalize statistics go back to where they were "
+                                  "when the level began, and training goes on there with a fresh stream of "
+                                  "episodes and action noise (a stall on a level is one run's stream, not "
+                                  "its policy: docs/learning.md; the steps spent count towards the budget; "
+                                  "0: never)")
     replay: float = spec(lo=0.0, hi=0.5,
                          doc="share of the training envs kept on an earlier level, drawn uniformly from "
                              "replay_from .. level - 1 and redrawn once each of them has ended an episode "

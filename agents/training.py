@@ -312,6 +312,10 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.replay_ended = np.zeros(len(self.replay_rows), dtype=bool)
             self.replay_success: list[float] = []
             self.replay_rng = np.random.default_rng([cfg.seed, 0x5E91A7])
+            self.snapshot: dict[str, Any] | None = None  # the level's start (curriculum.restart_after)
+            self.snapshot_step = 0
+            self.restarts = 0
+            self.restart_due = False
             if resume_steps is not None and path is not None and path.is_file():
                 saved = [(int(t), int(lv)) for t, lv in json.loads(path.read_text())["history"]]
                 self.history = [h for h in saved if h[0] <= resume_steps] or [(0, 0)]
@@ -337,6 +341,54 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
                 print(f"[train] curriculum: resumed on level {self.level} ({cur.levels[self.level]})",
                       flush=True)
             self._set_level(self.level)
+            self._take_snapshot()
+
+        def _on_rollout_start(self) -> None:
+            if self.restart_due:
+                self.restart_due = False
+                self._restart()
+
+        def _take_snapshot(self) -> None:
+            """What :meth:`_restart` goes back to: the policy and optimiser state and the VecNormalize
+            statistics now, at the start of a level (a resumed run: at the resume)."""
+            if not cur.restart_after:
+                return
+            import copy
+
+            norm = self.model.get_vec_normalize_env()
+            self.snapshot = copy.deepcopy({
+                "policy": self.model.policy.state_dict(),
+                "optimizer": self.model.policy.optimizer.state_dict(),
+                "obs_rms": getattr(norm, "obs_rms", None), "ret_rms": getattr(norm, "ret_rms", None)})
+            self.snapshot_step = int(self.num_timesteps)
+
+        def _restart(self) -> None:
+            """Back to the snapshot with a fresh, seeded stream: new episode seeds and action noise."""
+            import copy
+
+            import torch
+
+            assert self.snapshot is not None
+            snap = copy.deepcopy(self.snapshot)
+            self.model.policy.load_state_dict(snap["policy"])
+            self.model.policy.optimizer.load_state_dict(snap["optimizer"])
+            norm = self.model.get_vec_normalize_env()
+            if norm is not None:
+                norm.obs_rms, norm.ret_rms = snap["obs_rms"], snap["ret_rms"]
+            self.restarts += 1
+            stream = int(np.random.default_rng([cfg.seed, 0x2E57A27, self.restarts]).integers(2**31 - 1))
+            torch.manual_seed(stream)
+            self.training_env.seed(stream)
+            self.success.clear()
+            self.failed.clear()
+            since = self.snapshot_step
+            self.level_start = self.snapshot_step = int(self.num_timesteps)
+            self.history.append((int(self.num_timesteps), self.level))
+            self._set_level(self.level)
+            self.logger.record("curriculum/restarts", self.restarts)
+            print(f"[train] curriculum: level {self.level} restarted at {self.num_timesteps} steps from the "
+                  f"state of step {since} with a fresh stream (restart {self.restarts}, seed {stream})",
+                  flush=True)
 
         def _draw_replay_level(self) -> None:
             lo = min(cur.replay_from, self.level)
@@ -372,6 +424,10 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
 
                     obs = venv.reconfigure_replay(cur.levels[self.replay_level])
                     reset_rows(self.training_env, self.model, self.replay_rows, obs)
+            if (cur.restart_after and self.level < len(cur.levels) - 1
+                    and self.num_timesteps - self.snapshot_step >= cur.restart_after):
+                self.restart_due = True  # before the next rollout: this one's update uses its own data
+                return
             if self.num_timesteps - self.level_start < cur.min_steps or len(self.success) < cur.window:
                 return
             if (self.level < len(cur.levels) - 1 and rate >= cur.advance_at
@@ -387,6 +443,7 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.failed.clear()
             self.history.append((int(self.num_timesteps), self.level))
             self._set_level(self.level)
+            self._take_snapshot()
             print(f"[train] curriculum: level {self.level} at {self.num_timesteps} steps "
                   f"({cur.levels[self.level]}{why})", flush=True)
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 import yaml
 
 import train
@@ -199,6 +200,60 @@ def test_curriculum_moves_back_a_level_when_success_falls_below_demote_below(tmp
         run = train.train(cfg, source="<test>", out=tmp_path, run_name=f"demote{demote_below}")
         levels = [level for _, level in json.loads((run / "metrics.json").read_text())["curriculum"]]
         assert levels[:4] == expected
+
+
+def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path):
+    """A level that never passes (every episode crashes, max_failures 0) with restart_after 256 (two
+    rollouts of 2 x 64 steps): before the third rollout the policy weights and the optimiser state are
+    those of the level's start, the observation statistics too (plus the one reset after it), the
+    episodes come from a fresh seed, the run records the restart, and the last level never restarts."""
+    import copy
+
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.factory import make_model, make_vec_env, resolve_train_config
+
+    crash = {"episode.start_in_passing_lane": 1.0, "traffic.oncoming_density": 40.0}
+    cfg = resolve_train_config(tiny_config(
+        "ppo", steps=640, n_envs=2, vec_env="batched", eval_freq=0,
+        env_config={**TINY_ENV, "episode": {"duration": 3.0}},
+        curriculum={"levels": [crash, {}], "advance_at": 0.0, "max_failures": 0.0, "window": 2,
+                    "min_steps": 0, "restart_after": 256}), None, source="<test>")
+    venv = make_vec_env(cfg)
+    adapter = venv.venv
+    env = VecNormalize(venv, norm_obs=True, norm_reward=True)
+    model = make_model(cfg, env)
+    seen: list[dict] = []
+
+    class Record(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            seen.append({"t": self.num_timesteps, "policy": copy.deepcopy(self.model.policy.state_dict()),
+                         "adam": copy.deepcopy(self.model.policy.optimizer.state_dict()["state"]),
+                         "count": float(env.obs_rms.count)})
+
+        def _on_step(self) -> bool:
+            return True
+
+    from agents.training import curriculum_callback
+
+    cur = curriculum_callback(cfg, adapter, tmp_path)
+    streams: list[int | None] = []
+    reseed = adapter.seed
+    adapter.seed = lambda seed=None: (streams.append(seed), reseed(seed))[1]  # type: ignore[method-assign]
+    model.learn(640, callback=CallbackList([cur, Record()]))
+    assert [r["t"] for r in seen] == [0, 128, 256, 384, 512]
+    first, before, restarted = seen[0], seen[2 - 1], seen[2]
+    for key, value in first["policy"].items():
+        assert torch.equal(restarted["policy"][key], value), key  # back to the level's start
+        assert not torch.equal(before["policy"][key], value) or "log_std" in key  # it had trained
+    assert not first["adam"] and not restarted["adam"]  # Adam had not stepped at the level's start
+    assert restarted["count"] == first["count"] + 2  # the snapshot's statistics + one reset of 2 envs
+    assert cur.restarts == 2 and len(streams) == 2  # at 256 and again at 512, each with its own seed
+    assert len(set(streams)) == 2 and all(isinstance(x, int) and x != cfg.seed for x in streams)
+    assert [level for _, level in cur.history] == [0, 0, 0]
+    assert json.loads((tmp_path / "curriculum.json").read_text())["history"] == [[0, 0], [256, 0], [512, 0]]
+    env.close()
 
 
 def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):

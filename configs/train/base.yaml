@@ -21,6 +21,7 @@ curriculum:
   window: 200                           # training episodes the success rate is taken over
   min_steps: 100000                     # [env steps] spent on a level at least
   demote_below: 0.0                     # back one level when the success rate falls below this (0: never)
+  restart_after: 0                      # [env steps] on a level, then back to its start with a fresh stream (0: never)
   replay: 0.0                           # share of the envs kept on an earlier level (against forgetting; 0: none)
   replay_from: 0                        # first level those envs are drawn from
 action_noise: null                      # std of Gaussian action noise (SAC/TD3), in action units
