@@ -10,15 +10,20 @@
 # The full task (the last level) adds a cost of following closer than 1 s (reward.K_headway 0.5), and
 # the learning rate decays linearly to 0 (lr_schedule): every level before the full task trains as
 # without the cost (bit for bit), so the cost cannot stop a run from learning to pull out, and on the
-# full task it removes the tailgating behind most rear-ends. Five seeds (0-4) run straight, held out on
-# the full task (200 episodes, 60 s) at 6e6 steps: 59.8 % success [0, 84.5] / 3.1 % collisions [0, 7.5];
-# the four seeds that reach the full task 61-84.5 % / 2-7.5 %, seed 4 stops pulling out at one oncoming
-# vehicle (level 8). Resumed at the last checkpoint before the full task: 59.4 % / 1.2 %. Without the
+# full task it removes the tailgating behind most rear-ends. Before the restart below, five seeds (0-4)
+# run straight, held out on the full task (200 episodes, 60 s) at 6e6 steps: 59.8 % success [0, 84.5] /
+# 3.1 % collisions [0, 7.5]; the four seeds that reach the full task 61-84.5 % / 2-7.5 %, seed 4 stalled
+# at one oncoming vehicle (level 8). Resumed at the last checkpoint before the full task: 59.4 % / 1.2 %. Without the
 # cost 60.7 % / 7.1 %; with the constant rate and no cost (the config before) 50.4 % / 5.8 %; with the
 # cost from the first level three seeds stop pulling out (31.9 % / 12.0 %) (docs/learning.md, "The
 # headway cost on the full task only").
 # With 60 s levels the same seeds scored 9.6 % / 50.7 % at 6e6 and 54 % / 12.9 % at 12e6 (docs/learning.md,
 # "Shorter episodes on the curriculum's levels").
+# A level not passed within 1e6 steps restarts from its start with a fresh stream (curriculum.restart_after):
+# seed 4 stalled at level 8 (one oncoming vehicle, tau 5 s) for 4.8e6 steps without it, and with it passes
+# that level 1.35e5 steps after the restart and scores 73 % / 2 % on the full task; seeds 0-3 never spend
+# 1e6 steps on a level, so they train bit for bit as before (checked on seed 3). Five seeds at 6e6:
+# 74.4 % success [61, 84.5] / 3.5 % collisions [2, 7.5] (docs/learning.md, "A restart for a stalled level").
 # Other weights on the full task, branched from the same checkpoints (train.py --branch; K_goback 2 / 3,
 # K_overtake 2, K_collision 300, K_ttc 1): one success-against-collisions trade-off, none better on both
 # (docs/learning.md, "Reward weights on the full task from one start").
@@ -76,6 +81,8 @@ curriculum:                     # starts part-way through a pass first, then a t
   max_failures: 0.1               # and at most 10 % of a level's episodes failed (0.3 from the start: seeds 0, 3 at 0 %)
   window: 200
   min_steps: 50000
+  restart_after: 1000000          # a level not passed in 1e6 steps: back to its start with a fresh stream (seed 4
+                                  # stalled at level 8 without it; seeds 0-3 never spend 1e6 on a level)
   replay: 0.25                    # 4 of the 16 envs on an earlier level (drawn uniformly), against forgetting
   replay_from: 0
 pretrain:
