@@ -312,6 +312,15 @@ def _validate(cfg: TrainConfig, source: str) -> None:
             raise ConfigError("replay_from must name a level before the last", source=source,
                               key="curriculum.replay_from", value=cfg.curriculum.replay_from,
                               expected=f"0 .. {len(cfg.curriculum.levels) - 2}")
+    if cfg.curriculum.restart_after > 0:
+        if cfg.algo != "ppo":
+            raise ConfigError("restarting a level restores PPO's policy and optimiser state only",
+                              source=source, key="curriculum.restart_after",
+                              value=cfg.curriculum.restart_after, expected="0 for " + cfg.algo)
+        if cfg.curriculum.restart_after <= cfg.curriculum.min_steps:
+            raise ConfigError("a level restarted before min_steps could never be passed", source=source,
+                              key="curriculum.restart_after", value=cfg.curriculum.restart_after,
+                              expected=f"0 or more than curriculum.min_steps = {cfg.curriculum.min_steps}")
     if cfg.action_noise is not None and cfg.algo not in ("sac", "td3"):
         raise ConfigError("action noise is for the off-policy continuous algorithms", source=source,
                           key="action_noise", value=cfg.action_noise, expected="null for " + cfg.algo)

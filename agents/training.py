@@ -321,6 +321,9 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
                 self.history = [h for h in saved if h[0] <= resume_steps] or [(0, 0)]
                 self.level_start, self.level = self.history[-1]
                 self.level = min(self.level, len(cur.levels) - 1)
+                # restarts so far (a level entered twice in a row): a resumed run draws the next stream
+                pairs = zip(self.history, self.history[1:], strict=False)
+                self.restarts = sum(a[1] == b[1] for a, b in pairs)
 
         def _save(self) -> None:
             if path is not None:
@@ -350,7 +353,10 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
 
         def _take_snapshot(self) -> None:
             """What :meth:`_restart` goes back to: the policy and optimiser state and the VecNormalize
-            statistics now, at the start of a level (a resumed run: at the resume)."""
+            statistics as the level begins. A level begins at the end of a rollout, before that
+            rollout's update (SB3 calls ``on_rollout_end`` before ``train``), so the snapshot is the
+            policy that collected the previous level's last rollout. A resumed run takes it at the
+            resume (the snapshot is not saved with checkpoints)."""
             if not cur.restart_after:
                 return
             import copy
@@ -373,8 +379,10 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.model.policy.load_state_dict(snap["policy"])
             self.model.policy.optimizer.load_state_dict(snap["optimizer"])
             norm = self.model.get_vec_normalize_env()
-            if norm is not None:
-                norm.obs_rms, norm.ret_rms = snap["obs_rms"], snap["ret_rms"]
+            for name in ("obs_rms", "ret_rms"):  # in place: a frozen statistics object stays frozen
+                live, saved = getattr(norm, name, None), snap[name]
+                if live is not None and saved is not None:
+                    live.mean, live.var, live.count = saved.mean, saved.var, saved.count
             self.restarts += 1
             stream = int(np.random.default_rng([cfg.seed, 0x2E57A27, self.restarts]).integers(2**31 - 1))
             torch.manual_seed(stream)
@@ -385,6 +393,8 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.level_start = self.snapshot_step = int(self.num_timesteps)
             self.history.append((int(self.num_timesteps), self.level))
             self._set_level(self.level)
+            if self.model.use_sde:  # SB3 drew this rollout's exploration matrix before the restart
+                self.model.policy.reset_noise(self.training_env.num_envs)
             self.logger.record("curriculum/restarts", self.restarts)
             print(f"[train] curriculum: level {self.level} restarted at {self.num_timesteps} steps from the "
                   f"state of step {since} with a fresh stream (restart {self.restarts}, seed {stream})",
@@ -424,17 +434,15 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
 
                     obs = venv.reconfigure_replay(cur.levels[self.replay_level])
                     reset_rows(self.training_env, self.model, self.replay_rows, obs)
-            if (cur.restart_after and self.level < len(cur.levels) - 1
-                    and self.num_timesteps - self.snapshot_step >= cur.restart_after):
-                self.restart_due = True  # before the next rollout: this one's update uses its own data
-                return
-            if self.num_timesteps - self.level_start < cur.min_steps or len(self.success) < cur.window:
-                return
-            if (self.level < len(cur.levels) - 1 and rate >= cur.advance_at
+            ready = self.num_timesteps - self.level_start >= cur.min_steps and len(self.success) >= cur.window
+            if (ready and self.level < len(cur.levels) - 1 and rate >= cur.advance_at
                     and failures <= cur.max_failures):
                 self._move(self.level + 1, "")
-            elif self.level > 0 and rate < cur.demote_below:
+            elif ready and self.level > 0 and rate < cur.demote_below:
                 self._move(self.level - 1, f", back: success {rate:.0%} < demote_below {cur.demote_below:g}")
+            elif (cur.restart_after and self.level < len(cur.levels) - 1
+                  and self.num_timesteps - self.snapshot_step >= cur.restart_after):
+                self.restart_due = True  # before the next rollout: this one's update uses its own data
 
         def _move(self, level: int, why: str) -> None:
             self.level = level

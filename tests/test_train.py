@@ -205,8 +205,10 @@ def test_curriculum_moves_back_a_level_when_success_falls_below_demote_below(tmp
 def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path):
     """A level that never passes (every episode crashes, max_failures 0) with restart_after 256 (two
     rollouts of 2 x 64 steps): before the third rollout the policy weights and the optimiser state are
-    those of the level's start, the observation statistics too (plus the one reset after it), the
-    episodes come from a fresh seed, the run records the restart, and the last level never restarts."""
+    those of the level's start, the observation and return statistics too (plus the one reset after
+    it), and so again at the second restart (the snapshot was not trained on in between); the episodes
+    come from a fresh seed, used by the reset of the restart, and torch draws from another fresh seed;
+    the run records both restarts."""
     import copy
 
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -230,7 +232,8 @@ def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path
         def _on_rollout_start(self) -> None:
             seen.append({"t": self.num_timesteps, "policy": copy.deepcopy(self.model.policy.state_dict()),
                          "adam": copy.deepcopy(self.model.policy.optimizer.state_dict()["state"]),
-                         "count": float(env.obs_rms.count)})
+                         "count": float(env.obs_rms.count), "ret": float(env.ret_rms.count),
+                         "unused_seeds": list(adapter._seeds), "torch": torch.initial_seed()})
 
         def _on_step(self) -> bool:
             return True
@@ -243,17 +246,50 @@ def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path
     adapter.seed = lambda seed=None: (streams.append(seed), reseed(seed))[1]  # type: ignore[method-assign]
     model.learn(640, callback=CallbackList([cur, Record()]))
     assert [r["t"] for r in seen] == [0, 128, 256, 384, 512]
-    first, before, restarted = seen[0], seen[2 - 1], seen[2]
+    first, before, restarted, again = seen[0], seen[2 - 1], seen[2], seen[4]
     for key, value in first["policy"].items():
         assert torch.equal(restarted["policy"][key], value), key  # back to the level's start
+        assert torch.equal(again["policy"][key], value), key  # and again: the snapshot stayed as it was
         assert not torch.equal(before["policy"][key], value) or "log_std" in key  # it had trained
+    assert not torch.equal(seen[3]["policy"]["action_net.weight"], first["policy"]["action_net.weight"])
     assert not first["adam"] and not restarted["adam"]  # Adam had not stepped at the level's start
-    assert restarted["count"] == first["count"] + 2  # the snapshot's statistics + one reset of 2 envs
+    assert restarted["count"] == again["count"] == first["count"] + 2  # the snapshot's + one reset of 2 envs
+    assert restarted["ret"] == again["ret"] == first["ret"] < seen[3]["ret"]  # returns: the snapshot's
+    assert restarted["unused_seeds"] == [None, None]  # the fresh seeds were used by the restart's reset
+    assert restarted["torch"] == streams[0] and again["torch"] == streams[1]  # torch drew from them too
     assert cur.restarts == 2 and len(streams) == 2  # at 256 and again at 512, each with its own seed
     assert len(set(streams)) == 2 and all(isinstance(x, int) and x != cfg.seed for x in streams)
     assert [level for _, level in cur.history] == [0, 0, 0]
     assert json.loads((tmp_path / "curriculum.json").read_text())["history"] == [[0, 0], [256, 0], [512, 0]]
     env.close()
+
+
+def test_a_level_that_passes_moves_on_instead_of_restarting_and_the_last_level_never_restarts(tmp_path):
+    """restart_after 128 with levels that pass at every rollout end (advance_at 0): moving on wins over
+    a restart that is due at the same step, and the last level, reached at 256, stays without restarts."""
+    cfg = tiny_config("ppo", steps=768, n_envs=2, vec_env="batched", eval_freq=0,
+                      curriculum={"levels": [{"traffic.oncoming_density": 0.0}, {"episode.duration": 4.0},
+                                             {}],
+                                  "advance_at": 0.0, "window": 1, "min_steps": 0, "restart_after": 128})
+    run = train.train(cfg, source="<test>", out=tmp_path, run_name="moves")
+    history = json.loads((run / "metrics.json").read_text())["curriculum"]
+    assert history == [[0, 0], [128, 1], [256, 2]]
+
+
+def test_restart_after_is_refused_where_it_cannot_work():
+    """restart_after at most min_steps would restart every level before it could pass; SAC has no
+    policy optimiser to restore."""
+    from agents.factory import resolve_train_config
+
+    base = {"levels": [{"traffic.oncoming_density": 0.0}, {}], "min_steps": 1000}
+    for cfg, expected in [
+        (tiny_config("ppo", n_envs=2, vec_env="batched", curriculum={**base, "restart_after": 1000}),
+         "more than curriculum.min_steps"),
+        (tiny_config("sac", n_envs=2, vec_env="batched", curriculum={**base, "restart_after": 5000}),
+         "0 for sac")]:
+        with pytest.raises(ConfigError, match=r"curriculum\.restart_after") as err:
+            resolve_train_config(cfg, None, source="<test>")
+        assert expected in str(err.value)
 
 
 def test_observation_statistics_are_saved_and_applied_by_evaluate(tmp_path):
