@@ -898,11 +898,11 @@ _REBUILT_FROM_CONFIG = frozenset({"learning_rate", "clip_range", "clip_range_vf"
 
 
 def _stored_data(model_zip: Path) -> dict[str, Any]:
-    """The plain JSON entries of a SB3 ``.zip``'s ``data`` (read as text: nothing is unpickled)."""
-    import zipfile
+    """The plain JSON entries of a SB3 ``.zip``'s ``data`` (:func:`agents.safe_load.read_model_data`:
+    nothing is unpickled; a file that is no model zip raises its ``UntrustedFileError``)."""
+    from .safe_load import read_model_data
 
-    with zipfile.ZipFile(model_zip) as z:
-        data = json.loads(z.read("data"))
+    data = read_model_data(Path(model_zip).read_bytes(), model_zip)
     return {k: v for k, v in data.items() if not isinstance(v, dict)}
 
 
