@@ -313,7 +313,8 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.replay_success: list[float] = []
             self.replay_rng = np.random.default_rng([cfg.seed, 0x5E91A7])
             self.snapshot: dict[str, Any] | None = None  # the level's start (curriculum.restart_after)
-            self.snapshot_step = 0
+            self.snapshot_step = 0  # the step restart_after counts from (the level's start or last restart)
+            self.snapshot_taken = 0  # the step whose state the snapshot holds (the level's start)
             self.restarts = 0
             self.restart_due = False
             if resume_steps is not None and path is not None and path.is_file():
@@ -366,7 +367,7 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
                 "policy": self.model.policy.state_dict(),
                 "optimizer": self.model.policy.optimizer.state_dict(),
                 "obs_rms": getattr(norm, "obs_rms", None), "ret_rms": getattr(norm, "ret_rms", None)})
-            self.snapshot_step = int(self.num_timesteps)
+            self.snapshot_step = self.snapshot_taken = int(self.num_timesteps)
 
         def _restart(self) -> None:
             """Back to the snapshot with a fresh, seeded stream: new episode seeds and action noise."""
@@ -389,7 +390,6 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.training_env.seed(stream)
             self.success.clear()
             self.failed.clear()
-            since = self.snapshot_step
             self.level_start = self.snapshot_step = int(self.num_timesteps)
             self.history.append((int(self.num_timesteps), self.level))
             self._set_level(self.level)
@@ -397,8 +397,8 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
                 self.model.policy.reset_noise(self.training_env.num_envs)
             self.logger.record("curriculum/restarts", self.restarts)
             print(f"[train] curriculum: level {self.level} restarted at {self.num_timesteps} steps from the "
-                  f"state of step {since} with a fresh stream (restart {self.restarts}, seed {stream})",
-                  flush=True)
+                  f"state of step {self.snapshot_taken} with a fresh stream (restart {self.restarts}, "
+                  f"seed {stream})", flush=True)
 
         def _draw_replay_level(self) -> None:
             lo = min(cur.replay_from, self.level)

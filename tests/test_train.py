@@ -202,7 +202,7 @@ def test_curriculum_moves_back_a_level_when_success_falls_below_demote_below(tmp
         assert levels[:4] == expected
 
 
-def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path):
+def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path, capsys):
     """A level that never passes (every episode crashes, max_failures 0) with restart_after 256 (two
     rollouts of 2 x 64 steps): before the third rollout the policy weights and the optimiser state are
     those of the level's start, the observation and return statistics too (plus the one reset after
@@ -261,6 +261,8 @@ def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path
     assert len(set(streams)) == 2 and all(isinstance(x, int) and x != cfg.seed for x in streams)
     assert [level for _, level in cur.history] == [0, 0, 0]
     assert json.loads((tmp_path / "curriculum.json").read_text())["history"] == [[0, 0], [256, 0], [512, 0]]
+    log = [line for line in capsys.readouterr().out.splitlines() if "restarted" in line]
+    assert [line.split(" steps from the state of step ")[1].split()[0] for line in log] == ["0", "0"]  # both
     env.close()
 
 
