@@ -118,7 +118,8 @@ class CurriculumConfig:
                                   "when the level began, and training goes on there with a fresh stream of "
                                   "episodes and action noise (a stall on a level is one run's stream, not "
                                   "its policy: docs/learning.md; the steps spent count towards the budget; "
-                                  "0: never)")
+                                  "no restart once less than restart_after steps of the budget are left, "
+                                  "where the fresh try would be cut short; 0: never)")
     replay: float = spec(lo=0.0, hi=0.5,
                          doc="share of the training envs kept on an earlier level, drawn uniformly from "
                              "replay_from .. level - 1 and redrawn once each of them has ended an episode "

@@ -441,7 +441,10 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             elif ready and self.level > 0 and rate < cur.demote_below:
                 self._move(self.level - 1, f", back: success {rate:.0%} < demote_below {cur.demote_below:g}")
             elif (cur.restart_after and self.level < len(cur.levels) - 1
-                  and self.num_timesteps - self.snapshot_step >= cur.restart_after):
+                  and self.num_timesteps - self.snapshot_step >= cur.restart_after
+                  and self.model._total_timesteps - self.num_timesteps >= cur.restart_after):
+                # a fresh try needs restart_after steps of budget: one cut short would end the run on
+                # the level's start policy after a few updates at a learning rate near its end
                 self.restart_due = True  # before the next rollout: this one's update uses its own data
 
         def _move(self, level: int, why: str) -> None:

@@ -244,8 +244,8 @@ def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path
     streams: list[int | None] = []
     reseed = adapter.seed
     adapter.seed = lambda seed=None: (streams.append(seed), reseed(seed))[1]  # type: ignore[method-assign]
-    model.learn(640, callback=CallbackList([cur, Record()]))
-    assert [r["t"] for r in seen] == [0, 128, 256, 384, 512]
+    model.learn(768, callback=CallbackList([cur, Record()]))  # the restart at 512 has 256 steps left
+    assert [r["t"] for r in seen] == [0, 128, 256, 384, 512, 640]
     first, before, restarted, again = seen[0], seen[2 - 1], seen[2], seen[4]
     for key, value in first["policy"].items():
         assert torch.equal(restarted["policy"][key], value), key  # back to the level's start
@@ -264,6 +264,20 @@ def test_restart_after_goes_back_to_the_level_start_with_a_fresh_stream(tmp_path
     log = [line for line in capsys.readouterr().out.splitlines() if "restarted" in line]
     assert [line.split(" steps from the state of step ")[1].split()[0] for line in log] == ["0", "0"]  # both
     env.close()
+
+
+@pytest.mark.parametrize(("budget", "history"), [(768, [[0, 0], [256, 0], [512, 0]]),
+                                                  (640, [[0, 0], [256, 0]])])
+def test_no_restart_once_less_than_restart_after_steps_of_the_budget_are_left(tmp_path, budget, history):
+    """A level that never passes, restart_after 256: a restart is due at 256 and at 512. With a budget
+    of 768 both happen; with 640 the second would leave 128 steps for its fresh try and does not."""
+    crash = {"episode.start_in_passing_lane": 1.0, "traffic.oncoming_density": 40.0}
+    cfg = tiny_config("ppo", steps=budget, n_envs=2, vec_env="batched", eval_freq=0,
+                      env_config={**TINY_ENV, "episode": {"duration": 3.0}},
+                      curriculum={"levels": [crash, {}], "advance_at": 0.0, "max_failures": 0.0,
+                                  "window": 2, "min_steps": 0, "restart_after": 256})
+    run = train.train(cfg, source="<test>", out=tmp_path, run_name=f"budget{budget}")
+    assert json.loads((run / "metrics.json").read_text())["curriculum"] == history
 
 
 def test_a_level_that_passes_moves_on_instead_of_restarting_and_the_last_level_never_restarts(tmp_path):
