@@ -166,8 +166,10 @@ class TrainConfig:
     policy_kwargs: PolicyKwargs = spec()
     pretrain: PretrainConfig = spec()
     algo_kwargs: dict = spec(doc="keyword arguments of the SB3 constructor (learning_rate, ...)")
-    lr_schedule: Literal["constant", "linear"] = spec(
-        doc="algo_kwargs.learning_rate constant, or decaying linearly to 0 over the budget")
+    lr_schedule: Literal["constant", "linear", "last_level_linear"] = spec(
+        doc="algo_kwargs.learning_rate constant, or decaying linearly to 0 over the budget, or "
+            "(last_level_linear) constant on the curriculum's levels before its last and from there "
+            "decaying linearly to 0 over the steps left (without a curriculum: as linear)")
     device: str = spec(doc="torch device")
     progress_bar: bool = spec(doc="tqdm bar with live return and overtake success")
     stats_window: int = spec(lo=1, hi=100_000, doc="episodes in the live statistics")
@@ -543,6 +545,24 @@ class LinearSchedule:
         return self.initial * progress_remaining
 
 
+@dataclass
+class LastLevelSchedule:
+    """A learning rate constant at ``initial`` until the curriculum's last level begins, then
+    decaying linearly to 0 at the end of the budget (``lr_schedule: last_level_linear``).
+
+    ``decay_from`` is SB3's remaining progress (1 at the start, 0 at the end) when the last level
+    began, None before; the curriculum sets it (:func:`agents.training.curriculum_callback`), also
+    on a resumed run from its level history. Picklable, like :class:`LinearSchedule`."""
+
+    initial: float
+    decay_from: float | None = None
+
+    def __call__(self, progress_remaining: float) -> float:
+        if self.decay_from is None or self.decay_from <= 0.0:
+            return self.initial
+        return self.initial * min(progress_remaining / self.decay_from, 1.0)
+
+
 def policy_kwargs_of(cfg: TrainConfig) -> dict[str, Any]:
     """The ``policy_kwargs`` of the SB3 constructor for ``cfg`` (:func:`make_model`; the safe loader
     of :mod:`agents.safe_load` rebuilds a saved model's with it)."""
@@ -560,17 +580,21 @@ def policy_kwargs_of(cfg: TrainConfig) -> dict[str, Any]:
 
 def algo_kwargs_of(cfg: TrainConfig, action_space: Any) -> dict[str, Any]:
     """The keyword arguments of the SB3 constructor for ``cfg`` beyond the policy: ``algo_kwargs``
-    (lists as tuples), ``learning_rate`` as a :class:`LinearSchedule` with ``lr_schedule: linear``, and
+    (lists as tuples), ``learning_rate`` as a :class:`LinearSchedule` with ``lr_schedule: linear`` (or
+    a :class:`LastLevelSchedule` with ``last_level_linear`` and a curriculum), and
     Gaussian ``action_noise`` on ``action_space`` (:func:`make_model`; the safe loader rebuilds a saved
     model's schedules with it)."""
     import numpy as np
 
     algo_cls = ALGORITHMS[cfg.algo]
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.algo_kwargs.items()}
-    if cfg.lr_schedule == "linear":  # SB3 calls it with the progress remaining, 1 -> 0
+    if cfg.lr_schedule != "constant":  # SB3 calls a schedule with the progress remaining, 1 -> 0
         lr0 = float(kwargs.get("learning_rate", inspect.signature(algo_cls.__init__).parameters[
             "learning_rate"].default))
-        kwargs["learning_rate"] = LinearSchedule(lr0)
+        if cfg.lr_schedule == "linear" or not cfg.curriculum.levels:
+            kwargs["learning_rate"] = LinearSchedule(lr0)
+        else:  # last_level_linear: the curriculum starts the decay
+            kwargs["learning_rate"] = LastLevelSchedule(lr0)
     if cfg.action_noise is not None:
         from stable_baselines3.common.noise import NormalActionNoise
 

@@ -346,6 +346,17 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
                       flush=True)
             self._set_level(self.level)
             self._take_snapshot()
+            if self.level == len(cur.levels) - 1:  # a run resumed on the last level
+                self._start_decay(self.level_start)
+
+        def _start_decay(self, step: int) -> None:
+            """``lr_schedule: last_level_linear``: the learning rate decays from ``step`` (the last
+            level's start) to 0 at the end of the budget (:class:`~agents.factory.LastLevelSchedule`)."""
+            from .factory import LastLevelSchedule
+
+            schedule = self.model.learning_rate
+            if isinstance(schedule, LastLevelSchedule) and schedule.decay_from is None:
+                schedule.decay_from = 1.0 - step / self.model._total_timesteps
 
         def _on_rollout_start(self) -> None:
             if self.restart_due:
@@ -455,6 +466,8 @@ def curriculum_callback(cfg: TrainConfig, venv: Any, run_dir: Path | None = None
             self.history.append((int(self.num_timesteps), self.level))
             self._set_level(self.level)
             self._take_snapshot()
+            if self.level == len(cur.levels) - 1:
+                self._start_decay(int(self.num_timesteps))
             print(f"[train] curriculum: level {self.level} at {self.num_timesteps} steps "
                   f"({cur.levels[self.level]}{why})", flush=True)
 
