@@ -297,6 +297,14 @@ PASSING_LEVELS = {"levels": [{"traffic.oncoming_density": 0.0}, {"episode.durati
                   "advance_at": 0.0, "window": 1, "min_steps": 0}
 
 
+def passing_levels_config(schedule: str) -> dict:
+    """A 768-step PPO run (learning rate 1e-3) over :data:`PASSING_LEVELS` with ``lr_schedule``."""
+    cfg = tiny_config("ppo", steps=768, n_envs=2, vec_env="batched", eval_freq=0, lr_schedule=schedule,
+                      curriculum=PASSING_LEVELS)
+    cfg["algo_kwargs"] = {**cfg["algo_kwargs"], "learning_rate": 1e-3}
+    return cfg
+
+
 @pytest.mark.parametrize(("schedule", "rates"), [("last_level_linear", [1.0, 1.0, 0.75, 0.5, 0.25]),
                                                   ("linear", [5 / 6, 4 / 6, 3 / 6, 2 / 6, 1 / 6])])
 def test_last_level_linear_holds_the_rate_until_the_last_level_and_then_decays_to_zero(tmp_path, schedule,
@@ -305,9 +313,7 @@ def test_last_level_linear_holds_the_rate_until_the_last_level_and_then_decays_t
     last_level_linear the updates at 128 and 256 train at the full rate and the later ones at the
     remaining share of the steps left from 256 (384: 3/4, 512: 1/2, 640: 1/4); linear decays from the
     start. SB3 logs an update's rate in the next row of progress.csv."""
-    cfg = tiny_config("ppo", steps=768, n_envs=2, vec_env="batched", eval_freq=0, lr_schedule=schedule,
-                      curriculum=PASSING_LEVELS)
-    cfg["algo_kwargs"] = {**cfg["algo_kwargs"], "learning_rate": 1e-3}
+    cfg = passing_levels_config(schedule)
     run = train.train(cfg, source="<test>", out=tmp_path, run_name=schedule)
     assert json.loads((run / "metrics.json").read_text())["curriculum"] == [[0, 0], [128, 1], [256, 2]]
     with open(run / "logs" / "progress.csv") as f:
@@ -316,15 +322,12 @@ def test_last_level_linear_holds_the_rate_until_the_last_level_and_then_decays_t
 
 
 def test_last_level_linear_resumed_on_the_last_level_decays_from_that_level_s_start(tmp_path):
-    """The run above resumed from its checkpoint at 512 (on the last level since 256) takes up the
-    decay from 256: its update at 640 trains at 1/4 of the rate (from the resume it would be 1/2,
-    without the curriculum's history the full rate)."""
+    """The run of the test above, stopped at 512 (on the last level since 256) and resumed from that
+    checkpoint to 768, takes up the decay from 256: its update at 640 trains at 1/4 of the rate
+    (from the resume it would be 1/2, without the curriculum's history the full rate)."""
     from agents.factory import LastLevelSchedule
 
-    cfg = tiny_config("ppo", steps=768, n_envs=2, vec_env="batched", eval_freq=0,
-                      lr_schedule="last_level_linear",
-                      curriculum=PASSING_LEVELS)
-    cfg["algo_kwargs"] = {**cfg["algo_kwargs"], "learning_rate": 1e-3}
+    cfg = passing_levels_config("last_level_linear")
     run = train.train({**cfg, "total_timesteps": 512}, source="<test>", out=tmp_path, run_name="r")
     train.train(cfg, source="<test>", out=tmp_path, resume=run / "checkpoints" / "ppo_512_steps.zip")
     with open(run / "logs" / "progress.csv") as f:
