@@ -459,3 +459,46 @@ def test_steering_noise_floor_is_restored_before_every_rollout(tmp_path):
     with pytest.raises(ConfigError, match="min_action_log_std"):
         make_model(resolve_train_config({**data, "policy_kwargs": {"min_action_log_std": [-2.0]}}),
                    make_vec_env(cfg))
+
+
+def test_start_lateral_starts_part_way_through_the_pull_out():
+    """f of ``episode.start_lateral``: the ego starts the fraction f of the way from the home lane's
+    centre to the passing lane's, behind its leader at the usual start gap with no vehicle beside it;
+    past the lane line its passes are under way, before it they start as it crosses, and the pass
+    completes and pays as from any pull-out. The default [1, 1] draws nothing."""
+    base = {"traffic.oncoming_density": 0.0, "episode.start_in_passing_lane": 1.0,
+            "episode.initial_speed": [24.0, 24.0]}
+    home_d, passing_d = -1.75, 1.75
+    for f in (0.0, 0.3, 0.7):
+        vec = gym.make_vec("overtake/Rural-v0", num_envs=20,
+                           config={**base, "episode.start_lateral": [f, f]})
+        vec.reset(seed=list(range(100, 120)))
+        sim = vec.unwrapped.sim
+        np.testing.assert_allclose(sim.frenet_d, home_d + f * (passing_d - home_d), atol=1e-9)
+        tr = sim.traffic
+        home = tr.active & (np.abs(tr.d - home_d) < 1e-6)
+        gap = np.abs(tr.s - sim.frenet_s[:, None]) - 0.5 * (tr.length + sim.params.length)
+        assert np.all(gap[home] > 5.0), "a home-lane vehicle placed on or beside the ego"
+        assert np.any(sim.passing) == (f > 0.5)  # under way only once past the lane line
+    # f = 0.3: drive on into the passing lane, past the leader and back: the pass pays K_overtake
+    cfg = {**base, "episode.start_lateral": [0.3, 0.3], "episode.initial_speed": [26.0, 26.0]}
+    env = gym.make("overtake/Rural-v0", config=cfg)
+    env.reset(seed=7)
+    sim = env.unwrapped.sim
+    paid = 0.0
+    for _ in range(150):
+        steer = float(np.clip(0.8 * (passing_d - sim.frenet_d[0]) - 8.0 * sim.heading_error[0], -1, 1))
+        _, _, terminated, _, info = env.step(np.array([steer, 0.6]))
+        paid += info["rewards"]["overtake"]
+        assert not terminated
+        if info["overtakes"]:
+            break
+    assert info["overtakes"] >= 1 and paid > 0.0
+    # the default start draws nothing: the same episode as with the option unset
+    a = gym.make("overtake/Rural-v0", config={**base, "episode.start_lateral": [1.0, 1.0]})
+    b = gym.make("overtake/Rural-v0", config=base)
+    np.testing.assert_array_equal(a.reset(seed=3)[0], b.reset(seed=3)[0])
+    with pytest.raises(ConfigError, match="start_lateral"):
+        gym.make("overtake/Rural-v0", config={"episode.start_lateral": [0.8, 0.2]})
+    with pytest.raises(ConfigError, match="start_lateral"):
+        gym.make("overtake/Rural-v0", config={"episode.start_lateral": [0.0, 1.5]})

@@ -18,6 +18,7 @@ episode:
   max_heading_error: 1.57         # [rad] |ψ − ψ_road| above it: spun
   start_in_passing_lane: 0.0      # probability of starting in the passing lane, mid-pass (curriculum)
   start_pass_progress: [0.0, 0.0] # how far that pass is under way at the start, uniform [lo, hi] (0..0.95)
+  start_lateral: [1.0, 1.0]       # how far across that start is, uniform [lo, hi]: 0 home lane centre, 1 passing lane centre
 
 action:
   type: continuous                # continuous: Box(-1, 1, (2,)) [steer, pedal]; discrete: 5 meta-actions

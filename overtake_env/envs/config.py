@@ -67,9 +67,15 @@ class EpisodeConfig(ConfigMapping):
             "in the home lane is under way, uniform in [lo, hi]: 0 the ego at its usual start behind it, 1 "
             "its rear bumper the overtake margin ahead of that vehicle's front (a reverse curriculum's start "
             "state; [0, 0] draws nothing; meant for levels without oncoming traffic)")
+    start_lateral: tuple[float, ...] = spec(
+        length=2, lo=0.0, hi=1.0,
+        doc="in an episode that starts in the passing lane, how far across the ego starts, uniform in "
+            "[lo, hi]: 0 the home lane's centre, 1 the passing lane's (a reverse curriculum's start part-way "
+            "through the pull-out, heading along the road; [1, 1] draws nothing; meant for levels without "
+            "oncoming traffic)")
 
     def _check(self) -> None:
-        for key in ("initial_speed", "start_pass_progress"):
+        for key in ("initial_speed", "start_pass_progress", "start_lateral"):
             lo, hi = getattr(self, key)
             if lo > hi:
                 raise ConfigError("lower bound above upper bound", key=key,

@@ -266,6 +266,9 @@ class OvertakeSim:
         passing_lane = min(self.road.home_lane + 1, self.road.n_lanes - 1)
         lo, hi = cfg.episode.initial_speed
         prog_lo, prog_hi = cfg.episode.start_pass_progress
+        lat_lo, lat_hi = cfg.episode.start_lateral
+        partway = (lat_lo, lat_hi) != (1.0, 1.0)  # starts part-way through the pull-out are drawn
+        passing_d = float(self.road.lane_center(passing_lane))
         progress = np.zeros(len(idx))
         for k, (e, seed) in enumerate(zip(idx, seeds, strict=True)):
             if seed is not None:
@@ -277,12 +280,19 @@ class OvertakeSim:
             # traffic.
             speeds[k] = rng.uniform(lo, hi)
             if p_pass > 0.0 and rng.random() < p_pass:
-                d0[k] = float(self.road.lane_center(passing_lane))
+                d0[k] = passing_d
                 if prog_hi > 0.0:
                     progress[k] = rng.uniform(prog_lo, prog_hi)
+                if partway:
+                    d0[k] = home_d + rng.uniform(lat_lo, lat_hi) * (passing_d - home_d)
             rng.random(out=uniforms[k])
         if len(idx):
-            pose = np.array([self._start_pose(s0, d) for d in d0.tolist()])  # (n, 3): X, Y, θ
+            # Traffic is placed around an ego part-way across as around one in the home lane: its leader
+            # keeps the usual start gap, and no home-lane vehicle is placed beside it.
+            placed_d = np.where(d0 == passing_d, d0, home_d) if partway else d0
+            # (n, 3): X, Y, θ; a start part-way across is not cached (its d is drawn)
+            pose = np.array([self._start_pose(s0, d) if d in (home_d, passing_d)
+                             else to_global_point(s0, d, self.seg) for d in d0.tolist()])
             rows = self.model.initial_state(self.params, speeds, np.ascontiguousarray(pose[:, 2]))
             rows[:, 0] = pose[:, 0]
             rows[:, 1] = pose[:, 1]
@@ -292,13 +302,13 @@ class OvertakeSim:
             self.start_s[idx] = s0
             if self.traffic is None or len(idx) == E:
                 new = init_traffic(self.road, cfg.traffic, None, ego_s=s0, ego_speed=speeds, n_envs=len(idx),
-                                   ego_d=d0, ego_length=self.params.length, n_vehicles=cfg.traffic_vehicles,
-                                   uniforms=uniforms)
+                                   ego_d=placed_d, ego_length=self.params.length,
+                                   n_vehicles=cfg.traffic_vehicles, uniforms=uniforms)
                 self._merge_traffic(idx, new)
             else:  # what init_traffic + _merge_traffic do, straight into the rows
                 n = len(idx)
                 _init_rows(self.traffic, idx, uniforms, self._traffic_counts, self.lane_centers,
-                           self.lane_dirs, float(self.road.lane_width), np.full(n, s0), d0,
+                           self.lane_dirs, float(self.road.lane_width), np.full(n, s0), placed_d,
                            speeds, float(self.params.length), self.traffic_cfg)
                 self.passing[idx] = False
                 self.pass_lane[idx] = 0
@@ -308,8 +318,8 @@ class OvertakeSim:
         self._reset_episode_rows(idx)
         self._project()
         self.prev_lane[idx] = self.lane[idx]
-        if p_pass > 0.0:
-            self._start_passes(idx[d0 != home_d])
+        if p_pass > 0.0:  # passes under way for a start in the passing lane (or across the lane line)
+            self._start_passes(idx[self.lane[idx] != self.road.home_lane])
         self.modes[idx] = 0
         if self.discrete:
             self.target_lane[idx] = self.lane[idx]
