@@ -166,7 +166,7 @@ def ppo_rows(timesteps: int) -> list[dict]:
     rows = []
     for name, n, make, steps in setups:
         timed = TimedVecEnv(VecMonitor(make()))
-        # The hyperparameters of configs/train/ppo_rural.yaml (SB3's defaults but the net).
+        # SB3's PPO defaults with a [64, 64] tanh net (the continuous default of an early session).
         n_steps = max(32, 2048 // n)
         model = PPO("MlpPolicy", timed.env, n_steps=n_steps, batch_size=min(256, n_steps * n), n_epochs=10,
                     learning_rate=3e-4, policy_kwargs={"net_arch": [64, 64], "activation_fn": torch.nn.Tanh},
@@ -227,7 +227,7 @@ def main() -> None:
         print("\nVectorised rural env, 20 vehicles per env, DSTP at 100 Hz (env-steps/s: agent decisions):\n")
         print(table(vec, ["vectorisation", "num_envs", "env_steps_per_s", "real_time_factor"]))
         ppo = ppo_rows(4096 if args.quick else args.ppo_timesteps)
-        print("\nPPO training (hyperparameters of configs/train/ppo_rural.yaml, 1 torch thread), steps/s "
+        print("\nPPO training (SB3 defaults, a [64, 64] tanh net, 1 torch thread), steps/s "
               "and share of wall time in the env:\n")
         print(table(ppo, ["vectorisation", "num_envs", "timesteps", "train_steps_per_s", "env_share"]))
         payload.update({"vector": vec, "ppo": ppo})

@@ -1,7 +1,7 @@
 """Does a train config's reward make passing pay? The rule-based driver that passes against the same
 driver that never passes, on the full task, scored with the config's reward.
 
-    python benchmarks/reward_margin.py [--config ppo_rural ...] [--grid K_overtake=0.5,1,2,5]
+    python benchmarks/reward_margin.py [--config ppo_rural_flat ...] [--grid K_overtake=0.5,1,2,5]
         [--episodes 60] [--seed 7000000] [--out benchmarks/results/reward_margin.json]
 
 A learner maximises the discounted return; it keeps pulling out only while its own passes earn more
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
                                      epilog=__doc__.split("\n\n", 2)[2])
     parser.add_argument("--config", action="append", default=None,
                         help="train config (name under configs/train/ or a path); repeatable "
-                             "(default: ppo_rural)")
+                             "(default: ppo_rural_flat, the config of the committed results)")
     parser.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2",
                         help="reward weight and its values, e.g. K_overtake=0.5,1,2,5; repeatable")
     parser.add_argument("--episodes", type=int, default=60, help="episodes per driver (default 60)")
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:
             parser.error(f"--grid {spec!r}: expected KEY=V1,V2,... with numbers")
     rows: list[dict[str, Any]] = []
-    for name in args.config or ["ppo_rural"]:
+    for name in args.config or ["ppo_rural_flat"]:
         data, source = read_layered("train", name)
         cfg = resolve_train_config(data, source=source)
         gamma = float(cfg.algo_kwargs.get("gamma", 0.99))

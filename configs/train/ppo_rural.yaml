@@ -1,62 +1,11 @@
-# PPO on the rural road with continuous [steer, pedal] actions, from the reward alone (no demonstrations):
-# the levers that helped most in docs/learning.md (observation and return normalisation, termination
-# penalties on the collision's footing, progress shaping, a start-state curriculum). It does NOT yet learn
-# to overtake within 2e6 steps (docs/learning.md: it learns to drive, to pass from a flying start, not to
-# change lanes at speed); ppo_rural_meta.yaml learns the task from the reward alone on manoeuvre decisions,
-# ppo_rural_bc.yaml on these actions from a clone of the baseline; ppo_rural_reverse.yaml (starts part-way
-# through the pass, then a thinned oncoming flow) learns the full task on these actions from scratch, with
-# 3x this budget: 50 % success / 6 % collisions on the mean of five seeds at 6e6 steps (best seed 87.5 %).
+# The default continuous agent: PPO on [steer, pedal] from the reward alone (no demonstrations), at the
+# target budget of 2e6 env steps. It is ppo_rural_reverse_5hz.yaml, the best continuous config measured
+# at that budget: a reverse curriculum of start states part-way through the pass, then a thinned oncoming
+# flow, at a 5 Hz decision rate (docs/learning.md, "The target budget" and the sessions after it).
+# Held out on the full task (200 episodes, seeds 3 000 000..), eight training seeds: 40.7 % success
+# [0, 58.5] / 15.4 % collisions [2, 54.5]; benchmarks/learning.py on seeds 0-4 is in the README. The
+# target (>= 90 % / <= 1 % within 2e6 steps) is NOT met: decisions (ppo_rural_meta.yaml) meet it from the
+# reward alone, and ppo_rural_reverse.yaml reaches 74.4 % / 3.5 % on these actions with 3x the budget.
+# The five-level config this file held before 2026-12-18 (it does not learn to pass) is ppo_rural_flat.yaml.
 # Keys: `python train.py --help`.
-algo: ppo
-env_id: overtake/Rural-v0
-env_config:                     # overrides of configs/env/rural.yaml (the training reward; metrics ignore it)
-  reward:
-    K_speed: 0.3                  # (base 0.1) with 0.1 PPO learnt to crawl at 4 m/s
-    K_collision: 100.0            # (base 10)
-    K_offroad: 100.0              # (base 10) off-road as costly as a collision: at 10 it drove off instead
-    K_lost_control: 100.0         # (base 10)
-    K_oncoming: 0.2               # (base 0.05) above the speed gained in the empty oncoming lane (~0.1 /s)
-    K_progress: 1.0               # potential-based progress shaping (envs/reward.py)
-    progress_gamma: 0.995         # = algo_kwargs.gamma
-total_timesteps: 2000000        # [env steps], summed over the environments (the target budget)
-n_envs: 16
-vec_env: batched
-seed: 0
-eval_seed: 1000000
-eval_freq: 250000
-eval_episodes: 40
-checkpoint_freq: 500000
-normalize_reward: true          # VecNormalize of the returns
-normalize_observation: true     # and of the observations (heading error and yaw rate are small numbers)
-curriculum:                     # start states closest to the goal first (reverse curriculum)
-  levels:
-    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0]}
-    - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 0.5}
-    - {traffic.oncoming_density: 0.0}
-    - {traffic.oncoming_density: 1.5}
-    - {}
-  advance_at: 0.5
-  window: 200
-  min_steps: 100000
-pretrain:
-  demo_steps: 0                 # no demonstrations
-policy: MlpPolicy
-policy_kwargs:
-  net_arch: [128, 128]
-  activation: tanh
-  ortho_init: true
-  log_std_init: null
-  action_log_std: [-1.5, -1.0]  # steering std 0.22 (x 0.06 rad), pedal 0.37: steering noise drives it off the road
-algo_kwargs:
-  learning_rate: 3.0e-4
-  n_steps: 256                  # per env: 4096 steps per update
-  batch_size: 1024
-  n_epochs: 5
-  gamma: 0.995                  # ~20 s horizon at 10 Hz
-  gae_lambda: 0.95
-  clip_range: 0.2
-  ent_coef: 0.0
-lr_schedule: constant
-device: cpu
-progress_bar: true
-stats_window: 100
+extends: ppo_rural_reverse_5hz
