@@ -80,6 +80,11 @@ class EpisodeConfig(ConfigMapping):
             if lo > hi:
                 raise ConfigError("lower bound above upper bound", key=key,
                                   value=list(getattr(self, key)), expected="[lo, hi] with lo <= hi")
+        if tuple(self.start_lateral) != (1.0, 1.0) and self.start_pass_progress[1] > 0.0:
+            # a start moved along the pass checks for room in one lane; part-way across it straddles two
+            raise ConfigError("cannot be combined with episode.start_pass_progress", key="start_lateral",
+                              value=list(self.start_lateral),
+                              expected="[1, 1] while start_pass_progress is not [0, 0]")
 
 
 @dataclass(frozen=True, kw_only=True)
