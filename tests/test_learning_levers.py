@@ -502,6 +502,6 @@ def test_start_lateral_starts_part_way_through_the_pull_out():
         gym.make("overtake/Rural-v0", config={"episode.start_lateral": [0.8, 0.2]})
     with pytest.raises(ConfigError, match="start_lateral"):
         gym.make("overtake/Rural-v0", config={"episode.start_lateral": [0.0, 1.5]})
-    with pytest.raises(ConfigError, match="start_lateral.*start_pass_progress"):
+    with pytest.raises(ConfigError, match=r"start_lateral.*start_pass_progress"):
         gym.make("overtake/Rural-v0", config={"episode.start_lateral": [0.0, 0.5],
                                               "episode.start_pass_progress": [0.2, 0.9]})
