@@ -387,3 +387,18 @@ def test_aggregate_pools_episodes_with_a_bootstrap_over_seeds_and_episodes():
     assert agg.loc[1.0, "went_back_mean"] == pytest.approx(100 / 150)  # 100 returns of 150 manoeuvres
     assert agg.loc[1.0, "went_back_n"] == 150
     assert agg.loc[2.0, "success_mean"] == 1.0 and agg.loc[2.0, "success_hi"] == 1.0  # never above 1
+
+
+SWEEP_CONFIGS = sorted(p for p in (ROOT / "configs" / "sweep").glob("*.yaml") if p.stem != "base")
+
+
+@pytest.mark.parametrize("path", SWEEP_CONFIGS, ids=lambda p: p.stem)
+def test_every_committed_sweep_config_resolves_every_cell(path):
+    """Each sweep config of configs/sweep/ loads, finds its train config, and every cell's train config
+    (train config + train_overrides + grid values + seed) validates: a bad grid value or a renamed train
+    config fails here, not hours into a sweep."""
+    cfg, source = sweep.load_sweep_config(path)
+    train_path = sweep._train_config_path(cfg, source)
+    cells = sweep.make_cells(cfg, sweep._layered_train(train_path), str(train_path))
+    assert len(cells) == math.prod(len(v) for v in cfg.grid.values()) * len(cfg.seeds)
+    assert [c.message for c in cells if c.status != "pending"] == []
