@@ -28,7 +28,7 @@
 # K_overtake 2, K_collision 300, K_ttc 1): one success-against-collisions trade-off, none better on both
 # (docs/learning.md, "Reward weights on the full task from one start").
 # The target (>= 90 % on the full task in <= 2e6 steps, 5 seeds) is not met.
-# At 5 Hz and the target budget: ppo_rural_reverse_5hz.yaml (= ppo_rural.yaml; 38.4 % / 6.3 % on eight seeds at 2e6).
+# At 5 Hz and the target budget: ppo_rural_reverse_5hz.yaml (38.4 % / 6.3 % on eight seeds at 2e6), and ppo_rural.yaml (52.7 % / 6.2 %).
 # Keys: `python train.py --help`.
 algo: ppo
 env_id: overtake/Rural-v0

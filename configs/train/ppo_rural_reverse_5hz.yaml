@@ -2,7 +2,7 @@
 # curriculum, reward and network, with every setting that is a time in steps rescaled to keep its
 # meaning in seconds: gamma 0.99 (= 0.995 per 0.1 s, a 20 s horizon), curriculum.min_steps 25 000 and
 # restart_after 5e5 (half), and the action noise std / sqrt(2) (a noise sample is held twice as long).
-# It is also configs/train/ppo_rural.yaml, the default continuous agent.
+# configs/train/ppo_rural.yaml (the default continuous agent) extends it with a pass worth 5 and the headway cost on levels 10-15.
 # The rule-based driver on these actions at 5 Hz: 95 % success, 0 % collisions (200 held-out episodes;
 # at 10 Hz 95.5 %, at 2 Hz 94 %). The first oncoming vehicle (level 5) is passed within 8-17e4 steps
 # instead of 3.2-7.7e5 at 10 Hz. One change of its own: the cost of following closer than 1 s
