@@ -28,6 +28,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # agents (train configs)
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import RESULTS, table, write_json
 
@@ -74,17 +75,31 @@ def main(argv: list[str] | None = None) -> int:
                         help="runs side by side (1: the machine to itself)")
     parser.add_argument("--out", default=str(RESULTS / "training.json"), help="JSON output")
     args = parser.parse_args(argv)
+    from agents.factory import load_train_config
+    from overtake_env.config import ConfigError
+
+    for config in args.configs:  # a bad name fails here, before minutes of runs
+        try:
+            load_train_config(config)
+        except ConfigError as err:
+            parser.error(f"--configs {config}: {err}")
 
     samples: dict[tuple[str, str, int], list[float]] = {}
+    failure = ""
     with tempfile.TemporaryDirectory(prefix="overtake_training_bench_") as tmp:
-        for repeat in range(args.repeats):
-            for config in args.configs:
-                for setting in SETTINGS:
-                    for parallel in args.parallel:
-                        rates = run_batch(config, setting, args.steps, parallel, Path(tmp) / f"r{repeat}")
-                        samples.setdefault((config, setting, parallel), []).extend(rates)
-                        print(f"  repeat {repeat + 1}/{args.repeats} {config} ({setting}, {parallel} side by "
-                              f"side): " + ", ".join(f"{r:,.0f}" for r in rates) + " steps/s", flush=True)
+        try:
+            for repeat in range(args.repeats):
+                for config in args.configs:
+                    for setting in SETTINGS:
+                        for parallel in args.parallel:
+                            rates = run_batch(config, setting, args.steps, parallel, Path(tmp) / f"r{repeat}")
+                            samples.setdefault((config, setting, parallel), []).extend(rates)
+                            done = ", ".join(f"{r:,.0f}" for r in rates)
+                            print(f"  repeat {repeat + 1}/{args.repeats} {config} ({setting}, {parallel} "
+                                  f"side by side): {done} steps/s", flush=True)
+        except RuntimeError as err:  # keep what was measured: the table and JSON of the runs done so far
+            failure = str(err)
+            print(f"training.py: {failure}", file=sys.stderr)
     rows: list[dict[str, Any]] = []
     for (config, setting, parallel), rates in samples.items():
         rows.append({"config": config, "task": setting, "side_by_side": parallel, "steps": args.steps,
@@ -95,9 +110,10 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.steps:,} steps per run; 'machine' = per run x runs side by side)\n")
     print(table(rows, ["config", "task", "side_by_side", "median_steps_per_s", "min_steps_per_s",
                        "max_steps_per_s", "machine_steps_per_s"]))
-    path = write_json(args.out, {"steps": args.steps, "repeats": args.repeats, "rows": rows})
+    path = write_json(args.out, {"steps": args.steps, "repeats": args.repeats, "rows": rows,
+                                 **({"failed": failure} if failure else {})})
     print(f"\nwrote {path}")
-    return 0
+    return 1 if failure else 0
 
 
 if __name__ == "__main__":
