@@ -151,6 +151,24 @@ def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys
     assert factory.load_train_config("ppo_rural_meta").total_timesteps <= 1_000_000  # make run: minutes
 
 
+def test_documented_experiment_arms_resolve_to_their_base_config_and_their_change():
+    """The arms of docs/learning.md (docs/learning/arms/*.yaml) each extend ppo_rural and still load;
+    SS differs from it in the start speeds of levels 10-15 alone, KHT in the near-miss cost there."""
+    root = Path(factory.__file__).resolve().parents[1]
+    arms = sorted((root / "docs" / "learning" / "arms").glob("*.yaml"))
+    assert {p.stem for p in arms} >= {"kht", "ss", "sk", "l60", "khl", "khg"}
+    base = factory.train_config_to_dict(factory.load_train_config("ppo_rural"))
+    for path in arms:
+        assert factory.load_train_config(path).total_timesteps == base["total_timesteps"]
+    levels = factory.train_config_to_dict(factory.load_train_config(root / "docs/learning/arms/ss.yaml"))[
+        "curriculum"]["levels"]
+    for i, (arm, ref) in enumerate(zip(levels, base["curriculum"]["levels"], strict=True)):
+        expected = dict(ref, **({"episode.initial_speed": [12.0, 24.0]} if 10 <= i <= 15 else {}))
+        assert arm == expected, i
+    kht = factory.train_config_to_dict(factory.load_train_config(root / "docs/learning/arms/kht.yaml"))
+    assert [lv.get("reward.K_ttc", 0.0) for lv in kht["curriculum"]["levels"]] == [0.0] * 10 + [1.0] * 7
+
+
 def test_batched_vec_env_trains_when_available(tmp_path):
     if not factory._batched_available():
         pytest.skip("no batched env yet")
