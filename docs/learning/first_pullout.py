@@ -30,16 +30,14 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))  # agents/ of this checkout
 
 
-def episodes(spec: str, env_cfg: dict[str, Any] | None, n: int, seed: int) -> list[dict[str, Any]]:
+def episodes(spec: str, env: tuple[str, dict[str, Any]] | None, n: int, seed: int) -> list[dict[str, Any]]:
     """Per-episode outcome and first pull-out time [s] of ``spec`` (a model .zip or ``baseline``) on
-    seeds ``seed`` .. ``seed + n - 1``; ``env_cfg`` (None: the agent's own run env) is the env config."""
+    seeds ``seed`` .. ``seed + n - 1``; ``env`` (env id, env config; None: the agent's own run env)."""
     import overtake_env
     from agents.evaluate import agent_env, make_batch_policy, rollout_batched
     from overtake_env.envs.config import load_env_config
 
-    env_id, cfg = agent_env(spec, None, {})
-    if env_cfg is not None:
-        cfg = env_cfg
+    env_id, cfg = agent_env(spec, None, {}) if env is None else env
     config = load_env_config(overtake_env.ENV_IDS[env_id], cfg)
     policy = make_batch_policy(spec, config, n, seed=0)
     records, trajs = rollout_batched(policy, env_id, cfg, list(range(seed, seed + n)), n_envs=n,
@@ -117,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if not args.early > 0:
+        parser.error(f"--early must be > 0 s, got {args.early}")
     specs = []
     for item in args.agent:
         name, _, path = item.rpartition("=")
@@ -126,9 +126,11 @@ def main(argv: list[str] | None = None) -> int:
 
     from agents.evaluate import agent_env
 
-    _, env_cfg = agent_env(specs[0][1], None, {})
-    driver = episodes("baseline", env_cfg, args.episodes, args.seed)
+    driver = episodes("baseline", agent_env(specs[0][1], None, {}), args.episodes, args.seed)
     firsts = [e["first_pull_out"] for e in driver if e["first_pull_out"] is not None]
+    if not firsts:
+        raise SystemExit(f"the rule-based driver never left its lane in {args.episodes} episodes: "
+                         "no opportunity to compare with")
     results = {"rule-based driver": compare(driver, driver, args.early)}
     for name, path in specs:
         results[name] = compare(episodes(path, None, args.episodes, args.seed), driver, args.early)
