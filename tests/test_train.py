@@ -156,7 +156,7 @@ def test_documented_experiment_arms_resolve_to_their_base_config_and_their_chang
     SS differs from it in the start speeds of levels 10-15 alone, KHT in the near-miss cost there."""
     root = Path(factory.__file__).resolve().parents[1]
     arms = sorted((root / "docs" / "learning" / "arms").glob("*.yaml"))
-    assert {p.stem for p in arms} >= {"kht", "ss", "sk", "l60", "khl", "khg"}
+    assert {p.stem for p in arms} >= {"kht", "ss", "kts", "sk", "l60", "khl", "khg"}
     base = factory.train_config_to_dict(factory.load_train_config("ppo_rural"))
     for path in arms:
         assert factory.load_train_config(path).total_timesteps == base["total_timesteps"]

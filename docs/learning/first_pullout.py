@@ -28,6 +28,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))  # agents/ of this checkout
+LEVEL_DURATION = 30.0  # [s] the curriculum levels' episodes: what comes later is first met on the full task
 
 
 def episodes(spec: str, env: tuple[str, dict[str, Any]] | None, n: int, seed: int) -> list[dict[str, Any]]:
@@ -50,7 +51,7 @@ def episodes(spec: str, env: tuple[str, dict[str, Any]] | None, n: int, seed: in
         out.append({"seed": int(rec["seed"]), "first_pull_out": float(t[away[0]]) if away.size else None,
                     "success": bool(rec["success"]), "collision": bool(rec["collision"]),
                     "after_return": bool(rec["collision"]) and rec["returns_home"] >= 1,
-                    "late": bool(rec["collision"]) and float(rec["duration"]) > 30.0,
+                    "after_30s": bool(rec["collision"]) and float(rec["duration"]) > LEVEL_DURATION,
                     "no_pass_clean": rec["overtakes"] == 0 and not (rec["collision"] or rec["offroad"]
                                                                      or rec["lost_control"])})
     return out
@@ -81,8 +82,12 @@ def compare(agent: list[dict[str, Any]], driver: list[dict[str, Any]], early: fl
         "own_first_pull_out_median": float(np.median(own)) if own else None,
         "collisions": len(collisions),
         "collisions_after_return": sum(a["after_return"] for a in collisions),
-        "collisions_after_30s": sum(a["late"] for a in collisions),
+        "collisions_after_30s": sum(a["after_30s"] for a in collisions),
     }
+
+
+def _pct(x: float | None) -> str:
+    return "–" if x is None else f"{x:.0f} %"
 
 
 def table(results: dict[str, dict[str, Any]], early: float) -> str:
@@ -92,10 +97,8 @@ def table(results: dict[str, dict[str, Any]], early: float) -> str:
             "|---|---|---|---|---|---|\n")
     rows = []
     for name, r in results.items():
-        def pct(x: float | None) -> str:
-            return "–" if x is None else f"{x:.0f} %"
-        rows.append(f"| {name} | {r['success']:.1f} % | {pct(r['success_first_opportunity_early'])} "
-                    f"(n {r['episodes_early']}) | {pct(r['success_first_opportunity_late'])} "
+        rows.append(f"| {name} | {r['success']:.1f} % | {_pct(r['success_first_opportunity_early'])} "
+                    f"(n {r['episodes_early']}) | {_pct(r['success_first_opportunity_late'])} "
                     f"(n {r['episodes_late']}) "
                     f"| {r['no_pass_clean']:.1f} % ({r['no_pass_never_left_lane']} of {r['no_pass_count']}) "
                     f"| {r['collisions']} ({r['collisions_after_return']}; {r['collisions_after_30s']}) |")
