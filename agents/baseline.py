@@ -200,6 +200,23 @@ class RuleBasedAgent(Agent):
         return np.array([np.clip(steer[0] / self.cfg.action.steer_scale, -1, 1),
                          max(pedal[0], -self.p.max_brake)], dtype=np.float32)
 
+    def would_pull_out(self, obs: np.ndarray) -> bool:
+        """Whether the driver, following in its home lane with this observation, would start a pass
+        now: the gap check of its ``follow`` state (a slow leader within ``consider_distance``, the
+        simulated pass clear of oncoming traffic). The driver's own state is left as it was, so this
+        can judge another agent's observations (``docs/learning/gap_acceptance.py``)."""
+        saved = (self.state, self.home, self.pass_lane, self.passing_ds, self.passing_v, self.passing_len)
+        try:
+            self.state = "follow"
+            ego, vehicles = self.decode(obs)
+            if ego["lane"] != self.home:
+                return False
+            self.plan(ego, vehicles)
+            return self.state != "follow"  # follow only ever moves on to pass
+        finally:
+            (self.state, self.home, self.pass_lane, self.passing_ds, self.passing_v,
+             self.passing_len) = saved
+
     # ------------------------------------------------------------------ perception
     def decode(self, obs: np.ndarray) -> tuple[dict[str, float], list[_Vehicle]]:
         """Ego quantities and the observed vehicles, in SI units, from the observation vector."""

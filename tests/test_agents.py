@@ -81,6 +81,32 @@ def test_baseline_overtakes_without_collisions_in_light_oncoming_traffic():
     assert s["went_back"]["mean"] == 1.0
 
 
+def test_would_pull_out_is_the_drivers_own_gap_decision_and_leaves_its_state_alone():
+    # On the driver's own episodes, asked before each decision it makes in its follow state, the
+    # answer is whether that decision starts a pass; the driver then drives exactly as unasked.
+    env = gym.make("overtake/Rural-v0")
+    asked, plain = RuleBasedAgent(env), RuleBasedAgent(env)
+    answers, starts = [], []
+    for seed in (1_000_000, 1_000_001):
+        obs, _ = env.reset(seed=seed)
+        asked.reset()
+        plain.reset()
+        for _ in range(300):
+            before = asked.state
+            answer = asked.would_pull_out(obs)
+            assert asked.state == before
+            action = asked.act(obs)
+            np.testing.assert_array_equal(action, plain.act(obs))
+            if before == "follow":
+                answers.append(answer)
+                starts.append(asked.state != "follow")
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                break
+    assert answers == starts
+    assert any(starts) and not all(starts)  # both answers were put to the test
+
+
 @pytest.mark.parametrize("action_type", ["continuous", "discrete"])
 def test_baseline_and_random_agents_drive_both_action_spaces(action_type):
     env = gym.make("overtake/Rural-v0", config={"action.type": action_type, "episode.duration": 8.0})
