@@ -201,18 +201,34 @@ class RuleBasedAgent(Agent):
                          max(pedal[0], -self.p.max_brake)], dtype=np.float32)
 
     def would_pull_out(self, obs: np.ndarray) -> bool:
-        """Whether the driver, following in its home lane with this observation, would start a pass
-        now: the gap check of its ``follow`` state (a slow leader within ``consider_distance``, the
-        simulated pass clear of oncoming traffic). The driver's own state is left as it was, so this
-        can judge another agent's observations (``docs/learning/gap_acceptance.py``)."""
+        """Whether the driver, following in its home lane with this observation, would steer out into
+        the passing lane now: the gap check of its ``follow`` state passes (a slow leader within
+        ``consider_distance``, the simulated pass clear of oncoming traffic) and the leader is close
+        enough to pull out (not a flying start still accelerating in the lane). The driver's own state
+        is left as it was, so this can judge another agent's observations
+        (``docs/learning/gap_acceptance.py``)."""
+        return self.gap_verdict(obs) == "now"
+
+    def gap_verdict(self, obs: np.ndarray) -> str:
+        """What the driver, following in its home lane with this observation, would do: ``"now"``
+        steer out (:meth:`would_pull_out`), ``"approach"`` pass but first close up in its lane (a
+        flying start), ``"no gap"`` keep following behind a slow leader close enough to pass (the
+        simulated pass is not clear), ``"no"`` keep following for want of such a leader (also when the
+        ego is not in its home lane). Its own state is left as it was."""
         saved = (self.state, self.home, self.pass_lane, self.passing_ds, self.passing_v, self.passing_len)
         try:
             self.state = "follow"
             ego, vehicles = self.decode(obs)
             if ego["lane"] != self.home:
-                return False
-            self.plan(ego, vehicles)
-            return self.state != "follow"  # follow only ever moves on to pass
+                return "no"
+            lane_target, _ = self.plan(ego, vehicles)
+            if self.state != "pass":
+                leader = self._leader(vehicles, self.home)
+                gap = math.inf if leader is None else leader.ds - 0.5 * (leader.length + self.ego_length)
+                slow_and_close = (leader is not None and self.n_lanes >= 2 and gap < self.p.consider_distance
+                                  and leader.v < self.v_des - self.p.slow_margin)
+                return "no gap" if slow_and_close else "no"
+            return "now" if lane_target != self.home else "approach"
         finally:
             (self.state, self.home, self.pass_lane, self.passing_ds, self.passing_v,
              self.passing_len) = saved
