@@ -153,10 +153,11 @@ def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys
 
 def test_documented_experiment_arms_resolve_to_their_base_config_and_their_change():
     """The arms of docs/learning.md (docs/learning/arms/*.yaml) each extend ppo_rural and still load;
-    SS differs from it in the start speeds of levels 10-15 alone, KHT in the near-miss cost there."""
+    SS differs from it in the start speeds of levels 10-15 alone, KHT in the near-miss cost there, SR
+    in the starts through a pass there, GS in the lane features' gap scale alone, GL in GAE's lambda."""
     root = Path(factory.__file__).resolve().parents[1]
     arms = sorted((root / "docs" / "learning" / "arms").glob("*.yaml"))
-    assert {p.stem for p in arms} >= {"kht", "ss", "kts", "sk", "l60", "khl", "khg"}
+    assert {p.stem for p in arms} >= {"kht", "ss", "kts", "sk", "l60", "khl", "khg", "gs", "sr", "gl"}
     base = factory.train_config_to_dict(factory.load_train_config("ppo_rural"))
     for path in arms:
         assert factory.load_train_config(path).total_timesteps == base["total_timesteps"]
@@ -167,6 +168,23 @@ def test_documented_experiment_arms_resolve_to_their_base_config_and_their_chang
         assert arm == expected, i
     kht = factory.train_config_to_dict(factory.load_train_config(root / "docs/learning/arms/kht.yaml"))
     assert [lv.get("reward.K_ttc", 0.0) for lv in kht["curriculum"]["levels"]] == [0.0] * 10 + [1.0] * 7
+
+    def arm(name: str) -> dict:
+        path = root / "docs" / "learning" / "arms" / f"{name}.yaml"
+        return factory.train_config_to_dict(factory.load_train_config(path))
+
+    sr = arm("sr")
+    through_a_pass = {"episode.start_in_passing_lane": 0.25, "episode.start_pass_progress": [0.9, 0.95]}
+    assert sr["curriculum"]["levels"] == [dict(ref, **(through_a_pass if 10 <= i <= 15 else {}))
+                                          for i, ref in enumerate(base["curriculum"]["levels"])]
+    assert dict(sr, curriculum=dict(sr["curriculum"], levels=base["curriculum"]["levels"])) == base
+    gs = arm("gs")
+    assert gs["env_config"]["observation"] == dict(base["env_config"].get("observation", {}), gap_scale=120.0)
+    gs["env_config"]["observation"] = base["env_config"].get("observation", {})
+    assert gs == base
+    gl = arm("gl")
+    assert gl["algo_kwargs"] == dict(base["algo_kwargs"], gae_lambda=0.98)
+    assert dict(gl, algo_kwargs=base["algo_kwargs"]) == base
 
 
 def test_batched_vec_env_trains_when_available(tmp_path):
