@@ -154,10 +154,12 @@ def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys
 def test_documented_experiment_arms_resolve_to_their_base_config_and_their_change():
     """The arms of docs/learning.md (docs/learning/arms/*.yaml) each extend ppo_rural and still load;
     SS differs from it in the start speeds of levels 10-15 alone, KHT in the near-miss cost there, SR
-    in the starts through a pass there, GS in the lane features' gap scale alone, GL in GAE's lambda."""
+    in the starts through a pass there, GS in the lane features' gap scale alone, RB9 in the recycling
+    distance of level 9, and GL, NS512, LR1, NET and KO10 in the one setting each names."""
     root = Path(factory.__file__).resolve().parents[1]
     arms = sorted((root / "docs" / "learning" / "arms").glob("*.yaml"))
-    assert {p.stem for p in arms} >= {"kht", "ss", "kts", "sk", "l60", "khl", "khg", "gs", "sr", "gl"}
+    assert {p.stem for p in arms} >= {"kht", "ss", "kts", "sk", "l60", "khl", "khg", "gs", "sr", "gl", "rb9",
+                                      "net", "ko10", "ns512", "lr1"}
     base = factory.train_config_to_dict(factory.load_train_config("ppo_rural"))
     for path in arms:
         assert factory.load_train_config(path).total_timesteps == base["total_timesteps"]
@@ -182,9 +184,21 @@ def test_documented_experiment_arms_resolve_to_their_base_config_and_their_chang
     assert gs["env_config"]["observation"] == dict(base["env_config"].get("observation", {}), gap_scale=120.0)
     gs["env_config"]["observation"] = base["env_config"].get("observation", {})
     assert gs == base
-    gl = arm("gl")
-    assert gl["algo_kwargs"] == dict(base["algo_kwargs"], gae_lambda=0.98)
-    assert dict(gl, algo_kwargs=base["algo_kwargs"]) == base
+    rb9 = arm("rb9")
+    nearer = {"traffic.oncoming_density": 1.8, "traffic.range_behind": 100.0}
+    assert rb9["curriculum"]["levels"] == [dict(ref, **(nearer if i == 9 else {}))
+                                           for i, ref in enumerate(base["curriculum"]["levels"])]
+    for name, key, change in [("gl", "algo_kwargs", {"gae_lambda": 0.98}),
+                              ("ns512", "algo_kwargs", {"n_steps": 512, "batch_size": 2048}),
+                              ("lr1", "algo_kwargs", {"learning_rate": 1e-4}),
+                              ("net", "policy_kwargs", {"net_arch": [256, 256]})]:
+        cfg = arm(name)
+        assert cfg[key] == dict(base[key], **change), name
+        assert dict(cfg, **{key: base[key]}) == base, name
+    ko10 = arm("ko10")
+    assert ko10["env_config"]["reward"] == dict(base["env_config"]["reward"], K_overtake=10.0)
+    ko10["env_config"]["reward"] = base["env_config"]["reward"]
+    assert ko10 == base
 
 
 def test_batched_vec_env_trains_when_available(tmp_path):
