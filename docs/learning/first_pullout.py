@@ -18,7 +18,6 @@ came. Printed per agent:
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -28,6 +27,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))  # agents/ of this checkout
+sys.path.insert(0, str(HERE))  # heldout_cli
+import heldout_cli  # noqa: E402
+
 LEVEL_DURATION = 30.0  # [s] the curriculum levels' episodes: what comes later is first met on the full task
 
 
@@ -106,26 +108,13 @@ def table(results: dict[str, dict[str, Any]], early: float) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    parser.add_argument("--agent", action="append", required=True, metavar="[NAME=]MODEL",
-                        help="a run's model.zip, optionally named; repeat for several")
-    parser.add_argument("--episodes", type=int, default=200, help="held-out episodes (default 200)")
-    parser.add_argument("--seed", type=int, default=3_000_000, help="first episode seed (default 3000000)")
+    parser = heldout_cli.parser(__doc__, "a run's model.zip, optionally named; repeat for several")
     parser.add_argument("--early", type=float, default=15.0,
                         help="[s] the driver's first pull-out before this: an early opportunity (default 15)")
-    parser.add_argument("--out", type=Path, help="write the results as JSON here")
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if not args.early > 0:
         parser.error(f"--early must be > 0 s, got {args.early}")
-    specs = []
-    for item in args.agent:
-        name, _, path = item.rpartition("=")
-        if not Path(path).is_file():
-            parser.error(f"--agent {item}: no file {path}")
-        specs.append((name or Path(path).parent.name, path))
+    specs = heldout_cli.agents(parser, args)
 
     from agents.evaluate import agent_env
 

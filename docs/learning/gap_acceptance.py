@@ -25,7 +25,6 @@ agent, with a JSON of the same:
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -35,6 +34,9 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1]))  # agents/ of this checkout
+sys.path.insert(0, str(HERE))  # heldout_cli
+import heldout_cli  # noqa: E402
+
 BINS = (250.0, 330.0)  # [m] edges of the nearest-oncoming-vehicle distance bins
 BIN_NAMES = ("none", "< 250 m", "250-330 m", ">= 330 m")
 CENTRED = 0.5  # [m] the ego counts as following in its lane within this of the lane's centre
@@ -175,31 +177,15 @@ def table(results: dict[str, dict[str, Any]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    parser.add_argument("--agent", action="append", required=True, metavar="[NAME=]MODEL",
-                        help="a run's model.zip, optionally named, or `baseline` (the rule-based driver, "
-                             "on the first model's env); repeat for several")
-    parser.add_argument("--episodes", type=int, default=200, help="held-out episodes (default 200)")
-    parser.add_argument("--seed", type=int, default=3_000_000, help="first episode seed (default 3000000)")
+    parser = heldout_cli.parser(__doc__, "a run's model.zip, optionally named, or `baseline` (the rule-based "
+                                         "driver, on the first model's env); repeat for several")
     parser.add_argument("--horizon", type=float, default=3.0,
                         help="[s] an opportunity is taken if the ego crosses the lane line within this "
                              "(default 3)")
-    parser.add_argument("--out", type=Path, help="write the results as JSON here")
     args = parser.parse_args(argv)
-    if args.episodes < 1:
-        parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if not args.horizon > 0:
         parser.error(f"--horizon must be > 0 s, got {args.horizon}")
-    specs = []
-    for item in args.agent:
-        name, _, path = item.rpartition("=")
-        if path == "baseline":
-            specs.append((name or "rule-based driver", path))
-            continue
-        if not Path(path).is_file():
-            parser.error(f"--agent {item}: no file {path}")
-        specs.append((name or Path(path).parent.name, path))
+    specs = heldout_cli.agents(parser, args, baseline=True)
 
     import overtake_env
     from agents.evaluate import agent_env
