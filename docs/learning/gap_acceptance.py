@@ -47,7 +47,7 @@ def _bin(nearest: float | None) -> int:
     return 0 if nearest is None else 1 + int(np.searchsorted(BINS, nearest, side="right"))
 
 
-Decision = tuple[float, int, float | None]  # offset [m], opportunity bin (or NO, NOT_CENTRED), headway [s]
+Decision = tuple[float, int, float | None]  # offset [m], opportunity bin or verdict code, headway [s]
 # the driver's other verdicts: no slow leader to pass; no gap; would close up first; the ego not centred
 NO, NO_GAP, APPROACH, NOT_CENTRED = -1, -4, -3, -2
 VERDICT = {"approach": APPROACH, "no gap": NO_GAP, "no": NO}
@@ -57,8 +57,8 @@ def play(spec: str, env: tuple[str, dict[str, Any]], n: int, seed: int
          ) -> tuple[list[dict[str, Any]], list[list[Decision]], float]:
     """Play ``n`` held-out episodes of agent ``spec`` (a model .zip or ``baseline``) side by side on
     ``env`` (env id, env config); per episode the record and, per decision, (offset from the home
-    lane's centre [m], opportunity bin, ``NO`` or ``NOT_CENTRED``, headway [s] or None); and the
-    decision period [s]."""
+    lane's centre [m], the opportunity bin of a "now" or the code of another verdict (``APPROACH``,
+    ``NO_GAP``, ``NO``, or ``NOT_CENTRED``), headway [s] or None); and the decision period [s]."""
     import overtake_env
     from agents.baseline import RuleBasedAgent
     from agents.evaluate import BatchPolicy, _env_stub, make_batch_policy, rollout_batched
