@@ -152,15 +152,16 @@ def test_cli_reports_config_errors_and_shipped_configs_validate(tmp_path, capsys
 
 
 def test_documented_experiment_arms_resolve_to_their_base_config_and_their_change():
-    """The arms of docs/learning.md (docs/learning/arms/*.yaml) each extend ppo_rural and still load;
+    """The arms of docs/learning.md (docs/learning/arms/*.yaml) each extend KH (ppo_rural_kh) and still load;
     SS differs from it in the start speeds of levels 10-15 alone, KHT in the near-miss cost there, SR
     in the starts through a pass there, GS in the lane features' gap scale alone, RB9 in the recycling
-    distance of level 9, and GL, NS512, LR1, NET and KO10 in the one setting each names."""
+    distance of level 9, and GL, NS512, LR1, NET and KO10 in the one setting each names; NH is NET with
+    the headway cost doubled, NSR is SR with NET's networks; ppo_rural is NH, key for key."""
     root = Path(factory.__file__).resolve().parents[1]
     arms = sorted((root / "docs" / "learning" / "arms").glob("*.yaml"))
     assert {p.stem for p in arms} >= {"kht", "ss", "kts", "sk", "l60", "khl", "khg", "gs", "sr", "gl", "rb9",
-                                      "net", "ko10", "ns512", "lr1"}
-    base = factory.train_config_to_dict(factory.load_train_config("ppo_rural"))
+                                      "net", "ko10", "ns512", "lr1", "nh", "nsr"}
+    base = factory.train_config_to_dict(factory.load_train_config("ppo_rural_kh"))
     for path in arms:
         assert factory.load_train_config(path).total_timesteps == base["total_timesteps"]
     levels = factory.train_config_to_dict(factory.load_train_config(root / "docs/learning/arms/ss.yaml"))[
@@ -199,6 +200,16 @@ def test_documented_experiment_arms_resolve_to_their_base_config_and_their_chang
     assert ko10["env_config"]["reward"] == dict(base["env_config"]["reward"], K_overtake=10.0)
     ko10["env_config"]["reward"] = base["env_config"]["reward"]
     assert ko10 == base
+    net = arm("net")
+    nh = arm("nh")  # NET with the headway cost doubled wherever KH has it
+    doubled = {"reward.K_headway": 1.0}
+    assert nh["curriculum"]["levels"] == [dict(ref, **(doubled if "reward.K_headway" in ref else {}))
+                                          for ref in base["curriculum"]["levels"]]
+    assert sum("reward.K_headway" in ref for ref in base["curriculum"]["levels"]) == 7
+    assert dict(nh, curriculum=net["curriculum"]) == net
+    nsr = arm("nsr")  # SR with NET's networks
+    assert nsr == dict(sr, policy_kwargs=net["policy_kwargs"])
+    assert factory.train_config_to_dict(factory.load_train_config("ppo_rural")) == nh
 
 
 def test_batched_vec_env_trains_when_available(tmp_path):

@@ -1,5 +1,5 @@
-# ppo_rural (KH) with a 40 s horizon at 5 Hz (gamma 0.995 per 0.2 s), the shaping's gamma with it
-extends: ppo_rural
+# KH (ppo_rural_kh.yaml) with a 40 s horizon at 5 Hz (gamma 0.995 per 0.2 s), the shaping's gamma with it
+extends: ppo_rural_kh
 env_config:
   reward:
     progress_gamma: 0.995

@@ -1,5 +1,5 @@
-# ppo_rural (KH) with 60 s episodes on levels 14-15 (two oncoming vehicles, tau 2 and 1 s): a second manoeuvre is trained before the full task
-extends: ppo_rural
+# KH (ppo_rural_kh.yaml) with 60 s episodes on levels 14-15 (two oncoming vehicles, tau 2 and 1 s): a second manoeuvre is trained before the full task
+extends: ppo_rural_kh
 curriculum:
   levels:
     - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.6, 0.9], episode.duration: 20.0}

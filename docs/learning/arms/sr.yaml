@@ -1,6 +1,6 @@
-# SR: ppo_rural (KH) with a quarter of the episodes of levels 10-15 starting 90-95 % through a pass
+# SR: KH (ppo_rural_kh.yaml) with a quarter of the episodes of levels 10-15 starting 90-95 % through a pass
 # (in the oncoming lane, beside the passed vehicle): the return, then the next vehicle, inside 30 s
-extends: ppo_rural
+extends: ppo_rural_kh
 curriculum:
   levels:
     - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.6, 0.9], episode.duration: 20.0}

@@ -1,5 +1,5 @@
-# ppo_rural (KH) with start speeds 12-24 m/s (18-24 elsewhere) on levels 10-15: pull-outs without the start's closing speed, as after a while of following
-extends: ppo_rural
+# KH (ppo_rural_kh.yaml) with start speeds 12-24 m/s (18-24 elsewhere) on levels 10-15: pull-outs without the start's closing speed, as after a while of following
+extends: ppo_rural_kh
 curriculum:
   levels:
     - {traffic.oncoming_density: 0.0, episode.start_in_passing_lane: 1.0, episode.initial_speed: [26.0, 30.0], episode.start_pass_progress: [0.6, 0.9], episode.duration: 20.0}
