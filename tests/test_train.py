@@ -156,8 +156,8 @@ def test_documented_experiment_arms_resolve_to_their_base_config_and_their_chang
     SS differs from it in the start speeds of levels 10-15 alone, KHT in the near-miss cost there, SR
     in the starts through a pass there, GS in the lane features' gap scale alone, RB9 in the recycling
     distance of level 9, and GL, NS512, LR1, NET and KO10 in the one setting each names; NH is NET with
-    the headway cost doubled, NSR is SR with NET's networks; ppo_rural is NH, key for key, and NH512 and
-    NHE10 change one setting of it."""
+    the headway cost doubled (NH is ppo_rural itself, so these checks hold the default config to it),
+    NSR is SR with NET's networks, and NH512 and NHE10 change one setting of NH."""
     root = Path(factory.__file__).resolve().parents[1]
     arms = sorted((root / "docs" / "learning" / "arms").glob("*.yaml"))
     assert {p.stem for p in arms} >= {"kht", "ss", "kts", "sk", "l60", "khl", "khg", "gs", "sr", "gl", "rb9",
@@ -210,7 +210,6 @@ def test_documented_experiment_arms_resolve_to_their_base_config_and_their_chang
     assert dict(nh, curriculum=net["curriculum"]) == net
     nsr = arm("nsr")  # SR with NET's networks
     assert nsr == dict(sr, policy_kwargs=net["policy_kwargs"])
-    assert factory.train_config_to_dict(factory.load_train_config("ppo_rural")) == nh
     for name, key, change in [("nh512", "policy_kwargs", {"net_arch": [512, 512]}),
                               ("nhe10", "algo_kwargs", {"n_epochs": 10})]:
         cfg = arm(name)  # NH with one setting changed

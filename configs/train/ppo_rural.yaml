@@ -2,9 +2,9 @@
 # target budget of 2e6 env steps. It is KH (ppo_rural_kh.yaml, this file from the twelfth to the fourteenth
 # session: the 5 Hz reverse and thinned-traffic curriculum of ppo_rural_reverse_5hz.yaml with a pass worth 5
 # and the headway cost on the levels with two oncoming vehicles) with two changes, measured on eight
-# training seeds (docs/learning.md, "Larger networks and a doubled headway cost", fifteenth session):
-# - [256, 256] policy and value networks ([128, 128]): the curriculum is passed sooner (seven seeds of
-#   eight on the full task by 1.6e6 steps), and success rises (NET: 66.9 % / 10.8 % on eight seeds);
+# training seeds (docs/learning.md, "Larger networks with a doubled headway cost", fifteenth session):
+# - [256, 256] policy and value networks ([128, 128]): the curriculum is passed sooner and success rises
+#   (NET, this change alone: seven seeds of eight on the full task by 1.64e6 steps, 66.9 % / 10.8 %);
 # - the cost of following closer than 1 s doubled (reward.K_headway 1.0, 0.5 in KH) wherever KH has it
 #   (levels 10-15 and the full task), against NET's tailgating rear-ends.
 # Held out on the full task (200 episodes, seeds 3 000 000..), eight seeds: 66.6 % success [34, 94.5] /
